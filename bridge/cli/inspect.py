@@ -1,0 +1,90 @@
+"""`tilebots show` and `tilebots validate`: look at a map, check a plan file against it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from maps.mapfile import read_map, render_map
+from planner.bounds import carry_lower_bound
+from planner.plan import read_plan
+from planner.problem import Problem
+from planner.validator import Validation, validate_document
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    show = commands.add_parser("show", help="print a map with its size, n, free cells and bound")
+    show.add_argument("map", help="a .map file")
+    show.add_argument("--json", action="store_true", help="print the figures as JSON")
+    show.set_defaults(run=run_show)
+
+    validate = commands.add_parser("validate", help="check a plan file against a map")
+    validate.add_argument("map", help="a .map file")
+    validate.add_argument("plan", help="a tilebots-plan/1 JSON file")
+    validate.add_argument("--json", action="store_true", help="print the verdict as JSON")
+    validate.set_defaults(run=run_validate)
+
+
+def run_show(args: argparse.Namespace) -> int:
+    tile_map = read_map(args.map)
+    problem = Problem.from_map(tile_map)
+    figures = {
+        "map": tile_map.name,
+        "height": tile_map.height,
+        "width": tile_map.width,
+        "n": tile_map.n,
+        "free_cells": tile_map.free_cells,
+        "overlap": len(tile_map.start & tile_map.goal),
+        "lower_bound": carry_lower_bound(problem.start, problem.goal),
+    }
+    if args.json:
+        print(json.dumps(figures))
+        return 0
+    body = [line for line in render_map(tile_map).splitlines() if not line.startswith(";")]
+    print("\n".join(body))
+    print(
+        f"{figures['map']}: {figures['height']}x{figures['width']}, n={figures['n']}, "
+        f"free cells {figures['free_cells']}, overlap {figures['overlap']}, "
+        f"lower bound {figures['lower_bound']} (carry, geodesic MWPM)"
+    )
+    return 0
+
+
+def verdict_json(validation: Validation) -> dict:
+    out: dict = {
+        "valid": validation.valid,
+        "status": validation.status.value,
+        "message": validation.message,
+    }
+    if validation.cost is not None:
+        out["cost"] = validation.cost.as_dict() | {"lower_bound": validation.lower_bound}
+        out["gap"] = validation.cost.total - validation.lower_bound
+    if validation.move_index is not None:
+        out["move_index"] = validation.move_index
+        out["rule"] = validation.rule.name if validation.rule else None
+    return out
+
+
+def describe_cost(validation: Validation) -> str:
+    cost = validation.cost
+    assert cost is not None
+    bound = validation.lower_bound
+    ratio = f", {cost.total / bound:.3f}x the bound" if bound else ""
+    return (
+        f"total {cost.total} (pickup {cost.pickup}, carry {cost.carry}), {cost.moves} moves; "
+        f"lower bound {bound}, gap {cost.total - bound}{ratio}"
+    )
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    tile_map = read_map(args.map)
+    document = read_plan(args.plan)
+    problem = Problem.from_map(tile_map)
+    validation = validate_document(problem, document)
+    if args.json:
+        print(json.dumps(verdict_json(validation)))
+    elif validation.valid:
+        print(f"valid: {describe_cost(validation)}")
+    else:
+        print(f"invalid: {validation.message}")
+    return 0 if validation.valid else 1

@@ -1,0 +1,72 @@
+"""The interface every planner shares (OMPL-like): ``solve(problem, termination)`` returns a
+:class:`PlannerResult` with an explicit :class:`PlannerStatus`, never an empty plan meaning
+failure. Progress reaches observers through an optional callback."""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from planner.cost import Cost
+from planner.move import Move
+from planner.plan import Plan
+from planner.problem import Problem
+from planner.termination import Progress, Termination
+
+
+class PlannerStatus(enum.Enum):
+    EXACT = "exact"
+    """A plan that reaches the goal (and, for the optimal solver, is proven optimal)."""
+    SOLVED = "solved"
+    """A plan that reaches the goal; no optimality claim."""
+    STUCK = "stuck"
+    """An incomplete planner found no way forward (e.g. MWPMexpand's non-leaf tile)."""
+    TIMEOUT = "timeout"
+    """The termination condition stopped the planner before it found any plan."""
+    EXCEEDED = "exceeded"
+    """A search ran out of its state budget before proving anything."""
+    INFEASIBLE = "infeasible"
+    """No valid sequence exists."""
+
+    @property
+    def solved(self) -> bool:
+        return self in (PlannerStatus.EXACT, PlannerStatus.SOLVED)
+
+
+ProgressCallback = Callable[[Progress], None]
+
+
+@dataclass(frozen=True)
+class PlannerResult:
+    status: PlannerStatus
+    plan: Plan | None
+    cost: Cost | None
+    message: str = ""
+    settings: Mapping[str, Any] = field(default_factory=dict)
+    stats: Mapping[str, Any] = field(default_factory=dict)
+
+
+class Planner(Protocol):
+    """A global planner: from ``S0`` all the way to ``G``."""
+
+    name: str
+
+    def settings(self) -> dict[str, Any]: ...
+
+    def solve(
+        self,
+        problem: Problem,
+        termination: Termination,
+        progress: ProgressCallback | None = None,
+    ) -> PlannerResult: ...
+
+
+class LocalPlanner(Protocol):
+    """One step of a local planner: the next move from ``S`` toward ``G``, or ``None`` when
+    it has none (stuck)."""
+
+    name: str
+
+    def step(self, current, target, robot: int | None) -> Move | None: ...

@@ -1,0 +1,170 @@
+"""Plans and the ``tilebots-plan/1`` JSON format (docs/formats.md).
+
+A :class:`Plan` is what a planner returns (flat cell indices). A :class:`PlanDocument` is what a
+file holds (``(row, col)`` cells, cost figures, planner settings, statistics); reading one checks
+its shape, never its validity against a map: that is the validator's job.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from maps.atomic import write_text_atomically
+from maps.tilemap import Cell
+from planner.bounds import carry_lower_bound
+from planner.cost import Cost, sequence_cost
+from planner.move import Move
+from planner.problem import Problem
+
+PLAN_FORMAT = "tilebots-plan/1"
+
+
+class PlanFormatError(ValueError):
+    """A plan document that is not a well-formed ``tilebots-plan/1`` file."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A move sequence from ``S0`` with the robot starting at ``robot_start`` (or nowhere)."""
+
+    moves: tuple[Move, ...]
+    robot_start: int | None = None
+
+    def cost(self, problem: Problem) -> Cost:
+        return sequence_cost(problem.start, self.robot_start, self.moves)
+
+    def __len__(self) -> int:
+        return len(self.moves)
+
+
+@dataclass(frozen=True)
+class PlanDocument:
+    """The contents of a plan file, cells as ``(row, col)``."""
+
+    map: str
+    robot_start: Cell | None
+    moves: tuple[tuple[Cell, Cell], ...]
+    cost: Mapping[str, int] | None = None
+    planner: Mapping[str, Any] = field(default_factory=dict)
+    stats: Mapping[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_plan(
+        cls,
+        problem: Problem,
+        plan: Plan,
+        planner: Mapping[str, Any] | None = None,
+        stats: Mapping[str, Any] | None = None,
+        bounds: Mapping[str, int] | None = None,
+    ) -> PlanDocument:
+        workspace = problem.workspace
+        cost = plan.cost(problem).as_dict()
+        cost["lower_bound"] = carry_lower_bound(problem.start, problem.goal)
+        for key, value in (bounds or {}).items():
+            cost[key] = value
+        robot = None if plan.robot_start is None else workspace.cell(plan.robot_start)
+        moves = tuple((workspace.cell(m.pickup), workspace.cell(m.dropoff)) for m in plan.moves)
+        return cls(problem.name, robot, moves, cost, dict(planner or {}), dict(stats or {}))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "format": PLAN_FORMAT,
+            "map": self.map,
+            "robot_start": None if self.robot_start is None else list(self.robot_start),
+            "moves": [{"pickup": list(p), "dropoff": list(d)} for p, d in self.moves],
+            "cost": dict(self.cost) if self.cost is not None else None,
+            "planner": dict(self.planner),
+            "stats": dict(self.stats),
+        }
+
+    def dumps(self) -> str:
+        return json.dumps(self.to_json(), indent=1, allow_nan=False) + "\n"
+
+
+def write_plan(document: PlanDocument, path: str | os.PathLike[str]) -> None:
+    write_text_atomically(path, document.dumps())
+
+
+def read_plan(path: str | os.PathLike[str]) -> PlanDocument:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise PlanFormatError(f"{path}: no such plan file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise PlanFormatError(f"{path}: cannot read plan file ({error})") from None
+    return parse_plan(text, source=str(path))
+
+
+def parse_plan(text: str, source: str = "<plan>") -> PlanDocument:
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as error:
+        raise PlanFormatError(
+            f"{source}:{error.lineno}:{error.colno}: not valid JSON ({error.msg})"
+        ) from None
+    except ValueError as error:
+        raise PlanFormatError(f"{source}: not valid JSON ({error})") from None
+    return plan_from_json(data, source)
+
+
+def _reject_constant(name: str) -> None:
+    raise ValueError(f"{name} is not allowed")
+
+
+def plan_from_json(data: Any, source: str = "<plan>") -> PlanDocument:
+    if not isinstance(data, dict):
+        raise PlanFormatError(f"{source}: expected a JSON object, found {type(data).__name__}")
+    fmt = data.get("format")
+    if fmt != PLAN_FORMAT:
+        raise PlanFormatError(f"{source}: format: expected {PLAN_FORMAT!r}, found {fmt!r}")
+    name = data.get("map", "")
+    if not isinstance(name, str):
+        raise PlanFormatError(f"{source}: map: expected a string, found {name!r}")
+    robot = data.get("robot_start")
+    robot_cell = None if robot is None else _cell(robot, f"{source}: robot_start")
+    moves_data = data.get("moves")
+    if not isinstance(moves_data, list):
+        raise PlanFormatError(f"{source}: moves: expected a list, found {moves_data!r}")
+    moves = []
+    for i, entry in enumerate(moves_data):
+        where = f"{source}: moves[{i}]"
+        if not isinstance(entry, dict) or "pickup" not in entry or "dropoff" not in entry:
+            raise PlanFormatError(f"{where}: expected {{'pickup': [r, c], 'dropoff': [r, c]}}")
+        moves.append(
+            (_cell(entry["pickup"], f"{where}.pickup"), _cell(entry["dropoff"], f"{where}.dropoff"))
+        )
+    cost = data.get("cost")
+    if cost is not None:
+        if not isinstance(cost, dict):
+            raise PlanFormatError(f"{source}: cost: expected an object, found {cost!r}")
+        for key, value in cost.items():
+            if not _is_int(value):
+                raise PlanFormatError(f"{source}: cost.{key}: expected an integer, found {value!r}")
+    planner = data.get("planner") or {}
+    stats = data.get("stats") or {}
+    for key, value in (("planner", planner), ("stats", stats)):
+        if not isinstance(value, dict):
+            raise PlanFormatError(f"{source}: {key}: expected an object, found {value!r}")
+    return PlanDocument(name, robot_cell, tuple(moves), cost, planner, stats)
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _cell(value: Any, where: str) -> Cell:
+    if isinstance(value, list) and len(value) == 2 and all(_is_int(v) for v in value):
+        return (value[0], value[1])
+    raise PlanFormatError(f"{where}: expected a cell [row, col] of two integers, found {value!r}")
+
+
+def finite(value: float) -> float | None:
+    """A float fit for JSON (``None`` for inf/nan)."""
+    return value if math.isfinite(value) else None

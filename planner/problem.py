@@ -1,0 +1,46 @@
+"""A reconfiguration instance: workspace, start ``S0``, goal ``G`` and the robot's start cell."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from maps.tilemap import Cell, TileMap
+from planner.configuration import Configuration
+from planner.workspace import Workspace
+
+
+class ProblemError(ValueError):
+    """An instance that cannot be planned as given (the message says why)."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """``S0 -> G`` in a workspace; ``robot_start`` is a flat cell index or ``None`` (nowhere)."""
+
+    name: str
+    workspace: Workspace
+    start: Configuration
+    goal: Configuration
+    robot_start: int | None = None
+
+    @classmethod
+    def from_map(cls, tile_map: TileMap, robot_start: Cell | None = None) -> Problem:
+        workspace = Workspace.from_map(tile_map)
+        start = Configuration.from_cells(workspace, map(workspace.index, tile_map.start))
+        goal = Configuration.from_cells(workspace, map(workspace.index, tile_map.goal))
+        robot = None
+        if robot_start is not None:
+            robot_start = (int(robot_start[0]), int(robot_start[1]))
+            if not workspace.inside(robot_start) or workspace.index(robot_start) not in start:
+                raise ProblemError(
+                    f"robot_start {list(robot_start)} is not a start tile of map {tile_map.name!r}"
+                )
+            robot = workspace.index(robot_start)
+        return cls(tile_map.name, workspace, start, goal, robot)
+
+    @property
+    def n(self) -> int:
+        return len(self.start)
+
+    def with_robot_start(self, robot_start: int | None) -> Problem:
+        return Problem(self.name, self.workspace, self.start, self.goal, robot_start)

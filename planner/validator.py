@@ -1,0 +1,114 @@
+"""The stand-alone plan validator: replays a plan document against a map, one message per
+failure kind (a bad robot start, an invalid move and the rule it breaks, a missed goal, cost
+figures that disagree with the model)."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+from planner.bounds import carry_lower_bound
+from planner.cost import Cost, step_cost
+from planner.move import Move, MoveRule, check_move
+from planner.plan import Plan, PlanDocument
+from planner.problem import Problem
+
+
+class ValidationStatus(enum.Enum):
+    VALID = "valid"
+    BAD_ROBOT_START = "bad robot start"
+    INVALID_MOVE = "invalid move"
+    GOAL_NOT_REACHED = "goal not reached"
+    COST_MISMATCH = "cost mismatch"
+
+
+@dataclass(frozen=True)
+class Validation:
+    """The outcome of validating a plan; ``cost`` is set whenever every move was valid."""
+
+    status: ValidationStatus
+    message: str
+    cost: Cost | None = None
+    lower_bound: int = 0
+    move_index: int | None = None
+    rule: MoveRule | None = None
+    plan: Plan | None = None
+
+    @property
+    def valid(self) -> bool:
+        return self.status is ValidationStatus.VALID
+
+
+def validate_plan(problem: Problem, plan: Plan) -> Validation:
+    """Validate a planner's own plan (flat indices)."""
+    return _replay(problem, plan, claimed=None)
+
+
+def validate_document(problem: Problem, document: PlanDocument) -> Validation:
+    """Validate a plan file against the problem of its map."""
+    workspace = problem.workspace
+    robot = None
+    if document.robot_start is not None:
+        cell = document.robot_start
+        if not workspace.inside(cell) or workspace.index(cell) not in problem.start:
+            return Validation(
+                ValidationStatus.BAD_ROBOT_START,
+                f"robot_start {list(cell)} is not a start tile",
+            )
+        robot = workspace.index(cell)
+    moves = []
+    for i, (pickup, dropoff) in enumerate(document.moves):
+        if not workspace.inside(pickup):
+            return _invalid(i, MoveRule.PICKUP_OUTSIDE, pickup, dropoff)
+        if not workspace.inside(dropoff):
+            return _invalid(i, MoveRule.DROPOFF_OUTSIDE, pickup, dropoff)
+        moves.append(Move(workspace.index(pickup), workspace.index(dropoff)))
+    return _replay(problem, Plan(tuple(moves), robot), claimed=document.cost)
+
+
+def _invalid(index: int, rule: MoveRule, pickup: tuple, dropoff: tuple) -> Validation:
+    return Validation(
+        ValidationStatus.INVALID_MOVE,
+        f"move {index} (pickup {list(pickup)}, dropoff {list(dropoff)}): {rule.value}",
+        move_index=index,
+        rule=rule,
+    )
+
+
+def _replay(problem: Problem, plan: Plan, claimed) -> Validation:
+    workspace = problem.workspace
+    config = problem.start
+    robot = plan.robot_start
+    pickup_sum = carry_sum = 0
+    for i, move in enumerate(plan.moves):
+        rule = check_move(config, move)
+        if rule is not None:
+            return _invalid(i, rule, workspace.cell(move.pickup), workspace.cell(move.dropoff))
+        d_p, d_d = step_cost(config, robot, move)
+        pickup_sum += d_p
+        carry_sum += d_d
+        config = config.moved(move.pickup, move.dropoff)
+        robot = move.dropoff
+    cost = Cost(pickup_sum, carry_sum, len(plan.moves))
+    bound = carry_lower_bound(problem.start, problem.goal)
+    if config != problem.goal:
+        missing = len(problem.goal) - config.overlap(problem.goal)
+        return Validation(
+            ValidationStatus.GOAL_NOT_REACHED,
+            f"after the last move ({len(plan.moves)} moves) {missing} goal cells are still empty",
+            cost=cost,
+            lower_bound=bound,
+            plan=plan,
+        )
+    if claimed:
+        actual = cost.as_dict() | {"lower_bound": bound}
+        for key in ("total", "pickup", "carry", "moves", "lower_bound"):
+            if key in claimed and claimed[key] != actual[key]:
+                return Validation(
+                    ValidationStatus.COST_MISMATCH,
+                    f"cost.{key}: the plan claims {claimed[key]}, the model gives {actual[key]}",
+                    cost=cost,
+                    lower_bound=bound,
+                    plan=plan,
+                )
+    return Validation(ValidationStatus.VALID, "valid", cost=cost, lower_bound=bound, plan=plan)

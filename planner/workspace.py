@@ -1,0 +1,116 @@
+"""The workspace: a grid of free and obstacle cells, flat cell indices and geodesic distances.
+
+Cells are addressed by a flat index ``i = row * width + col`` inside the planner, because the
+hot paths (RRT*, local planners) work on bit masks and integer tables; the ``(row, col)`` form
+is used at the edges (files, CLI, events).
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components, shortest_path
+
+from maps.tilemap import NEIGHBOUR_STEPS, Cell, TileMap
+
+UNREACHABLE = 1 << 24
+"""Geodesic distance between cells with no free path between them."""
+
+FULL_MATRIX_LIMIT = 2500
+"""Largest workspace (in cells) whose all-pairs geodesic matrix is computed in one go."""
+
+
+class Workspace:
+    """A rectangular grid; obstacles block tiles, robots and carried tiles alike."""
+
+    def __init__(self, height: int, width: int, obstacles: frozenset[Cell] | set[Cell]) -> None:
+        self.height = height
+        self.width = width
+        self.size = height * width
+        free = [True] * self.size
+        for r, c in obstacles:
+            free[r * width + c] = False
+        self.free: tuple[bool, ...] = tuple(free)
+        self.free_bits = sum(1 << i for i, ok in enumerate(free) if ok)
+        table: list[tuple[int, ...]] = []
+        for i in range(self.size):
+            r, c = divmod(i, width)
+            around = []
+            for dr, dc in NEIGHBOUR_STEPS:
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < height and 0 <= cc < width and free[rr * width + cc]:
+                    around.append(rr * width + cc)
+            table.append(tuple(around) if free[i] else ())
+        # Free neighbours of every cell; the one adjacency the hot paths walk.
+        self.neighbours: tuple[tuple[int, ...], ...] = tuple(table)
+
+    @classmethod
+    def from_map(cls, tile_map: TileMap) -> Workspace:
+        return cls(tile_map.height, tile_map.width, tile_map.obstacles)
+
+    def index(self, cell: Cell) -> int:
+        return cell[0] * self.width + cell[1]
+
+    def cell(self, index: int) -> Cell:
+        r, c = divmod(index, self.width)
+        return (r, c)
+
+    def inside(self, cell: Cell) -> bool:
+        return 0 <= cell[0] < self.height and 0 <= cell[1] < self.width
+
+    def is_free(self, cell: Cell) -> bool:
+        return self.inside(cell) and self.free[self.index(cell)]
+
+    @cached_property
+    def _graph(self) -> csr_matrix:
+        rows, cols = [], []
+        for i, around in enumerate(self.neighbours):
+            rows.extend([i] * len(around))
+            cols.extend(around)
+        data = np.ones(len(rows), dtype=np.int8)
+        return csr_matrix((data, (rows, cols)), shape=(self.size, self.size))
+
+    @cached_property
+    def component(self) -> np.ndarray:
+        """Label of the free-space component of every cell (obstacles get their own labels)."""
+        _, labels = connected_components(self._graph, directed=False)
+        return labels
+
+    @cached_property
+    def _rows(self) -> dict[int, np.ndarray]:
+        if self.size <= FULL_MATRIX_LIMIT:
+            full = _as_distances(shortest_path(self._graph, unweighted=True, directed=False))
+            return dict(enumerate(full))
+        return {}
+
+    def geodesic_row(self, source: int) -> np.ndarray:
+        """Geodesic (free-space BFS) distances from ``source`` to every cell, as int32."""
+        rows = self._rows
+        row = rows.get(source)
+        if row is None:
+            found = shortest_path(self._graph, unweighted=True, directed=False, indices=[source])
+            row = rows[source] = _as_distances(found)[0]
+        return row
+
+    @cached_property
+    def geodesic(self) -> np.ndarray:
+        """All-pairs geodesic distances (size x size int32); only for small workspaces."""
+        return np.stack([self.geodesic_row(i) for i in range(self.size)])
+
+    def distance(self, a: int, b: int) -> int:
+        return int(self.geodesic_row(a)[b])
+
+    def geodesic_block(self, sources: tuple[int, ...], targets: tuple[int, ...]) -> np.ndarray:
+        """The ``len(sources) x len(targets)`` matrix of geodesic distances."""
+        target_index = np.asarray(targets, dtype=np.intp)
+        return np.stack([self.geodesic_row(s)[target_index] for s in sources])
+
+
+def _as_distances(matrix: np.ndarray) -> np.ndarray:
+    matrix = np.atleast_2d(matrix)
+    out = np.full(matrix.shape, UNREACHABLE, dtype=np.int32)
+    finite = np.isfinite(matrix)
+    out[finite] = matrix[finite].astype(np.int32)
+    return out

@@ -1,0 +1,91 @@
+"""The command line: validate and show, and one-line errors with no traceback."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from bridge.cli import main
+
+ROW_MAP = "; name: row\nssbgg\n"
+PLAN = {
+    "format": "tilebots-plan/1",
+    "map": "row",
+    "robot_start": None,
+    "moves": [{"pickup": [0, 0], "dropoff": [0, 3]}, {"pickup": [0, 1], "dropoff": [0, 4]}],
+}
+
+
+@pytest.fixture
+def files(tmp_path):
+    (tmp_path / "row.map").write_text(ROW_MAP)
+    (tmp_path / "plan.json").write_text(json.dumps(PLAN))
+    return tmp_path
+
+
+def test_validate_prints_costs(files, capsys):
+    assert main(["validate", str(files / "row.map"), str(files / "plan.json")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("valid: total 8 (pickup 2, carry 6), 2 moves; lower bound 6, gap 2")
+
+
+def test_validate_json(files, capsys):
+    assert main(["validate", str(files / "row.map"), str(files / "plan.json"), "--json"]) == 0
+    verdict = json.loads(capsys.readouterr().out)
+    assert verdict["valid"] is True
+    assert verdict["cost"] == {"total": 8, "pickup": 2, "carry": 6, "moves": 2, "lower_bound": 6}
+
+
+def test_validate_invalid_move_exit_1(files, capsys):
+    bad = dict(PLAN, moves=[{"pickup": [0, 1], "dropoff": [0, 3]}])
+    (files / "bad.json").write_text(json.dumps(bad))
+    assert main(["validate", str(files / "row.map"), str(files / "bad.json")]) == 1
+    out = capsys.readouterr().out
+    assert out.strip() == (
+        "invalid: move 0 (pickup [0, 1], dropoff [0, 3]): rule 1: picking up this tile "
+        "disconnects the structure (not a leaf)"
+    )
+    assert main(["validate", str(files / "row.map"), str(files / "bad.json"), "--json"]) == 1
+    verdict = json.loads(capsys.readouterr().out)
+    assert verdict["move_index"] == 0 and verdict["rule"] == "PICKUP_DISCONNECTS"
+
+
+def test_show(files, capsys):
+    assert main(["show", str(files / "row.map")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "ssbgg"
+    assert out[1] == "row: 1x5, n=3, free cells 5, overlap 1, lower bound 6 (carry, geodesic MWPM)"
+
+
+@pytest.mark.parametrize(
+    ("map_text", "plan_text", "expected"),
+    [
+        ("ss\nsg\n", None, "row.map:1:1: expected as many goal tiles as start tiles"),
+        (ROW_MAP, "{not json", "plan.json:1:2: not valid JSON"),
+        (ROW_MAP, '{"format": "other"}', "plan.json: format: expected 'tilebots-plan/1'"),
+    ],
+)
+def test_errors_are_one_line_exit_2(files, capsys, map_text, plan_text, expected):
+    (files / "row.map").write_text(map_text)
+    if plan_text is not None:
+        (files / "plan.json").write_text(plan_text)
+    assert main(["validate", str(files / "row.map"), str(files / "plan.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("tilebots: error: ") and expected in err
+
+
+def test_console_script_has_no_traceback(tmp_path):
+    missing = tmp_path / "nope.map"
+    done = subprocess.run(
+        [sys.executable, "-m", "bridge.cli", "show", str(missing)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr
+    assert done.stderr.strip() == f"tilebots: error: {missing}: no such map file"

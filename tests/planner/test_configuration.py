@@ -1,0 +1,80 @@
+"""Connectivity and leaf detection agree with networkx on thousands of random polyominoes."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from maps.generator import random_polyomino
+from planner.configuration import Configuration, tile_distance, tile_distances
+from planner.workspace import Workspace
+
+
+def as_graph(ws: Workspace, config: Configuration) -> nx.Graph:
+    g = nx.Graph()
+    g.add_nodes_from(config.cells)
+    for c in config.cells:
+        for nb in ws.neighbours[c]:
+            if nb in config:
+                g.add_edge(c, nb)
+    return g
+
+
+random_sets = st.builds(
+    lambda seed, h, w, k, density: (seed, h, w, k, density),
+    st.integers(0, 2**31),
+    st.integers(1, 9),
+    st.integers(1, 9),
+    st.integers(1, 30),
+    st.floats(0, 0.4),
+)
+
+
+@settings(max_examples=2500, deadline=None)
+@given(random_sets)
+def test_connectivity_and_leaves_match_networkx(case):
+    seed, h, w, k, density = case
+    rng = np.random.default_rng(seed)
+    blocked = rng.random((h, w)) < density
+    obstacles = {(int(r), int(c)) for r, c in zip(*np.nonzero(blocked), strict=True)}
+    ws = Workspace(h, w, obstacles)
+    free = [i for i in range(ws.size) if ws.free[i]]
+    if not free:
+        return
+    if rng.random() < 0.5:
+        chosen = rng.choice(free, size=min(k, len(free)), replace=False)  # often disconnected
+        config = Configuration.from_cells(ws, (int(c) for c in chosen))
+    else:
+        cells = [ws.cell(i) for i in free]
+        shape = random_polyomino(rng, cells, min(k, len(free)))
+        if shape is None:
+            return
+        config = Configuration.from_cells(ws, map(ws.index, shape))
+    g = as_graph(ws, config)
+    assert config.is_connected() == nx.is_connected(g)
+    if nx.is_connected(g):
+        expected = set(config.cells) - set(nx.articulation_points(g))
+        assert set(config.leaves()) == expected
+        source = config.cells[0]
+        lengths = nx.single_source_shortest_path_length(g, source)
+        assert tile_distances(ws, config.bits, source) == lengths
+        target = config.cells[-1]
+        assert tile_distance(ws, config.bits, source, target) == lengths[target]
+
+
+def test_boundary_and_moved():
+    ws = Workspace(3, 3, {(0, 0)})
+    config = Configuration.from_cells(ws, [ws.index((1, 1))])
+    assert sorted(ws.cell(c) for c in config.boundary()) == [(0, 1), (1, 0), (1, 2), (2, 1)]
+    moved = config.moved(ws.index((1, 1)), ws.index((2, 2)))
+    assert moved.cells == (ws.index((2, 2)),)
+    assert moved != config and hash(moved) == hash(Configuration.from_cells(ws, [8]))
+
+
+def test_geodesic_respects_obstacles():
+    # a wall with one gap: the way round is longer than the straight line
+    ws = Workspace(3, 3, {(0, 1), (1, 1)})
+    assert ws.distance(ws.index((0, 0)), ws.index((0, 2))) == 6
+    assert ws.distance(ws.index((2, 0)), ws.index((2, 2))) == 2
