@@ -11,17 +11,14 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from bridge.cli import bench, inspect
+from bridge.cli import bench, inspect, planning
+from bridge.cli.errors import CommandError
 from maps.generator import GenerationError
 from maps.mapfile import MapError
 from planner.plan import PlanFormatError
 from planner.problem import ProblemError
 
 USER_ERRORS = (MapError, PlanFormatError, ProblemError, GenerationError, OSError)
-
-
-class CommandError(Exception):
-    """A user-facing failure of a command; the message is printed as one line."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -31,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     inspect.register(commands)
+    planning.register(commands)
     bench.register(commands)
     return parser
 

@@ -7,6 +7,7 @@ test, and none asserts a time.
 from __future__ import annotations
 
 import argparse
+import importlib
 import statistics
 import time
 from collections.abc import Callable
@@ -28,7 +29,13 @@ def benchmark(name: str, help_text: str):
     return register
 
 
+# Modules that add benchmarks with @benchmark; imported when the parser is built.
+BENCHMARK_MODULES: tuple[str, ...] = ()
+
+
 def register(commands: argparse._SubParsersAction) -> None:
+    for module in BENCHMARK_MODULES:
+        importlib.import_module(module)
     bench = commands.add_parser("bench", help="run a benchmark and print median figures")
     which = bench.add_subparsers(dest="benchmark", required=True, metavar="BENCHMARK")
     for name, (help_text, function) in BENCHMARKS.items():

@@ -1,0 +1,136 @@
+"""`tilebots plan`: run a named planner on a map, check its plan, write a plan file."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from bridge.cli.errors import CommandError
+from maps.mapfile import read_map
+from maps.tilemap import Cell
+from planner.interface import PlannerResult
+from planner.plan import PlanDocument, write_plan
+from planner.problem import Problem
+from planner.registry import PlannerOptions, make_planner, planner_names
+from planner.termination import Never, Termination, TimeLimit
+from planner.validator import validate_plan
+
+
+def cell_argument(text: str) -> Cell:
+    try:
+        row, col = (int(part) for part in text.replace(" ", "").split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected ROW,COL, found {text!r}") from None
+    return (row, col)
+
+
+def add_planner_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
+    """The options shared by every command that plans (`plan`, `run`)."""
+    parser.add_argument(
+        "--planner",
+        choices=planner_names(),
+        required=required,
+        default=None,
+        help="global planner",
+    )
+    parser.add_argument(
+        "--local", choices=("glc", "mwpm"), default="glc", help="RRT* local planner"
+    )
+    parser.add_argument("--nodes", type=int, default=10_000, help="RRT* node budget")
+    parser.add_argument("--bias-base", type=float, default=0.1, help="RRT* base goal bias")
+    parser.add_argument("--bias-max", type=float, default=0.75, help="RRT* maximum goal bias")
+    parser.add_argument("--rad", type=int, default=1, help="RRT* dropoffs per tree edge")
+    parser.add_argument(
+        "--init-solution",
+        action="store_true",
+        help="seed RRT* with the better of the GLC and MWPMexpand plans",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="random seed")
+    parser.add_argument("--time-limit", type=float, default=None, help="seconds")
+    parser.add_argument(
+        "--max-expanded", type=int, default=2_000_000, help="exact solver's cap on expanded states"
+    )
+    parser.add_argument(
+        "--robot-start",
+        type=cell_argument,
+        default=None,
+        help="ROW,COL of the start tile the robot stands on",
+    )
+
+
+def options_from(args: argparse.Namespace) -> PlannerOptions:
+    return PlannerOptions(
+        local=args.local,
+        nodes=args.nodes,
+        bias_base=args.bias_base,
+        bias_max=args.bias_max,
+        rad=args.rad,
+        init_solution=args.init_solution,
+        seed=args.seed,
+        time_limit=args.time_limit,
+        max_expanded=args.max_expanded,
+    )
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    plan = commands.add_parser("plan", help="plan a reconfiguration and write a plan file")
+    plan.add_argument("map", help="a .map file")
+    add_planner_arguments(plan)
+    plan.add_argument("-o", "--output", default=None, help="plan file to write")
+    plan.set_defaults(run=run_plan)
+
+
+class PlanningFailed(Exception):
+    """The planner returned no plan (stuck, timeout, exceeded, infeasible)."""
+
+
+def plan_problem(
+    args: argparse.Namespace, problem: Problem, progress=None
+) -> tuple[PlannerResult, PlanDocument, float]:
+    """Run the chosen planner and self-check its plan with the validator."""
+    options = options_from(args)
+    planner = make_planner(args.planner, options)
+    termination: Termination = Never()
+    if options.time_limit is not None:
+        termination = TimeLimit(options.time_limit)
+    began = time.perf_counter()
+    result = planner.solve(problem, termination, progress)
+    elapsed = time.perf_counter() - began
+    if not result.status.solved or result.plan is None:
+        raise PlanningFailed(f"{args.planner}: {result.status.value}: {result.message}")
+    check = validate_plan(problem, result.plan)
+    if not check.valid:
+        raise PlanningFailed(f"{args.planner} produced an invalid plan: {check.message}")
+    settings = {"name": args.planner} | dict(result.settings)
+    stats = {"status": result.status.value, "seconds": round(elapsed, 6)} | dict(result.stats)
+    bounds = dict(result.stats.get("bounds", {}))
+    document = PlanDocument.from_plan(problem, result.plan, settings, stats, bounds)
+    return result, document, elapsed
+
+
+def summary(name: str, document: PlanDocument, elapsed: float) -> str:
+    cost = document.cost or {}
+    bound = cost.get("lower_bound", 0)
+    gap = cost.get("total", 0) - bound
+    return (
+        f"{name}: total {cost.get('total')} (pickup {cost.get('pickup')}, carry "
+        f"{cost.get('carry')}), {cost.get('moves')} moves; lower bound {bound}, gap {gap}; "
+        f"{elapsed:.3f} s"
+    )
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    problem = Problem.from_map(read_map(args.map), args.robot_start)
+    try:
+        _, document, elapsed = plan_problem(args, problem)
+    except PlanningFailed as failure:
+        print(f"tilebots: {failure}", flush=True)
+        return 1
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    line = summary(args.planner, document, elapsed)
+    if args.output:
+        write_plan(document, args.output)
+        line += f" -> {args.output}"
+    print(line)
+    return 0
