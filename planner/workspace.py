@@ -107,6 +107,16 @@ class Workspace:
         target_index = np.asarray(targets, dtype=np.intp)
         return np.stack([self.geodesic_row(s)[target_index] for s in sources])
 
+    def closest_pair(
+        self, sources: tuple[int, ...], targets: tuple[int, ...]
+    ) -> tuple[int, int, int]:
+        """``(source, target, distance)`` of the geodesically closest pair; ties go to the
+        first source, then the first target, in the order given (ascending cells)."""
+        block = self.geodesic_block(sources, targets)
+        flat = int(np.argmin(block))
+        i, j = divmod(flat, len(targets))
+        return sources[i], targets[j], int(block[i, j])
+
 
 def _as_distances(matrix: np.ndarray) -> np.ndarray:
     matrix = np.atleast_2d(matrix)

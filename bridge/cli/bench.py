@@ -30,7 +30,7 @@ def benchmark(name: str, help_text: str):
 
 
 # Modules that add benchmarks with @benchmark; imported when the parser is built.
-BENCHMARK_MODULES: tuple[str, ...] = ()
+BENCHMARK_MODULES: tuple[str, ...] = ("bridge.cli.bench_planners",)
 
 
 def register(commands: argparse._SubParsersAction) -> None:

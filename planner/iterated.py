@@ -1,0 +1,142 @@
+"""Global planners made of a local planner applied until ``S == G`` (paper Sec. V-A): GLC
+(complete, Theorem 1) and MWPMexpand (can get stuck: no move, a repeated configuration, or the
+step cap, each reported as ``stuck`` with the reason)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from planner.configuration import Configuration
+from planner.cost import sequence_cost
+from planner.glc import GrowLargestComponent
+from planner.interface import PlannerResult, PlannerStatus, ProgressCallback
+from planner.move import Move, check_move
+from planner.mwpm import MWPMExpand
+from planner.plan import Plan
+from planner.problem import Problem
+from planner.registry import PlannerOptions
+from planner.termination import Never, Progress, Termination
+
+
+class LocalPlanner(Protocol):
+    name: str
+
+    def step(self, current: Configuration, target: Configuration) -> Move | None: ...
+
+
+@dataclass(frozen=True)
+class Walk:
+    """The moves a local planner made from ``start`` toward ``target``, and how it ended."""
+
+    status: PlannerStatus
+    moves: tuple[Move, ...]
+    end: Configuration
+    message: str = ""
+
+
+def infeasibility(problem: Problem) -> str | None:
+    """Why no valid sequence can exist, if a cheap check shows it."""
+    if problem.start == problem.goal:
+        return None
+    if len(problem.start) < 2:
+        return "a single tile can never move: its dropoff would touch no other tile (rule 3)"
+    component = problem.workspace.component
+    if component[problem.start.cells[0]] != component[problem.goal.cells[0]]:
+        return "start and goal lie in different free-space components"
+    return None
+
+
+def default_step_cap(problem: Problem) -> int:
+    """Generous for GLC, which needs at most the S-G gap plus ``n`` moves (Theorem 1)."""
+    return 4 * (problem.workspace.size + len(problem.start))
+
+
+def walk(
+    local: LocalPlanner,
+    start: Configuration,
+    target: Configuration,
+    max_steps: int,
+    termination: Termination | None = None,
+) -> Walk:
+    """Apply ``local`` from ``start`` until ``target``, no move, a repeat, or the cap."""
+    config = start
+    moves: list[Move] = []
+    seen = {config.bits}
+    while config.bits != target.bits:
+        if len(moves) >= max_steps:
+            return Walk(
+                PlannerStatus.STUCK, tuple(moves), config, f"step cap of {max_steps} moves reached"
+            )
+        if (
+            termination is not None
+            and len(moves) % 64 == 0
+            and termination.done(Progress(iterations=len(moves)))
+        ):
+            return Walk(PlannerStatus.TIMEOUT, tuple(moves), config, "time limit reached")
+        move = local.step(config, target)
+        if move is None:
+            return Walk(
+                PlannerStatus.STUCK, tuple(moves), config, f"no valid move after {len(moves)} moves"
+            )
+        rule = check_move(config, move)
+        if rule is not None:  # a planner bug, never a user error
+            raise AssertionError(f"{local.name} proposed an invalid move: {rule.value}")
+        config = config.moved(move.pickup, move.dropoff)
+        moves.append(move)
+        if config.bits in seen:
+            return Walk(
+                PlannerStatus.STUCK,
+                tuple(moves),
+                config,
+                f"configuration repeated after {len(moves)} moves",
+            )
+        seen.add(config.bits)
+    return Walk(PlannerStatus.SOLVED, tuple(moves), config)
+
+
+class IteratedPlanner:
+    """A local planner used as a global planner."""
+
+    def __init__(self, local: LocalPlanner, max_steps: int | None = None) -> None:
+        self.local = local
+        self.name = local.name
+        self.max_steps = max_steps
+
+    def settings(self) -> dict[str, Any]:
+        return {"local": self.local.name, "max_steps": self.max_steps}
+
+    def solve(
+        self,
+        problem: Problem,
+        termination: Termination | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> PlannerResult:
+        began = time.perf_counter()
+        reason = infeasibility(problem)
+        if reason is not None:
+            return PlannerResult(PlannerStatus.INFEASIBLE, None, None, reason, self.settings())
+        cap = self.max_steps or default_step_cap(problem)
+        outcome = walk(
+            self.local, problem.start, problem.goal, cap, (termination or Never()).started()
+        )
+        elapsed = time.perf_counter() - began
+        stats = {"steps": len(outcome.moves), "seconds": round(elapsed, 6)}
+        if outcome.status is not PlannerStatus.SOLVED:
+            return PlannerResult(
+                outcome.status, None, None, outcome.message, self.settings(), stats
+            )
+        plan = Plan(outcome.moves, problem.robot_start)
+        cost = sequence_cost(problem.start, problem.robot_start, plan.moves)
+        if progress is not None:
+            progress(Progress(iterations=len(plan.moves), best_cost=cost.total, elapsed=elapsed))
+        return PlannerResult(PlannerStatus.SOLVED, plan, cost, "", self.settings(), stats)
+
+
+def glc_planner(options: PlannerOptions | None = None) -> IteratedPlanner:
+    return IteratedPlanner(GrowLargestComponent())
+
+
+def mwpm_planner(options: PlannerOptions | None = None) -> IteratedPlanner:
+    return IteratedPlanner(MWPMExpand())

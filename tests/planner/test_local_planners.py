@@ -1,0 +1,128 @@
+"""GLC and MWPMexpand: completeness of GLC on 500+ random instances, the paper's "every tile
+moves at most once once S and G overlap", and MWPMexpand's stuck example."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from maps.generator import GenerationError, GeneratorSettings, generate
+from planner.glc import GrowLargestComponent
+from planner.interface import PlannerStatus
+from planner.iterated import glc_planner, mwpm_planner
+from planner.move import Move
+from planner.mwpm import MWPMExpand
+from planner.problem import Problem
+from planner.validator import validate_plan
+from tests.conftest import make_problem
+
+STUCK_EXAMPLE = """
+    bgb
+    bsb
+    """
+
+
+def random_instances(count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    made = 0
+    attempt = 0
+    while made < count:
+        attempt += 1
+        size = int(rng.integers(5, 15))
+        settings = GeneratorSettings(
+            height=size,
+            width=int(rng.integers(5, 15)),
+            n=int(rng.integers(2, 21)),
+            obstacle_density=float(rng.uniform(0.0, 0.6)),
+            overlap=str(rng.choice(["any", "disjoint", "overlapping"])),
+            attempts=5,
+        )
+        try:
+            tile_map = generate(settings, seed * 100_000 + attempt)
+        except GenerationError:
+            continue
+        made += 1
+        yield Problem.from_map(tile_map)
+
+
+def overlap_phase_moves_each_tile_once(problem: Problem, moves: tuple[Move, ...]) -> bool:
+    config = problem.start
+    placed: set[int] = set()
+    for move in moves:
+        if config.overlap(problem.goal):
+            if move.pickup in placed:
+                return False
+            placed.add(move.dropoff)
+        config = config.moved(move.pickup, move.dropoff)
+    return True
+
+
+@pytest.mark.parametrize("chunk", range(4))
+def test_glc_is_complete_on_random_instances(chunk):
+    planner = glc_planner()
+    count = 0
+    for problem in random_instances(130, seed=chunk):
+        result = planner.solve(problem)
+        assert result.status is PlannerStatus.SOLVED, (problem.name, result.message)
+        check = validate_plan(problem, result.plan)
+        assert check.valid, (problem.name, check.message)
+        assert overlap_phase_moves_each_tile_once(problem, result.plan.moves), problem.name
+        count += 1
+    assert count == 130  # 4 chunks: 520 instances
+
+
+def test_glc_hand_traced_on_the_stuck_example():
+    problem = make_problem(STUCK_EXAMPLE)
+    ws = problem.workspace
+    result = glc_planner().solve(problem)
+    assert result.status is PlannerStatus.SOLVED
+    # M = {(0,0),(1,0)}; (0,2) -> (0,1); then (1,2) -> (0,2); then (1,1) -> (1,2)
+    expected = [((0, 2), (0, 1)), ((1, 2), (0, 2)), ((1, 1), (1, 2))]
+    assert [(ws.cell(m.pickup), ws.cell(m.dropoff)) for m in result.plan.moves] == expected
+    # d_P + d_D: 0 + 1; then (0,1)->(1,1)->(1,2) = 2, carry 1; then (0,2)->(0,1)->(1,1) = 2,
+    # carry 1
+    assert result.cost.as_dict() == {"total": 7, "pickup": 4, "carry": 3, "moves": 3}
+
+
+def test_mwpm_reports_stuck_on_the_papers_example():
+    problem = make_problem(STUCK_EXAMPLE)
+    assert MWPMExpand().step(problem.start, problem.goal) is None
+    result = mwpm_planner().solve(problem)
+    assert result.status is PlannerStatus.STUCK
+    assert result.plan is None
+    assert result.message == "no valid move after 0 moves"
+
+
+def test_mwpm_moves_the_longest_matched_leaf():
+    problem = make_problem("ssbgg")
+    ws = problem.workspace
+    move = MWPMExpand().step(problem.start, problem.goal)
+    # matching {0->3, 1->4} or {0->4, 1->3}; the only leaf away from the goal is (0,0)
+    assert ws.cell(move.pickup) == (0, 0) and ws.cell(move.dropoff) == (0, 3)
+
+
+def test_glc_no_overlap_closes_the_gap():
+    problem = make_problem("""
+        ss....
+        ......
+        ....gg
+        """)
+    ws = problem.workspace
+    move = GrowLargestComponent().step(problem.start, problem.goal)
+    # closest pair (0,1)-(2,4); D: the neighbour of S closest to (2,4) is (1,1) or (0,2)
+    # (both 4 away), smaller index (0,2) wins; P: the leaf closest to D other than the only
+    # tile D touches... (0,1) is the only tile (0,2) touches, so P = (0,0).
+    assert (ws.cell(move.pickup), ws.cell(move.dropoff)) == ((0, 0), (0, 2))
+
+
+def test_mwpm_stuck_detection_never_loops():
+    # a map where MWPMexpand wanders: the planner must stop with a reason
+    problem = Problem.from_map(
+        generate(GeneratorSettings(height=12, width=12, n=10, obstacle_density=0.3), seed=5)
+    )
+    result = mwpm_planner().solve(problem)
+    assert result.status in (PlannerStatus.SOLVED, PlannerStatus.STUCK)
+    if result.status is PlannerStatus.STUCK:
+        assert result.message
+    else:
+        assert validate_plan(problem, result.plan).valid
