@@ -8,6 +8,7 @@ how far is a tile walk) run over the ``n`` tiles only, never over the whole grid
 
 from __future__ import annotations
 
+from bisect import bisect_left, insort
 from collections import deque
 from collections.abc import Iterable
 
@@ -184,7 +185,13 @@ class Configuration:
 
     def moved(self, pickup: int, dropoff: int) -> Configuration:
         """The configuration after moving the tile at ``pickup`` to ``dropoff`` (unchecked)."""
-        return Configuration(self.workspace, (self.bits & ~(1 << pickup)) | (1 << dropoff))
+        bits = (self.bits & ~(1 << pickup)) | (1 << dropoff)
+        if not (self.bits >> pickup & 1) or self.bits >> dropoff & 1:
+            return Configuration(self.workspace, bits)  # not a tile-to-free move: recount
+        cells = list(self.cells)
+        del cells[bisect_left(cells, pickup)]
+        insort(cells, dropoff)
+        return Configuration(self.workspace, bits, tuple(cells))
 
     def overlap(self, other: Configuration) -> int:
         return (self.bits & other.bits).bit_count()

@@ -37,6 +37,7 @@ class PlannerOptions:
 PLANNERS: dict[str, str] = {
     "glc": "planner.iterated:glc_planner",
     "mwpm": "planner.iterated:mwpm_planner",
+    "rrt*": "planner.rrt:rrt_planner",
 }
 
 

@@ -18,19 +18,25 @@ from planner.configuration import Configuration, articulation_points, tile_dista
 from planner.move import Move, check_move
 from planner.problem import Problem
 
-BENCHMARKS: dict[str, tuple[str, Callable[[argparse.Namespace], int]]] = {}
+Configure = Callable[[argparse.ArgumentParser], None]
+BENCHMARKS: dict[str, tuple[str, Callable[[argparse.Namespace], int], Configure | None]] = {}
 
 
-def benchmark(name: str, help_text: str):
+def benchmark(name: str, help_text: str, configure: Configure | None = None):
+    """Register a benchmark; ``configure`` adds its own options to its sub-command."""
+
     def register(function: Callable[[argparse.Namespace], int]):
-        BENCHMARKS[name] = (help_text, function)
+        BENCHMARKS[name] = (help_text, function, configure)
         return function
 
     return register
 
 
 # Modules that add benchmarks with @benchmark; imported when the parser is built.
-BENCHMARK_MODULES: tuple[str, ...] = ("bridge.cli.bench_planners",)
+BENCHMARK_MODULES: tuple[str, ...] = (
+    "bridge.cli.bench_planners",
+    "bridge.cli.bench_rrt",
+)
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -38,12 +44,14 @@ def register(commands: argparse._SubParsersAction) -> None:
         importlib.import_module(module)
     bench = commands.add_parser("bench", help="run a benchmark and print median figures")
     which = bench.add_subparsers(dest="benchmark", required=True, metavar="BENCHMARK")
-    for name, (help_text, function) in BENCHMARKS.items():
+    for name, (help_text, function, configure) in BENCHMARKS.items():
         sub = which.add_parser(name, help=help_text)
         sub.add_argument("--seeds", type=int, default=5, help="instances (seeds 0..N-1)")
         sub.add_argument("--size", type=int, default=30, help="grid side")
         sub.add_argument("--n", type=int, default=15, help="tiles")
         sub.add_argument("--obstacles", type=float, default=0.3, help="obstacle density")
+        if configure is not None:
+            configure(sub)
         sub.set_defaults(run=function)
 
 

@@ -1,0 +1,24 @@
+"""RRT* over tile configurations: parameters, sampler, vectorised tree, planner."""
+
+from __future__ import annotations
+
+from planner.registry import PlannerOptions
+from planner.rrt.parameters import RRTParameters
+from planner.rrt.planner import RRTStar
+
+__all__ = ["RRTParameters", "RRTStar", "rrt_planner"]
+
+
+def rrt_planner(options: PlannerOptions | None = None) -> RRTStar:
+    options = options or PlannerOptions()
+    return RRTStar(
+        RRTParameters(
+            max_nodes=options.nodes,
+            local=options.local,
+            rad=options.rad,
+            bias_base=options.bias_base,
+            bias_max=options.bias_max,
+            init_solution=options.init_solution,
+            seed=options.seed,
+        )
+    )

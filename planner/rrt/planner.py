@@ -1,0 +1,272 @@
+"""RRT* over tile configurations (paper Algorithm 3, Sec. V-B to V-D).
+
+Each iteration draws ``Q`` (the goal with the dynamic bias of Eq. 2, else a random polyomino),
+takes the tree node nearest to ``Q`` by the heuristic of Eq. 1 (for the goal: one not yet
+extended toward it), and extends it with the local planner by up to ``rad`` dropoffs. The new
+node picks the cheapest parent among the nodes one valid dropoff away, then every node one
+valid dropoff away from it (or from an intermediate configuration of its edge) is rewired
+through it when that is cheaper. Costs never rise (see :mod:`planner.rrt.tree`), so the best
+cost only falls; the best plan so far is available from the tree at any moment.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from planner.configuration import Configuration
+from planner.glc import GrowLargestComponent
+from planner.interface import PlannerResult, PlannerStatus, ProgressCallback
+from planner.iterated import IteratedPlanner, infeasibility
+from planner.move import Move, check_move
+from planner.mwpm import MWPMExpand
+from planner.plan import Plan
+from planner.problem import Problem
+from planner.rrt.parameters import RRTParameters
+from planner.rrt.sampling import PolyominoSampler
+from planner.rrt.tree import Tree
+from planner.termination import Never, Progress, Termination
+
+LOCAL_PLANNERS = {"glc": GrowLargestComponent, "mwpm": MWPMExpand}
+
+
+def single_bit(bits: int) -> int:
+    return bits.bit_length() - 1
+
+
+class RRTStar:
+    """The anytime RRT* planner; ``solve`` may be called repeatedly (each call starts anew)."""
+
+    name = "rrt*"
+
+    def __init__(self, parameters: RRTParameters | None = None) -> None:
+        self.parameters = parameters or RRTParameters()
+        self.local = LOCAL_PLANNERS[self.parameters.local]()
+        self.tree: Tree | None = None
+
+    def settings(self) -> dict[str, Any]:
+        return self.parameters.as_dict()
+
+    # -- tree growth --------------------------------------------------------------------
+
+    def insert(
+        self, tree: Tree, dad: int, config: Configuration, edge: tuple[Move, ...]
+    ) -> tuple[int, bool]:
+        """Add the configuration reached from ``dad`` by ``edge`` (or improve its node);
+        returns the node and whether the tree changed."""
+        robot = edge[-1].dropoff
+        cost = tree.costs[dad] + tree.edge_cost(dad, edge)
+        existing = tree.find(config, robot)
+        if existing is not None:
+            if cost >= tree.costs[existing]:
+                return existing, False
+            tree.reparent(existing, dad, edge, cost)
+            self.rewire(tree, existing, config, robot, (), tree.one_dropoff_away(config))
+            return existing, True
+        near = tree.one_dropoff_away(config)
+        parent, parent_edge, parent_cost = dad, edge, cost
+        configs, costs = tree.configs, tree.costs
+        for other in near.tolist():
+            other_config = configs[other]
+            if single_bit(config.bits & ~other_config.bits) != robot:
+                continue  # the move from there would leave the robot elsewhere
+            move = Move(single_bit(other_config.bits & ~config.bits), robot)
+            if check_move(other_config, move) is not None:
+                continue
+            candidate = costs[other] + tree.edge_cost(other, (move,))
+            if candidate < parent_cost:
+                parent, parent_edge, parent_cost = other, (move,), candidate
+        node = tree.add(config, robot, parent, parent_edge, parent_cost)
+        self.rewire(tree, node, config, robot, (), near)
+        return node, True
+
+    def rewire(
+        self,
+        tree: Tree,
+        parent: int,
+        config: Configuration,
+        robot: int,
+        prefix: tuple[Move, ...],
+        near: np.ndarray,
+    ) -> bool:
+        """Re-parent every node one valid dropoff from ``config`` that is cheaper through it.
+
+        ``config`` is reached from node ``parent`` by the moves ``prefix`` (empty when it is
+        the parent's own configuration) with the robot at ``robot``."""
+        base = tree.costs[parent] + (tree.edge_cost(parent, prefix) if prefix else 0)
+        changed = False
+        configs, robots, costs = tree.configs, tree.robots, tree.costs
+        for other in near.tolist():
+            other_config = configs[other]
+            dropoff = single_bit(other_config.bits & ~config.bits)
+            if dropoff != robots[other]:
+                continue
+            move = Move(single_bit(config.bits & ~other_config.bits), dropoff)
+            if check_move(config, move) is not None:
+                continue
+            candidate = base + tree.edge_cost_from(config, robot, (move,))
+            if candidate < costs[other]:
+                tree.reparent(other, parent, (*prefix, move), candidate)
+                changed = True
+        return changed
+
+    def extend(self, tree: Tree, dad: int, target: Configuration) -> bool:
+        """Apply the local planner from node ``dad`` toward ``target`` up to ``rad`` times."""
+        config = tree.configs[dad]
+        seen = {config.bits}
+        moves: list[Move] = []
+        for _ in range(self.parameters.rad):
+            if config.bits == target.bits:
+                break
+            move = self.local.step(config, target)
+            if move is None:
+                break  # a stuck local planner ends the extension
+            following = config.moved(move.pickup, move.dropoff)
+            if following.bits in seen:
+                break
+            seen.add(following.bits)
+            moves.append(move)
+            config = following
+        if not moves:
+            return False
+        _, changed = self.insert(tree, dad, config, tuple(moves))
+        # intermediate configurations of a multi-dropoff edge take part in rewiring too
+        partial = tree.configs[dad]
+        for i, move in enumerate(moves[:-1]):
+            partial = partial.moved(move.pickup, move.dropoff)
+            prefix = tuple(moves[: i + 1])
+            near = tree.one_dropoff_away(partial)
+            changed |= self.rewire(tree, dad, partial, move.dropoff, prefix, near)
+        return changed
+
+    def seed(self, tree: Tree, problem: Problem) -> dict[str, Any]:
+        """Insert the better of the GLC and MWPMexpand global plans (paper Sec. VI-B)."""
+        found = []
+        for local in (GrowLargestComponent(), MWPMExpand()):
+            result = IteratedPlanner(local).solve(problem)
+            if result.status.solved:
+                found.append((result.cost.total, local.name, result.plan.moves))
+        if not found:
+            return {"seed": None}
+        cost, name, moves = min(found, key=lambda item: item[0])
+        node = 0
+        config = problem.start
+        for move in moves:
+            config = config.moved(move.pickup, move.dropoff)
+            node, _ = self.insert(tree, node, config, (move,))
+        return {"seed": name, "seed_cost": cost}
+
+    # -- the loop -----------------------------------------------------------------------
+
+    def solve(
+        self,
+        problem: Problem,
+        termination: Termination | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> PlannerResult:
+        params = self.parameters
+        began = time.perf_counter()
+        reason = infeasibility(problem)
+        if reason is not None:
+            return PlannerResult(PlannerStatus.INFEASIBLE, None, None, reason, self.settings())
+        termination = (termination or Never()).started()
+        workspace, goal, n = problem.workspace, problem.goal, len(problem.start)
+        tree = Tree(problem.start, problem.robot_start, goal, capacity=params.max_nodes + 64)
+        self.tree = tree
+        label = workspace.component
+        region = tuple(
+            c
+            for c in range(workspace.size)
+            if workspace.free[c] and label[c] == label[problem.start.cells[0]]
+        )
+        sampler = PolyominoSampler(workspace, region, n, params.seed)
+        coin = sampler.random
+        stats: dict[str, Any] = {}
+        if params.init_solution:
+            stats |= self.seed(tree, problem)
+
+        history: list[list[float]] = []
+        first: dict[str, Any] = {}
+        best = math.inf
+        iterations = stall = 0
+        bias = params.bias_base
+        stop = "max_nodes"
+
+        def note_best() -> bool:
+            nonlocal best
+            node = tree.best_goal()
+            if node is not None and tree.costs[node] < best:
+                best = tree.costs[node]
+                history.append([iterations, len(tree), best])
+                if not first:
+                    first.update(
+                        nodes_to_first_solution=len(tree),
+                        iterations_to_first_solution=iterations,
+                        time_to_first_solution=round(time.perf_counter() - began, 6),
+                    )
+                return True
+            return False
+
+        note_best()
+        while len(tree) < params.max_nodes:
+            state = Progress(
+                iterations,
+                len(tree),
+                best,
+                time.perf_counter() - began,
+                bias,
+            )
+            if termination.done(state):
+                stop = "termination"
+                break
+            if stall >= params.max_stall:
+                stop = "stalled"
+                break
+            iterations += 1
+            bias = params.bias_base + (params.bias_max - params.bias_base) * (
+                tree.mean_goal_overlap() / n
+            )
+            dad = None
+            target = goal
+            if coin.random() < bias:
+                dad = tree.nearest(goal, skip_extended=True)
+                if dad is not None:
+                    tree.extended_to_goal[dad] = True
+            if dad is None:
+                target = sampler.sample()
+                dad = tree.nearest(target, skip_extended=False)
+            changed = self.extend(tree, dad, target)
+            improved = note_best()
+            stall = 0 if changed else stall + 1
+            if progress is not None and (improved or iterations % params.progress_every == 0):
+                progress(Progress(iterations, len(tree), best, time.perf_counter() - began, bias))
+
+        elapsed = time.perf_counter() - began
+        stats |= first
+        stats |= {
+            "nodes": len(tree),
+            "iterations": iterations,
+            "rewires": tree.rewires,
+            "stop": stop,
+            "seconds": round(elapsed, 6),
+            "best_cost_history": history,
+        }
+        if progress is not None:
+            progress(Progress(iterations, len(tree), best, elapsed, bias))
+        node = tree.best_goal()
+        if node is None:
+            return PlannerResult(
+                PlannerStatus.TIMEOUT,
+                None,
+                None,
+                f"no plan found in {iterations} iterations ({len(tree)} nodes, stop: {stop})",
+                self.settings(),
+                stats,
+            )
+        plan = Plan(tree.path(node), problem.robot_start)
+        return PlannerResult(
+            PlannerStatus.SOLVED, plan, plan.cost(problem), "", self.settings(), stats
+        )

@@ -1,0 +1,220 @@
+"""The RRT* tree over tile configurations, stored for vectorised scans.
+
+A node is a configuration *and* the robot cell (the last dropoff of the edge into it, or the
+robot's start at the root). Making the robot cell part of the identity is what lets rewiring
+never raise a cost: every edge cost out of a node depends only on its configuration and robot
+cell, so lowering a node's cost by ``delta`` lowers every descendant's cost by exactly ``delta``
+(the paper's Sec. VI-B weakness, where re-parenting moves the robot and can raise costs below,
+cannot happen). The same configuration reached with the robot elsewhere is another node.
+
+Configurations are also kept as rows of 64-bit words in one numpy array, so the scans that
+Algorithm 3 does over every node (nearest by the heuristic of Eq. 1, nodes one dropoff away for
+choose-parent and rewire) are a handful of vectorised XOR/AND + popcount passes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.configuration import Configuration
+from planner.cost import sequence_cost, step_cost
+from planner.move import Move
+
+NO_ROBOT = -1
+
+
+@dataclass(frozen=True)
+class TreeSnapshot:
+    """A read-only copy of the tree for viewers: per node its parent (-1 at the root), cost,
+    robot cell (-1: none), centre of mass ``(row, col)`` and overlap with the goal."""
+
+    parents: np.ndarray
+    costs: np.ndarray
+    robots: np.ndarray
+    centres: np.ndarray
+    goal_overlap: np.ndarray
+    best_goal: int
+
+
+class Tree:
+    """Nodes, their edges and costs; the parent of node ``i`` is ``parent[i]``."""
+
+    def __init__(
+        self, root: Configuration, robot: int | None, goal: Configuration, capacity: int = 1024
+    ) -> None:
+        workspace = root.workspace
+        self.workspace = workspace
+        self.goal = goal
+        self.n = len(root)
+        self.word_count = (workspace.size + 63) // 64
+        capacity = max(capacity, 16)
+        # column-major (word, node): a scan reads only the few words the query touches
+        self.words = np.zeros((self.word_count, capacity), dtype=np.uint64)
+        self.centre_rows = np.zeros(capacity, dtype=np.float64)
+        self.centre_cols = np.zeros(capacity, dtype=np.float64)
+        self.extended_to_goal = np.zeros(capacity, dtype=bool)
+        self.configs: list[Configuration] = []
+        self.robots: list[int] = []
+        self.parents: list[int] = []
+        self.edges: list[tuple[Move, ...]] = []
+        self.costs: list[int] = []
+        self.children: list[list[int]] = []
+        self.goal_overlap: list[int] = []
+        self.identity: dict[tuple[int, int], int] = {}
+        self.goal_nodes: list[int] = []
+        self.overlap_sum = 0
+        self.rewires = 0
+        self.add(root, NO_ROBOT if robot is None else robot, -1, (), 0)
+
+    def __len__(self) -> int:
+        return len(self.configs)
+
+    # -- storage --------------------------------------------------------------------------
+
+    def as_words(self, bits: int) -> np.ndarray:
+        return np.frombuffer(bits.to_bytes(self.word_count * 8, "little"), dtype="<u8")
+
+    def centre(self, config: Configuration) -> tuple[float, float]:
+        width = self.workspace.width
+        rows = cols = 0
+        for cell in config.cells:
+            r, c = divmod(cell, width)
+            rows += r
+            cols += c
+        return rows / self.n, cols / self.n
+
+    def find(self, config: Configuration, robot: int) -> int | None:
+        return self.identity.get((config.bits, robot))
+
+    def add(
+        self, config: Configuration, robot: int, parent: int, edge: tuple[Move, ...], cost: int
+    ) -> int:
+        node = len(self.configs)
+        if node == self.words.shape[1]:
+            grow = self.words.shape[1]
+            self.words = np.concatenate([self.words, np.zeros_like(self.words)], axis=1)
+            self.centre_rows = np.concatenate([self.centre_rows, np.zeros(grow)])
+            self.centre_cols = np.concatenate([self.centre_cols, np.zeros(grow)])
+            self.extended_to_goal = np.concatenate(
+                [self.extended_to_goal, np.zeros(grow, dtype=bool)]
+            )
+        self.words[:, node] = self.as_words(config.bits)
+        self.centre_rows[node], self.centre_cols[node] = self.centre(config)
+        self.configs.append(config)
+        self.robots.append(robot)
+        self.parents.append(parent)
+        self.edges.append(edge)
+        self.costs.append(cost)
+        self.children.append([])
+        overlap = config.overlap(self.goal)
+        self.goal_overlap.append(overlap)
+        self.overlap_sum += overlap
+        self.identity[(config.bits, robot)] = node
+        if parent >= 0:
+            self.children[parent].append(node)
+        if config.bits == self.goal.bits:
+            self.goal_nodes.append(node)
+        return node
+
+    # -- costs ----------------------------------------------------------------------------
+
+    def edge_cost(self, parent: int, edge: tuple[Move, ...]) -> int:
+        return self.edge_cost_from(self.configs[parent], self.robots[parent], edge)
+
+    @staticmethod
+    def edge_cost_from(config: Configuration, robot: int, edge: tuple[Move, ...]) -> int:
+        """Cost of ``edge`` from ``config`` with the robot at ``robot`` (``NO_ROBOT``: none)."""
+        at = None if robot == NO_ROBOT else robot
+        if len(edge) == 1:
+            pickup, carry = step_cost(config, at, edge[0])
+            return pickup + carry
+        return sequence_cost(config, at, edge).total
+
+    def reparent(self, node: int, parent: int, edge: tuple[Move, ...], cost: int) -> None:
+        """Give ``node`` a cheaper way in; its whole subtree gets cheaper by the same amount."""
+        delta = self.costs[node] - cost
+        assert delta > 0
+        self.children[self.parents[node]].remove(node)
+        self.children[parent].append(node)
+        self.parents[node] = parent
+        self.edges[node] = edge
+        stack = [node]
+        costs, children = self.costs, self.children
+        while stack:
+            current = stack.pop()
+            costs[current] -= delta
+            stack.extend(children[current])
+        self.rewires += 1
+
+    def best_goal(self) -> int | None:
+        if not self.goal_nodes:
+            return None
+        return min(self.goal_nodes, key=lambda node: (self.costs[node], node))
+
+    def path(self, node: int) -> tuple[Move, ...]:
+        edges = []
+        while node > 0:
+            edges.append(self.edges[node])
+            node = self.parents[node]
+        return tuple(move for edge in reversed(edges) for move in edge)
+
+    def depth_moves(self, node: int) -> int:
+        return len(self.path(node))
+
+    # -- scans ----------------------------------------------------------------------------
+
+    def mean_goal_overlap(self) -> float:
+        return self.overlap_sum / len(self.configs)
+
+    def overlaps(self, bits: int) -> np.ndarray:
+        """``|node & bits|`` for every node, reading only the words where ``bits`` is set."""
+        count = len(self.configs)
+        query = self.as_words(bits)
+        used = np.flatnonzero(query)
+        overlap = np.zeros(count, dtype=np.int32)
+        words = self.words
+        for word in used.tolist():
+            overlap += np.bitwise_count(words[word, :count] & query[word])
+        return overlap
+
+    def nearest(self, target: Configuration, skip_extended: bool) -> int | None:
+        """The node maximising h = (ov + 1) / max(|com_A - com_B|, 0.1) (paper Eq. 1);
+        ties go to the oldest node."""
+        count = len(self.configs)
+        overlap = self.overlaps(target.bits)
+        tr, tc = self.centre(target)
+        distance = self.centre_rows[:count] - tr
+        distance *= distance
+        across = self.centre_cols[:count] - tc
+        across *= across
+        distance += across
+        np.maximum(distance, 0.01, out=distance)  # max(|com_A - com_B|, 0.1), squared
+        np.sqrt(distance, out=distance)
+        score = overlap + 1.0
+        score /= distance
+        if skip_extended:
+            score[self.extended_to_goal[:count]] = -np.inf
+            best = int(np.argmax(score))
+            return None if score[best] == -np.inf else best
+        return int(np.argmax(score))
+
+    def one_dropoff_away(self, config: Configuration) -> np.ndarray:
+        """Nodes whose configuration differs from ``config`` by one tile moved (all nodes
+        have ``n`` tiles, so: an overlap of ``n - 1``)."""
+        return np.flatnonzero(self.overlaps(config.bits) == self.n - 1)
+
+    def snapshot(self) -> TreeSnapshot:
+        best = self.best_goal()
+        return TreeSnapshot(
+            parents=np.asarray(self.parents, dtype=np.int64),
+            costs=np.asarray(self.costs, dtype=np.int64),
+            robots=np.asarray(self.robots, dtype=np.int64),
+            centres=np.stack(
+                [self.centre_rows[: len(self.configs)], self.centre_cols[: len(self.configs)]],
+                axis=1,
+            ),
+            goal_overlap=np.asarray(self.goal_overlap, dtype=np.int64),
+            best_goal=-1 if best is None else best,
+        )

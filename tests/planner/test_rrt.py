@@ -1,0 +1,140 @@
+"""RRT* over tile configurations: tree invariants, anytime behaviour, seeding, determinism."""
+
+from __future__ import annotations
+
+from itertools import pairwise
+
+import pytest
+
+from maps.generator import GeneratorSettings, generate
+from planner.cost import sequence_cost
+from planner.interface import PlannerStatus
+from planner.iterated import glc_planner, mwpm_planner
+from planner.problem import Problem
+from planner.rrt import RRTParameters, RRTStar
+from planner.rrt.tree import NO_ROBOT
+from planner.termination import MaxIterations, TargetCost
+from planner.validator import validate_plan
+from tests.conftest import make_problem
+
+
+def generated(seed: int, size: int = 12, n: int = 8, density: float = 0.2) -> Problem:
+    settings = GeneratorSettings(height=size, width=size, n=n, obstacle_density=density)
+    return Problem.from_map(generate(settings, seed))
+
+
+def assert_tree_consistent(planner: RRTStar, problem: Problem) -> None:
+    """Every node's stored cost is the cost of its path from the root, and its robot cell is
+    the last dropoff of that path: the invariant that keeps rewiring from raising costs."""
+    tree = planner.tree
+    for node in range(len(tree)):
+        moves = tree.path(node)
+        config = problem.start
+        for move in moves:
+            config = config.moved(move.pickup, move.dropoff)
+        assert config == tree.configs[node]
+        expected_robot = moves[-1].dropoff if moves else (
+            NO_ROBOT if problem.robot_start is None else problem.robot_start
+        )
+        assert tree.robots[node] == expected_robot
+        assert tree.costs[node] == sequence_cost(problem.start, problem.robot_start, moves).total
+        assert 1 <= len(tree.edges[node]) <= planner.parameters.rad or node == 0
+
+
+@pytest.mark.parametrize("rad", [1, 3])
+@pytest.mark.parametrize("local", ["glc", "mwpm"])
+def test_tree_invariants_and_valid_plan(rad, local):
+    problem = generated(seed=rad * 10 + len(local))
+    planner = RRTStar(RRTParameters(max_nodes=600, rad=rad, local=local, seed=3))
+    result = planner.solve(problem)
+    assert_tree_consistent(planner, problem)
+    if result.status is PlannerStatus.SOLVED:
+        check = validate_plan(problem, result.plan)
+        assert check.valid, check.message
+        assert check.cost == result.cost
+    else:
+        assert local == "mwpm" and result.status is PlannerStatus.TIMEOUT
+    assert result.stats["nodes"] == len(planner.tree)
+
+
+def test_best_cost_never_increases_and_is_reported():
+    problem = generated(seed=4, size=14, n=9)
+    seen: list[float] = []
+    planner = RRTStar(RRTParameters(max_nodes=1500, seed=1, progress_every=10))
+    result = planner.solve(problem, progress=lambda p: seen.append(p.best_cost))
+    assert result.status is PlannerStatus.SOLVED
+    assert len(seen) > 10
+    assert all(b <= a for a, b in pairwise(seen))
+    history = [cost for _, _, cost in result.stats["best_cost_history"]]
+    assert history == sorted(history, reverse=True) and len(set(history)) == len(history)
+    assert history[-1] == result.cost.total == seen[-1]
+    assert result.stats["nodes_to_first_solution"] <= result.stats["nodes"]
+    assert result.stats["rewires"] >= 0 and result.stats["iterations"] >= 1500 - 1
+
+
+def test_same_seed_same_plan_other_seed_other_tree():
+    problem = generated(seed=6)
+    a = RRTStar(RRTParameters(max_nodes=500, seed=11)).solve(problem)
+    b = RRTStar(RRTParameters(max_nodes=500, seed=11)).solve(problem)
+    c = RRTStar(RRTParameters(max_nodes=500, seed=12)).solve(problem)
+    assert a.plan == b.plan and a.stats["best_cost_history"] == b.stats["best_cost_history"]
+    assert a.stats["iterations"] == b.stats["iterations"]
+    assert (a.plan, a.stats["iterations"]) != (c.plan, c.stats["iterations"])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_initial_solution_is_never_worsened(seed):
+    problem = generated(seed=20 + seed, size=12, n=8, density=0.25)
+    glc = glc_planner().solve(problem)
+    mwpm = mwpm_planner().solve(problem)
+    seeds = [r.cost.total for r in (glc, mwpm) if r.status.solved]
+    planner = RRTStar(RRTParameters(max_nodes=800, init_solution=True, rad=2, seed=seed))
+    result = planner.solve(problem)
+    assert result.status is PlannerStatus.SOLVED
+    assert result.stats["seed_cost"] == min(seeds)
+    assert result.stats["best_cost_history"][0][2] <= min(seeds)
+    assert result.cost.total <= min(seeds)
+    assert validate_plan(problem, result.plan).valid
+    assert_tree_consistent(planner, problem)
+
+
+def test_finds_the_hand_computed_optimum_on_a_tiny_map():
+    # 1x5 row: (0,0)->(0,3) costs 0 + 3, then (0,1)->(0,4) costs 2 + 3: 8 is optimal, as
+    # (0,1) is never a leaf while (0,0) is in place and each carry is at least 3.
+    problem = make_problem("ssbgg")
+    result = RRTStar(RRTParameters(max_nodes=200, seed=0)).solve(problem)
+    assert result.cost.total == 8
+
+
+def test_terminations_compose():
+    problem = generated(seed=8)
+    planner = RRTStar(RRTParameters(max_nodes=100_000, seed=0))
+    result = planner.solve(problem, MaxIterations(50))
+    assert result.stats["iterations"] == 50 and result.stats["stop"] == "termination"
+    glc_cost = glc_planner().solve(problem).cost.total
+    result = planner.solve(problem, TargetCost(glc_cost) | MaxIterations(5000))
+    assert result.status is PlannerStatus.SOLVED and result.cost.total <= glc_cost
+
+
+def test_stalls_out_on_a_tiny_state_space():
+    problem = make_problem("""
+        bs
+        bg
+        """)
+    result = RRTStar(RRTParameters(max_nodes=10_000, max_stall=200, seed=0)).solve(problem)
+    assert result.status is PlannerStatus.SOLVED and result.stats["stop"] == "stalled"
+    assert result.cost.total == 1
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("rad", 0, "rad must be at least 1"),
+        ("local", "astar", "local planner must be 'glc' or 'mwpm'"),
+        ("bias_max", 0.05, "goal bias needs 0 <= bias_base <= bias_max <= 1"),
+        ("max_nodes", 0, "max_nodes must be at least 1"),
+    ],
+)
+def test_bad_parameters_are_refused(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        RRTParameters(**{field: value})
