@@ -2,13 +2,19 @@
 
 Every tile's carried path is a free-space path, so the carry time is at least the
 minimum-weight perfect matching of ``S`` to ``G`` under geodesic distances (GUIDE section 1).
+:class:`RemainingCostBound` bounds the total cost (pickup + carry) from any state; the exact
+solver uses it as its heuristic and every plan reports it (docs/optimal.md has the proofs).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from scipy.optimize import linear_sum_assignment
 
-from planner.configuration import Configuration
+from planner.configuration import Configuration, cells_of
+from planner.problem import Problem
+from planner.workspace import Workspace
 
 
 def carry_lower_bound(start: Configuration, goal: Configuration) -> int:
@@ -21,3 +27,175 @@ def carry_lower_bound(start: Configuration, goal: Configuration) -> int:
     weights = start.workspace.geodesic_block(sources, targets)
     rows, cols = linear_sum_assignment(weights)
     return int(weights[rows, cols].sum())
+
+
+Levels = tuple[tuple[int, int, int], ...]
+"""Runs ``(low, high, t)``: for every level ``j`` in ``[low, high)``, ``t_j = t != 0``."""
+
+
+@dataclass(frozen=True, slots=True)
+class _ConfigurationParts:
+    """What the bounds need of one configuration, independent of the robot cell."""
+
+    carry: int
+    vacate: int
+    points: tuple[int, ...]
+    tree: int
+    cuts: tuple[tuple[int, list[int], Levels], ...]
+
+
+class RemainingCostBound:
+    """Admissible lower bounds on the cost still to pay from a state ``(S, robot)`` to ``G``.
+
+    Write ``A = S - G`` (cells to vacate), ``B = G - S`` (cells to fill), ``k = |A| = |B|``,
+    ``X = A + B``; ``robot`` is a tile of ``S`` or ``None`` (nowhere: the first pickup is
+    free). Every bound below holds for every valid sequence from ``S``; :meth:`total` is
+    ``max(carry + pickup, walk)``. Proofs in full: docs/optimal.md.
+
+    * ``carry >= MWPM(A, B)`` (:func:`carry_lower_bound`).
+    * **Chain bound** ``pickup >= k - 1 + [robot given, not in A]`` (0 when ``k = 0``). Cut
+      the sequence into chains: maximal runs in which each move picks the tile the previous
+      one dropped (``d_P = 0`` inside a chain). A chain moves one tile from ``a`` to ``b``;
+      counting per cell, every cell of ``A`` starts a chain, so there are ``M >= k`` of them,
+      and the walk from one chain's last dropoff to the next chain's first pickup joins two
+      different cells: ``pickup >= M - 1``. A robot outside ``A`` either walks to the first
+      pickup or starts a chain outside ``A`` (``M >= k + 1``).
+    * **Cut bound** ``pickup >= sum_j max(0, |t_j| - 1 + w_j)`` for any integer ``phi`` that
+      changes by at most 1 between neighbouring cells (we use the rows, the columns and the
+      geodesic distance from each cell of the start's ``X``). With ``R_j = {phi <= j}``,
+      ``t_j = |S & R_j| - |G & R_j|`` tiles must leave ``R_j`` (enter it when negative). In
+      the sequence of sides ``robot?, P_1, D_1, P_2, ...`` carries leave ``R_j`` ``O`` times
+      and enter it ``I`` times, ``O - I = t_j``; sides alternate, so the pickup walks cross
+      ``R_j``'s border at least ``t_j - 1`` times, ``t_j`` when the robot starts outside
+      (``w_j = 1``). A step changes ``phi`` by at most 1, so it crosses one border at most.
+    * **Walk bound** ``total >= d(robot, X) + MST(X)``. Pickup and carry walks join into one
+      walk over free cells of length ``total``; it stands on every cell of ``A`` (picked) and
+      of ``B`` (dropped on), so after reaching ``X`` it is a path through ``X``.
+
+    Robot-independent parts are memoised per configuration bit mask.
+    """
+
+    def __init__(self, workspace: Workspace, start: Configuration, goal: Configuration) -> None:
+        self.workspace = workspace
+        self.goal = goal
+        self._rows: dict[int, list[int]] = {}
+        self._parts: dict[int, _ConfigurationParts] = {}
+        width = workspace.width
+        cells = range(workspace.size)
+        levels = [[i // width for i in cells], [i % width for i in cells]]
+        levels += [self._row(c) for c in cells_of(start.bits ^ goal.bits)]
+        self._levels = levels
+
+    def _row(self, cell: int) -> list[int]:
+        row = self._rows.get(cell)
+        if row is None:
+            row = self._rows[cell] = self.workspace.geodesic_row(cell).tolist()
+        return row
+
+    def parts(self, bits: int) -> _ConfigurationParts:
+        parts = self._parts.get(bits)
+        if parts is None:
+            goal = self.goal
+            vacate = bits & ~goal.bits
+            points = cells_of(bits ^ goal.bits)
+            carry = carry_lower_bound(Configuration(self.workspace, bits), goal)
+            tree = self._spanning_tree(points)
+            parts = _ConfigurationParts(carry, vacate, points, tree, self._cuts(vacate, points))
+            self._parts[bits] = parts
+        return parts
+
+    def _cuts(self, vacate: int, points: tuple[int, ...]) -> tuple:
+        """Per level function, ``(sum_j max(0, |t_j| - 1), phi, runs)``, keeping only those
+        that can still beat the best once the robot term (at most one per run level) is in."""
+        found = []
+        for phi in self._levels:
+            events = sorted((phi[p], 1 if vacate >> p & 1 else -1) for p in points)
+            runs = []
+            base = balance = 0
+            previous = events[0][0] if events else 0
+            for level, change in events:
+                if level > previous and balance:
+                    base += (level - previous) * (abs(balance) - 1)
+                    runs.append((previous, level, balance))
+                balance += change
+                previous = level
+            if runs:
+                found.append((base, sum(high - low for low, high, _ in runs), phi, tuple(runs)))
+        if not found:
+            return ()
+        best = max(base for base, _, _, _ in found)
+        return tuple(
+            (base, phi, runs)
+            for base, spread, phi, runs in found
+            if base + spread > best or base == best
+        )
+
+    def carry(self, bits: int) -> int:
+        return self.parts(bits).carry
+
+    def pickup(self, bits: int, robot: int | None) -> int:
+        """The larger of the chain and cut bounds on the remaining pickup distance."""
+        parts = self.parts(bits)
+        if not parts.points:
+            return 0
+        if robot is None:
+            chain = len(parts.points) // 2 - 1
+            return max(chain, max((base for base, _, _ in parts.cuts), default=0))
+        chain = len(parts.points) // 2 - 1 + int(not parts.vacate >> robot & 1)
+        best = chain
+        for base, phi, runs in parts.cuts:
+            at = phi[robot]
+            extra = 0
+            for low, high, balance in runs:
+                # Tiles must leave R_j: a robot outside (at > j) walks in first; and mirrored.
+                if balance > 0:
+                    extra += min(max(at - low, 0), high - low)
+                else:
+                    extra += min(max(high - max(low, at), 0), high - low)
+            if base + extra > best:
+                best = base + extra
+        return best
+
+    def walk(self, bits: int, robot: int | None) -> int:
+        parts = self.parts(bits)
+        if robot is None or not parts.points:
+            return parts.tree
+        row = self._row(robot)
+        return parts.tree + min(row[p] for p in parts.points)
+
+    def total(self, bits: int, robot: int | None) -> int:
+        return max(self.carry(bits) + self.pickup(bits, robot), self.walk(bits, robot))
+
+    def _spanning_tree(self, points: tuple[int, ...]) -> int:
+        """Prim's algorithm on the geodesic distances between ``points``."""
+        if len(points) <= 1:
+            return 0
+        rows = [self._row(p) for p in points]
+        outside = list(range(1, len(points)))
+        # reach[i]: geodesic from the tree grown so far to points[outside[i]].
+        reach = [rows[0][points[i]] for i in outside]
+        length = 0
+        while outside:
+            j = min(range(len(reach)), key=reach.__getitem__)
+            length += reach.pop(j)
+            row = rows[outside.pop(j)]
+            for i, other in enumerate(outside):
+                step = row[points[other]]
+                if step < reach[i]:
+                    reach[i] = step
+        return length
+
+
+def total_lower_bound(problem: Problem, robot: int | None = None) -> int:
+    """:meth:`RemainingCostBound.total` from ``S0`` with the robot at ``robot``."""
+    bound = RemainingCostBound(problem.workspace, problem.start, problem.goal)
+    return bound.total(problem.start.bits, robot)
+
+
+def lower_bounds(problem: Problem, robot: int | None = None) -> dict[str, int]:
+    """The bounds every plan reports: ``lower_bound`` (carry, the plan format's) and
+    ``total_lower_bound`` (on ``total``, never below the carry bound)."""
+    return {
+        "lower_bound": carry_lower_bound(problem.start, problem.goal),
+        "total_lower_bound": total_lower_bound(problem, robot),
+    }

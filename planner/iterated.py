@@ -15,7 +15,7 @@ from planner.interface import PlannerResult, PlannerStatus, ProgressCallback
 from planner.move import Move, check_move
 from planner.mwpm import MWPMExpand
 from planner.plan import Plan
-from planner.problem import Problem
+from planner.problem import Problem, infeasibility
 from planner.registry import PlannerOptions
 from planner.termination import Never, Progress, Termination
 
@@ -34,18 +34,6 @@ class Walk:
     moves: tuple[Move, ...]
     end: Configuration
     message: str = ""
-
-
-def infeasibility(problem: Problem) -> str | None:
-    """Why no valid sequence can exist, if a cheap check shows it."""
-    if problem.start == problem.goal:
-        return None
-    if len(problem.start) < 2:
-        return "a single tile can never move: its dropoff would touch no other tile (rule 3)"
-    component = problem.workspace.component
-    if component[problem.start.cells[0]] != component[problem.goal.cells[0]]:
-        return "start and goal lie in different free-space components"
-    return None
 
 
 def default_step_cap(problem: Problem) -> int:

@@ -44,3 +44,15 @@ class Problem:
 
     def with_robot_start(self, robot_start: int | None) -> Problem:
         return Problem(self.name, self.workspace, self.start, self.goal, robot_start)
+
+
+def infeasibility(problem: Problem) -> str | None:
+    """Why no valid sequence can exist, if a cheap check shows it."""
+    if problem.start == problem.goal:
+        return None
+    if len(problem.start) < 2:
+        return "a single tile can never move: its dropoff would touch no other tile (rule 3)"
+    component = problem.workspace.component
+    if component[problem.start.cells[0]] != component[problem.goal.cells[0]]:
+        return "start and goal lie in different free-space components"
+    return None

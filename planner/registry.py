@@ -38,6 +38,7 @@ PLANNERS: dict[str, str] = {
     "glc": "planner.iterated:glc_planner",
     "mwpm": "planner.iterated:mwpm_planner",
     "rrt*": "planner.rrt:rrt_planner",
+    "optimal": "planner.exact:optimal_planner",
 }
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-from planner.bounds import carry_lower_bound
+from planner.bounds import carry_lower_bound, total_lower_bound
 from planner.cost import Cost, step_cost
 from planner.move import Move, MoveRule, check_move
 from planner.plan import Plan, PlanDocument
@@ -30,6 +30,7 @@ class Validation:
     message: str
     cost: Cost | None = None
     lower_bound: int = 0
+    total_lower_bound: int = 0
     move_index: int | None = None
     rule: MoveRule | None = None
     plan: Plan | None = None
@@ -91,6 +92,7 @@ def _replay(problem: Problem, plan: Plan, claimed) -> Validation:
         robot = move.dropoff
     cost = Cost(pickup_sum, carry_sum, len(plan.moves))
     bound = carry_lower_bound(problem.start, problem.goal)
+    total_bound = total_lower_bound(problem, plan.robot_start)
     if config != problem.goal:
         missing = len(problem.goal) - config.overlap(problem.goal)
         return Validation(
@@ -98,17 +100,26 @@ def _replay(problem: Problem, plan: Plan, claimed) -> Validation:
             f"after the last move ({len(plan.moves)} moves) {missing} goal cells are still empty",
             cost=cost,
             lower_bound=bound,
+            total_lower_bound=total_bound,
             plan=plan,
         )
     if claimed:
-        actual = cost.as_dict() | {"lower_bound": bound}
-        for key in ("total", "pickup", "carry", "moves", "lower_bound"):
+        actual = cost.as_dict() | {"lower_bound": bound, "total_lower_bound": total_bound}
+        for key in ("total", "pickup", "carry", "moves", "lower_bound", "total_lower_bound"):
             if key in claimed and claimed[key] != actual[key]:
                 return Validation(
                     ValidationStatus.COST_MISMATCH,
                     f"cost.{key}: the plan claims {claimed[key]}, the model gives {actual[key]}",
                     cost=cost,
                     lower_bound=bound,
+                    total_lower_bound=total_bound,
                     plan=plan,
                 )
-    return Validation(ValidationStatus.VALID, "valid", cost=cost, lower_bound=bound, plan=plan)
+    return Validation(
+        ValidationStatus.VALID,
+        "valid",
+        cost=cost,
+        lower_bound=bound,
+        total_lower_bound=total_bound,
+        plan=plan,
+    )

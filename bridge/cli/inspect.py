@@ -57,8 +57,12 @@ def verdict_json(validation: Validation) -> dict:
         "message": validation.message,
     }
     if validation.cost is not None:
-        out["cost"] = validation.cost.as_dict() | {"lower_bound": validation.lower_bound}
+        out["cost"] = validation.cost.as_dict() | {
+            "lower_bound": validation.lower_bound,
+            "total_lower_bound": validation.total_lower_bound,
+        }
         out["gap"] = validation.cost.total - validation.lower_bound
+        out["total_gap"] = validation.cost.total - validation.total_lower_bound
     if validation.move_index is not None:
         out["move_index"] = validation.move_index
         out["rule"] = validation.rule.name if validation.rule else None
@@ -70,9 +74,12 @@ def describe_cost(validation: Validation) -> str:
     assert cost is not None
     bound = validation.lower_bound
     ratio = f", {cost.total / bound:.3f}x the bound" if bound else ""
+    total_bound = validation.total_lower_bound
+    total_ratio = f", {cost.total / total_bound:.3f}x" if total_bound else ""
     return (
         f"total {cost.total} (pickup {cost.pickup}, carry {cost.carry}), {cost.moves} moves; "
-        f"lower bound {bound}, gap {cost.total - bound}{ratio}"
+        f"lower bound {bound}, gap {cost.total - bound}{ratio}; "
+        f"total bound {total_bound}, gap {cost.total - total_bound}{total_ratio}"
     )
 
 

@@ -8,6 +8,7 @@ import time
 from bridge.cli.errors import CommandError
 from maps.mapfile import read_map
 from maps.tilemap import Cell
+from planner.bounds import lower_bounds
 from planner.interface import PlannerResult
 from planner.plan import PlanDocument, write_plan
 from planner.problem import Problem
@@ -103,19 +104,20 @@ def plan_problem(
         raise PlanningFailed(f"{args.planner} produced an invalid plan: {check.message}")
     settings = {"name": args.planner} | dict(result.settings)
     stats = {"status": result.status.value, "seconds": round(elapsed, 6)} | dict(result.stats)
-    bounds = dict(result.stats.get("bounds", {}))
+    bounds = lower_bounds(problem, result.plan.robot_start) | dict(result.stats.get("bounds", {}))
     document = PlanDocument.from_plan(problem, result.plan, settings, stats, bounds)
     return result, document, elapsed
 
 
 def summary(name: str, document: PlanDocument, elapsed: float) -> str:
     cost = document.cost or {}
+    total = cost.get("total", 0)
     bound = cost.get("lower_bound", 0)
-    gap = cost.get("total", 0) - bound
+    total_bound = cost.get("total_lower_bound", bound)
     return (
-        f"{name}: total {cost.get('total')} (pickup {cost.get('pickup')}, carry "
-        f"{cost.get('carry')}), {cost.get('moves')} moves; lower bound {bound}, gap {gap}; "
-        f"{elapsed:.3f} s"
+        f"{name}: total {total} (pickup {cost.get('pickup')}, carry "
+        f"{cost.get('carry')}), {cost.get('moves')} moves; lower bound {bound}, gap "
+        f"{total - bound}; total bound {total_bound}, gap {total - total_bound}; {elapsed:.3f} s"
     )
 
 

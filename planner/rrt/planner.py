@@ -20,11 +20,11 @@ import numpy as np
 from planner.configuration import Configuration
 from planner.glc import GrowLargestComponent
 from planner.interface import PlannerResult, PlannerStatus, ProgressCallback
-from planner.iterated import IteratedPlanner, infeasibility
+from planner.iterated import IteratedPlanner
 from planner.move import Move, check_move
 from planner.mwpm import MWPMExpand
 from planner.plan import Plan
-from planner.problem import Problem
+from planner.problem import Problem, infeasibility
 from planner.rrt.parameters import RRTParameters
 from planner.rrt.sampling import PolyominoSampler
 from planner.rrt.tree import Tree

@@ -29,14 +29,25 @@ def files(tmp_path):
 def test_validate_prints_costs(files, capsys):
     assert main(["validate", str(files / "row.map"), str(files / "plan.json")]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("valid: total 8 (pickup 2, carry 6), 2 moves; lower bound 6, gap 2")
+    assert out == (
+        "valid: total 8 (pickup 2, carry 6), 2 moves; lower bound 6, gap 2, 1.333x the bound; "
+        "total bound 8, gap 0, 1.000x\n"
+    )
 
 
 def test_validate_json(files, capsys):
     assert main(["validate", str(files / "row.map"), str(files / "plan.json"), "--json"]) == 0
     verdict = json.loads(capsys.readouterr().out)
     assert verdict["valid"] is True
-    assert verdict["cost"] == {"total": 8, "pickup": 2, "carry": 6, "moves": 2, "lower_bound": 6}
+    assert verdict["cost"] == {
+        "total": 8,
+        "pickup": 2,
+        "carry": 6,
+        "moves": 2,
+        "lower_bound": 6,
+        "total_lower_bound": 8,
+    }
+    assert (verdict["gap"], verdict["total_gap"]) == (2, 0)
 
 
 def test_validate_invalid_move_exit_1(files, capsys):
