@@ -12,7 +12,7 @@ from typing import Any, Protocol
 from planner.cost import Cost
 from planner.move import Move
 from planner.plan import Plan
-from planner.problem import Problem
+from planner.problem import Problem, infeasibility
 from planner.termination import Progress, Termination
 
 
@@ -46,6 +46,15 @@ class PlannerResult:
     message: str = ""
     settings: Mapping[str, Any] = field(default_factory=dict)
     stats: Mapping[str, Any] = field(default_factory=dict)
+
+
+def infeasible_result(problem: Problem, settings: Mapping[str, Any]) -> PlannerResult | None:
+    """The ``INFEASIBLE`` result every planner returns at once when a cheap check shows that
+    no valid sequence exists (see :func:`planner.problem.infeasibility`), else ``None``."""
+    reason = infeasibility(problem)
+    if reason is None:
+        return None
+    return PlannerResult(PlannerStatus.INFEASIBLE, None, None, reason, dict(settings))
 
 
 class Planner(Protocol):

@@ -11,11 +11,16 @@ from typing import Any, Protocol
 from planner.configuration import Configuration
 from planner.cost import sequence_cost
 from planner.glc import GrowLargestComponent
-from planner.interface import PlannerResult, PlannerStatus, ProgressCallback
+from planner.interface import (
+    PlannerResult,
+    PlannerStatus,
+    ProgressCallback,
+    infeasible_result,
+)
 from planner.move import Move, check_move
 from planner.mwpm import MWPMExpand
 from planner.plan import Plan
-from planner.problem import Problem, infeasibility
+from planner.problem import Problem
 from planner.registry import PlannerOptions
 from planner.termination import Never, Progress, Termination
 
@@ -102,9 +107,9 @@ class IteratedPlanner:
         progress: ProgressCallback | None = None,
     ) -> PlannerResult:
         began = time.perf_counter()
-        reason = infeasibility(problem)
-        if reason is not None:
-            return PlannerResult(PlannerStatus.INFEASIBLE, None, None, reason, self.settings())
+        refused = infeasible_result(problem, self.settings())
+        if refused is not None:
+            return refused
         cap = self.max_steps or default_step_cap(problem)
         outcome = walk(
             self.local, problem.start, problem.goal, cap, (termination or Never()).started()

@@ -19,12 +19,17 @@ import numpy as np
 
 from planner.configuration import Configuration
 from planner.glc import GrowLargestComponent
-from planner.interface import PlannerResult, PlannerStatus, ProgressCallback
+from planner.interface import (
+    PlannerResult,
+    PlannerStatus,
+    ProgressCallback,
+    infeasible_result,
+)
 from planner.iterated import IteratedPlanner
 from planner.move import Move, check_move
 from planner.mwpm import MWPMExpand
 from planner.plan import Plan
-from planner.problem import Problem, infeasibility
+from planner.problem import Problem
 from planner.rrt.parameters import RRTParameters
 from planner.rrt.sampling import PolyominoSampler
 from planner.rrt.tree import Tree
@@ -169,9 +174,9 @@ class RRTStar:
     ) -> PlannerResult:
         params = self.parameters
         began = time.perf_counter()
-        reason = infeasibility(problem)
-        if reason is not None:
-            return PlannerResult(PlannerStatus.INFEASIBLE, None, None, reason, self.settings())
+        refused = infeasible_result(problem, self.settings())
+        if refused is not None:
+            return refused
         termination = (termination or Never()).started()
         workspace, goal, n = problem.workspace, problem.goal, len(problem.start)
         tree = Tree(problem.start, problem.robot_start, goal, capacity=params.max_nodes + 64)

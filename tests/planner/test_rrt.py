@@ -33,8 +33,10 @@ def assert_tree_consistent(planner: RRTStar, problem: Problem) -> None:
         for move in moves:
             config = config.moved(move.pickup, move.dropoff)
         assert config == tree.configs[node]
-        expected_robot = moves[-1].dropoff if moves else (
-            NO_ROBOT if problem.robot_start is None else problem.robot_start
+        expected_robot = (
+            moves[-1].dropoff
+            if moves
+            else (NO_ROBOT if problem.robot_start is None else problem.robot_start)
         )
         assert tree.robots[node] == expected_robot
         assert tree.costs[node] == sequence_cost(problem.start, problem.robot_start, moves).total
