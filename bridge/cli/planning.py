@@ -13,7 +13,7 @@ from planner.interface import PlannerResult
 from planner.plan import PlanDocument, write_plan
 from planner.problem import Problem
 from planner.registry import PlannerOptions, make_planner, planner_names
-from planner.termination import Never, Termination, TimeLimit
+from planner.termination import Never, TargetCost, Termination, TimeLimit
 from planner.validator import validate_plan
 
 
@@ -48,6 +48,12 @@ def add_planner_arguments(parser: argparse.ArgumentParser, required: bool = True
     )
     parser.add_argument("--seed", type=int, default=0, help="random seed")
     parser.add_argument("--time-limit", type=float, default=None, help="seconds")
+    parser.add_argument(
+        "--target-cost",
+        type=float,
+        default=None,
+        help="stop once a plan of at most this total cost is known (RRT*)",
+    )
     parser.add_argument(
         "--max-expanded", type=int, default=2_000_000, help="exact solver's cap on expanded states"
     )
@@ -93,7 +99,9 @@ def plan_problem(
     planner = make_planner(args.planner, options)
     termination: Termination = Never()
     if options.time_limit is not None:
-        termination = TimeLimit(options.time_limit)
+        termination = termination | TimeLimit(options.time_limit)
+    if args.target_cost is not None:
+        termination = termination | TargetCost(args.target_cost)
     began = time.perf_counter()
     result = planner.solve(problem, termination, progress)
     elapsed = time.perf_counter() - began

@@ -1,0 +1,76 @@
+"""`tilebots plan` with GLC, MWPMexpand and RRT*: files written, refusals, determinism."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from bridge.cli import main
+
+STUCK = "; name: stuck\nbgb\nbsb\n"
+WALL = "; name: wall\nss#..\n...#g\n....g\n"
+
+
+@pytest.fixture
+def maps(tmp_path):
+    (tmp_path / "stuck.map").write_text(STUCK)
+    (tmp_path / "wall.map").write_text(WALL)
+    return tmp_path
+
+
+def plan(maps, *argv) -> int:
+    return main(["plan", *map(str, argv)])
+
+
+def test_glc_plan_file_validates(maps, capsys):
+    out = maps / "glc.json"
+    assert plan(maps, maps / "stuck.map", "--planner", "glc", "-o", out) == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("glc: total 7 (pickup 4, carry 3), 3 moves; lower bound 1, gap 6;")
+    assert line.endswith(f"-> {out}")
+    document = json.loads(out.read_text())
+    assert document["planner"]["name"] == "glc" and document["stats"]["status"] == "solved"
+    assert main(["validate", str(maps / "stuck.map"), str(out)]) == 0
+
+
+def test_stuck_mwpm_exits_1_and_writes_nothing(maps, capsys):
+    out = maps / "mwpm.json"
+    assert plan(maps, maps / "stuck.map", "--planner", "mwpm", "-o", out) == 1
+    captured = capsys.readouterr()
+    assert captured.out.strip() == "tilebots: mwpm: stuck: no valid move after 0 moves"
+    assert not out.exists()
+    assert sorted(p.name for p in maps.iterdir()) == ["stuck.map", "wall.map"]
+
+
+def test_rrt_plan_is_reproducible_and_carries_statistics(maps, capsys):
+    files = []
+    for name in ("a.json", "b.json"):
+        out = maps / name
+        args = ["--planner", "rrt*", "--nodes", "300", "--seed", "4", "--rad", "2", "-o", out]
+        assert plan(maps, maps / "wall.map", *args) == 0
+        files.append(json.loads(out.read_text()))
+    a, b = files
+    assert a["moves"] == b["moves"] and a["cost"] == b["cost"]
+    for key in ("nodes", "iterations", "rewires", "nodes_to_first_solution",
+                "time_to_first_solution", "best_cost_history"):
+        assert key in a["stats"]
+    assert a["planner"]["rad"] == 2 and a["planner"]["seed"] == 4
+    assert main(["validate", str(maps / "wall.map"), str(maps / "a.json")]) == 0
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--planner", "rrt*", "--rad", "0"], "tilebots: error: rad must be at least 1, got 0"),
+        (["--planner", "glc", "--robot-start", "0,4"],
+         "tilebots: error: robot_start [0, 4] is not a start tile of map 'wall'"),
+        (["--planner", "rrt*", "--bias-max", "2"], "tilebots: error: goal bias needs"),
+    ],
+)
+def test_bad_options_are_one_line_errors(maps, capsys, argv, message):
+    out = maps / "x.json"
+    assert plan(maps, maps / "wall.map", *argv, "-o", out) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(message) and err.count("\n") == 1
+    assert not out.exists()
