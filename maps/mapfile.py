@@ -25,13 +25,19 @@ def read_map(path: str | os.PathLike[str]) -> TileMap:
     """Read and check a `.map` file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise MapError(f"{path}: no such map file") from None
-    except UnicodeDecodeError as error:
-        raise MapError(f"{path}:1:1: expected UTF-8 text ({error.reason})") from None
+    except IsADirectoryError:
+        raise MapError(f"{path}: is a directory, not a map file") from None
     except OSError as error:
         raise MapError(f"{path}: cannot read map file ({error.strerror})") from None
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark is not part of the grid
+    except UnicodeDecodeError as error:
+        line = raw.count(b"\n", 0, error.start) + 1
+        column = error.start - (raw.rfind(b"\n", 0, error.start) + 1) + 1
+        raise MapError(f"{path}:{line}:{column}: expected UTF-8 text ({error.reason})") from None
     return parse_map(text, source=str(path), default_name=path.stem)
 
 
@@ -41,9 +47,12 @@ def parse_map(text: str, source: str = "<map>", default_name: str = "map") -> Ti
     comments: list[str] = []
     rows: list[tuple[int, str]] = []  # (line number, row text)
     blank_after_grid: int | None = None
-    for number, raw in enumerate(text.splitlines(), start=1):
+    # Only "\n" ends a line (str.splitlines would also split on form feeds and the like,
+    # and line numbers would drift from what an editor shows); "\r" goes with the rstrip.
+    for number, raw in enumerate(text.split("\n"), start=1):
         line = raw.rstrip()
-        if line.startswith(";"):
+        if line.lstrip().startswith(";"):
+            line = line.lstrip()
             body = line[1:].strip()
             if body.lower().startswith("name:"):
                 name = body[5:].strip() or default_name

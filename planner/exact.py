@@ -42,7 +42,7 @@ from planner.move import Move
 from planner.plan import Plan
 from planner.problem import Problem, infeasibility
 from planner.registry import PlannerOptions
-from planner.termination import Progress, Termination
+from planner.termination import Never, Progress, Termination
 from planner.workspace import Workspace
 
 MoveTable = tuple[tuple[int, dict[int, int], tuple[tuple[int, int, int], ...]], ...]
@@ -95,10 +95,10 @@ class OptimalPlanner:
     def solve(
         self,
         problem: Problem,
-        termination: Termination,
+        termination: Termination | None = None,
         progress: ProgressCallback | None = None,
     ) -> PlannerResult:
-        search = _Search(problem, self._settings, termination.started(), progress)
+        search = _Search(problem, self._settings, (termination or Never()).started(), progress)
         reason = infeasibility(problem)
         if reason is not None:
             # The search would prove it too, after expanding every reachable state.

@@ -67,7 +67,9 @@ def walk(
             and len(moves) % 64 == 0
             and termination.done(Progress(iterations=len(moves)))
         ):
-            return Walk(PlannerStatus.TIMEOUT, tuple(moves), config, "time limit reached")
+            return Walk(
+                PlannerStatus.TIMEOUT, tuple(moves), config, "the termination condition stopped it"
+            )
         move = local.step(config, target)
         if move is None:
             return Walk(

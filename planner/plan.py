@@ -111,6 +111,8 @@ def parse_plan(text: str, source: str = "<plan>") -> PlanDocument:
         ) from None
     except ValueError as error:
         raise PlanFormatError(f"{source}: not valid JSON ({error})") from None
+    except RecursionError:
+        raise PlanFormatError(f"{source}:1:1: not valid JSON (nested too deeply)") from None
     return plan_from_json(data, source)
 
 
@@ -123,15 +125,15 @@ def plan_from_json(data: Any, source: str = "<plan>") -> PlanDocument:
         raise PlanFormatError(f"{source}: expected a JSON object, found {type(data).__name__}")
     fmt = data.get("format")
     if fmt != PLAN_FORMAT:
-        raise PlanFormatError(f"{source}: format: expected {PLAN_FORMAT!r}, found {fmt!r}")
+        raise PlanFormatError(f"{source}: format: expected {PLAN_FORMAT!r}, found {shown(fmt)}")
     name = data.get("map", "")
     if not isinstance(name, str):
-        raise PlanFormatError(f"{source}: map: expected a string, found {name!r}")
+        raise PlanFormatError(f"{source}: map: expected a string, found {shown(name)}")
     robot = data.get("robot_start")
     robot_cell = None if robot is None else _cell(robot, f"{source}: robot_start")
     moves_data = data.get("moves")
     if not isinstance(moves_data, list):
-        raise PlanFormatError(f"{source}: moves: expected a list, found {moves_data!r}")
+        raise PlanFormatError(f"{source}: moves: expected a list, found {shown(moves_data)}")
     moves = []
     for i, entry in enumerate(moves_data):
         where = f"{source}: moves[{i}]"
@@ -143,16 +145,26 @@ def plan_from_json(data: Any, source: str = "<plan>") -> PlanDocument:
     cost = data.get("cost")
     if cost is not None:
         if not isinstance(cost, dict):
-            raise PlanFormatError(f"{source}: cost: expected an object, found {cost!r}")
+            raise PlanFormatError(f"{source}: cost: expected an object, found {shown(cost)}")
         for key, value in cost.items():
             if not _is_int(value):
-                raise PlanFormatError(f"{source}: cost.{key}: expected an integer, found {value!r}")
-    planner = data.get("planner") or {}
-    stats = data.get("stats") or {}
+                raise PlanFormatError(
+                    f"{source}: cost.{key}: expected an integer, found {shown(value)}"
+                )
+    planner = data.get("planner")
+    stats = data.get("stats")
+    planner = {} if planner is None else planner
+    stats = {} if stats is None else stats
     for key, value in (("planner", planner), ("stats", stats)):
         if not isinstance(value, dict):
-            raise PlanFormatError(f"{source}: {key}: expected an object, found {value!r}")
+            raise PlanFormatError(f"{source}: {key}: expected an object, found {shown(value)}")
     return PlanDocument(name, robot_cell, tuple(moves), cost, planner, stats)
+
+
+def shown(value: Any, limit: int = 60) -> str:
+    """A value as it appears in an error message, cut to ``limit`` characters."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _is_int(value: Any) -> bool:
@@ -162,7 +174,9 @@ def _is_int(value: Any) -> bool:
 def _cell(value: Any, where: str) -> Cell:
     if isinstance(value, list) and len(value) == 2 and all(_is_int(v) for v in value):
         return (value[0], value[1])
-    raise PlanFormatError(f"{where}: expected a cell [row, col] of two integers, found {value!r}")
+    raise PlanFormatError(
+        f"{where}: expected a cell [row, col] of two integers, found {shown(value)}"
+    )
 
 
 def finite(value: float) -> float | None:

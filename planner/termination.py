@@ -89,6 +89,8 @@ class TimeLimit(Termination):
     deadline: float = field(default=math.inf, compare=False)
 
     def started(self) -> TimeLimit:
+        if math.isfinite(self.deadline):
+            return self  # already running: a nested planner must not restart the clock
         return TimeLimit(self.seconds, time.perf_counter() + self.seconds)
 
     def done(self, progress: Progress) -> bool:

@@ -7,6 +7,8 @@ is used at the edges (files, CLI, events).
 
 from __future__ import annotations
 
+from collections import OrderedDict
+from collections.abc import Iterable
 from functools import cached_property
 
 import numpy as np
@@ -21,6 +23,17 @@ UNREACHABLE = 1 << 24
 FULL_MATRIX_LIMIT = 2500
 """Largest workspace (in cells) whose all-pairs geodesic matrix is computed in one go."""
 
+ROW_CACHE_BYTES = 256 * 2**20
+"""Memory for cached geodesic rows in workspaces above :data:`FULL_MATRIX_LIMIT`."""
+
+
+def mask_of(cells: Iterable[int], size: int) -> int:
+    """The bit mask of a set of flat cell indices, built in one pass (an OR per cell on a
+    big ``int`` is quadratic in the number of cells)."""
+    flags = np.zeros(size, dtype=np.uint8)
+    flags[np.fromiter(cells, dtype=np.int64)] = 1
+    return int.from_bytes(np.packbits(flags, bitorder="little").tobytes(), "little")
+
 
 class Workspace:
     """A rectangular grid; obstacles block tiles, robots and carried tiles alike."""
@@ -33,7 +46,7 @@ class Workspace:
         for r, c in obstacles:
             free[r * width + c] = False
         self.free: tuple[bool, ...] = tuple(free)
-        self.free_bits = sum(1 << i for i, ok in enumerate(free) if ok)
+        self.free_bits = mask_of((i for i, ok in enumerate(free) if ok), self.size)
         table: list[tuple[int, ...]] = []
         for i in range(self.size):
             r, c = divmod(i, width)
@@ -79,25 +92,34 @@ class Workspace:
         return labels
 
     @cached_property
-    def _rows(self) -> dict[int, np.ndarray]:
-        if self.size <= FULL_MATRIX_LIMIT:
-            full = _as_distances(shortest_path(self._graph, unweighted=True, directed=False))
-            return dict(enumerate(full))
-        return {}
-
-    def geodesic_row(self, source: int) -> np.ndarray:
-        """Geodesic (free-space BFS) distances from ``source`` to every cell, as int32."""
-        rows = self._rows
-        row = rows.get(source)
-        if row is None:
-            found = shortest_path(self._graph, unweighted=True, directed=False, indices=[source])
-            row = rows[source] = _as_distances(found)[0]
-        return row
+    def _full(self) -> np.ndarray | None:
+        if self.size > FULL_MATRIX_LIMIT:
+            return None
+        return _as_distances(shortest_path(self._graph, unweighted=True, directed=False))
 
     @cached_property
-    def geodesic(self) -> np.ndarray:
-        """All-pairs geodesic distances (size x size int32); only for small workspaces."""
-        return np.stack([self.geodesic_row(i) for i in range(self.size)])
+    def _rows(self) -> OrderedDict[int, np.ndarray]:
+        return OrderedDict()
+
+    def geodesic_row(self, source: int) -> np.ndarray:
+        """Geodesic (free-space BFS) distances from ``source`` to every cell, as int32.
+
+        Small workspaces keep the whole matrix; larger ones keep the most recently used rows
+        up to :data:`ROW_CACHE_BYTES`, so memory stays bounded however many cells are asked.
+        """
+        full = self._full
+        if full is not None:
+            return full[source]
+        rows = self._rows
+        row = rows.get(source)
+        if row is not None:
+            rows.move_to_end(source)
+            return row
+        found = shortest_path(self._graph, unweighted=True, directed=False, indices=[source])
+        row = rows[source] = _as_distances(found)[0]
+        if len(rows) > max(64, ROW_CACHE_BYTES // row.nbytes):
+            rows.popitem(last=False)
+        return row
 
     def distance(self, a: int, b: int) -> int:
         return int(self.geodesic_row(a)[b])

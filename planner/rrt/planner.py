@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from planner.bounds import total_lower_bound
 from planner.configuration import Configuration
 from planner.glc import GrowLargestComponent
 from planner.interface import (
@@ -147,11 +148,11 @@ class RRTStar:
             changed |= self.rewire(tree, dad, partial, move.dropoff, prefix, near)
         return changed
 
-    def seed(self, tree: Tree, problem: Problem) -> dict[str, Any]:
+    def seed(self, tree: Tree, problem: Problem, termination: Termination) -> dict[str, Any]:
         """Insert the better of the GLC and MWPMexpand global plans (paper Sec. VI-B)."""
         found = []
         for local in (GrowLargestComponent(), MWPMExpand()):
-            result = IteratedPlanner(local).solve(problem)
+            result = IteratedPlanner(local).solve(problem, termination)
             if result.status.solved:
                 found.append((result.cost.total, local.name, result.plan.moves))
         if not found:
@@ -191,8 +192,10 @@ class RRTStar:
         coin = sampler.random
         stats: dict[str, Any] = {}
         if params.init_solution:
-            stats |= self.seed(tree, problem)
+            stats |= self.seed(tree, problem, termination)
 
+        # A plan that meets the total lower bound is optimal: nothing left to search for.
+        proven = total_lower_bound(problem, problem.robot_start)
         history: list[list[float]] = []
         first: dict[str, Any] = {}
         best = math.inf
@@ -217,6 +220,9 @@ class RRTStar:
 
         note_best()
         while len(tree) < params.max_nodes:
+            if best <= proven:
+                stop = "optimal"
+                break
             state = Progress(
                 iterations,
                 len(tree),
@@ -273,5 +279,10 @@ class RRTStar:
             )
         plan = Plan(tree.path(node), problem.robot_start)
         return PlannerResult(
-            PlannerStatus.SOLVED, plan, plan.cost(problem), "", self.settings(), stats
+            PlannerStatus.EXACT if best <= proven else PlannerStatus.SOLVED,
+            plan,
+            plan.cost(problem),
+            "",
+            self.settings(),
+            stats,
         )

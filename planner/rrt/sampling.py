@@ -6,7 +6,7 @@ from __future__ import annotations
 import random
 
 from planner.configuration import Configuration
-from planner.workspace import Workspace
+from planner.workspace import Workspace, mask_of
 
 
 class PolyominoSampler:
@@ -17,7 +17,7 @@ class PolyominoSampler:
             raise ValueError(f"the free region holds {len(region)} cells, fewer than n = {n}")
         self.workspace = workspace
         self.region = region
-        self.region_bits = sum(1 << c for c in region)
+        self.region_bits = mask_of(region, workspace.size)
         self.n = n
         self.random = random.Random(seed)
 

@@ -111,3 +111,29 @@ def test_paper_maps_load():
     for path in maps:
         m = read_map(path)
         assert m.n == 15 and m.name == path.stem
+
+
+def test_byte_order_mark_and_crlf_are_accepted(tmp_path):
+    path = tmp_path / "bom.map"
+    path.write_bytes(b"\xef\xbb\xbf; name: bom\r\nsbg\r\n")
+    m = read_map(path)
+    assert m.name == "bom" and m.start == {(0, 0), (0, 1)} and m.goal == {(0, 1), (0, 2)}
+
+
+def test_bad_utf8_is_located(tmp_path):
+    path = tmp_path / "bad.map"
+    path.write_bytes(b"sbg\nsb\xffg\n")
+    with pytest.raises(MapError, match=r"bad.map:2:3: expected UTF-8 text"):
+        read_map(path)
+
+
+def test_indented_comment_and_form_feed():
+    m = parse_map("  ; name: spaced\nsbg\n", source="t.map")
+    assert m.name == "spaced"
+    with pytest.raises(MapError, match=r"t.map:1:3: expected one of"):
+        parse_map("sb\x0cg\nsbg\n", source="t.map")  # a form feed is no line end
+
+
+def test_directory_is_not_a_map(tmp_path):
+    with pytest.raises(MapError, match="is a directory"):
+        read_map(tmp_path)

@@ -78,3 +78,26 @@ def test_geodesic_respects_obstacles():
     ws = Workspace(3, 3, {(0, 1), (1, 1)})
     assert ws.distance(ws.index((0, 0)), ws.index((0, 2))) == 6
     assert ws.distance(ws.index((2, 0)), ws.index((2, 2))) == 2
+
+
+def test_large_workspace_rows_match_networkx_and_the_cache_is_bounded(monkeypatch):
+    import planner.workspace as module
+
+    monkeypatch.setattr(module, "ROW_CACHE_BYTES", 1)  # keep only the 64-row minimum
+    rng = np.random.default_rng(0)
+    blocked = rng.random((60, 60)) < 0.3
+    obstacles = {(int(r), int(c)) for r, c in zip(*np.nonzero(blocked), strict=True)}
+    ws = Workspace(60, 60, obstacles)
+    assert ws.size > module.FULL_MATRIX_LIMIT
+    g = nx.Graph()
+    for i in range(ws.size):
+        for nb in ws.neighbours[i]:
+            g.add_edge(i, nb)
+    free = [i for i in range(ws.size) if ws.free[i] and i in g]
+    for source in free[:100]:
+        row = ws.geodesic_row(source)
+        lengths = nx.single_source_shortest_path_length(g, source)
+        for target in free[::37]:
+            expected = lengths.get(target, module.UNREACHABLE)
+            assert row[target] == expected
+    assert len(ws._rows) == 64

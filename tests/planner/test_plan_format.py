@@ -101,3 +101,24 @@ def test_validator_flags_moves_outside_and_wrong_costs():
     data["robot_start"] = [0, 4]
     result = validate_document(p, parse_plan(json.dumps(data)))
     assert result.status is ValidationStatus.BAD_ROBOT_START
+
+
+def test_deep_nesting_is_a_one_line_error():
+    with pytest.raises(PlanFormatError, match=r"x.json:1:1: not valid JSON \(nested too deeply\)"):
+        parse_plan("[" * 100_000, source="x.json")
+
+
+def test_long_values_are_cut_in_messages():
+    data = json.loads(json.dumps(GOOD))
+    data["moves"][0]["pickup"] = list(range(500))
+    with pytest.raises(PlanFormatError) as caught:
+        parse_plan(json.dumps(data), source="x.json")
+    message = str(caught.value)
+    assert len(message) < 160 and message.endswith("...")
+
+
+def test_planner_block_must_be_an_object():
+    data = json.loads(json.dumps(GOOD))
+    data["planner"] = False
+    with pytest.raises(PlanFormatError, match=r"x\.json: planner: expected an object, found False"):
+        parse_plan(json.dumps(data), source="x.json")

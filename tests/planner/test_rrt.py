@@ -105,7 +105,7 @@ def test_finds_the_hand_computed_optimum_on_a_tiny_map():
     # (0,1) is never a leaf while (0,0) is in place and each carry is at least 3.
     problem = make_problem("ssbgg")
     result = RRTStar(RRTParameters(max_nodes=200, seed=0)).solve(problem)
-    assert result.cost.total == 8
+    assert result.status.solved and result.cost.total == 8
 
 
 def test_terminations_compose():
@@ -119,13 +119,26 @@ def test_terminations_compose():
 
 
 def test_stalls_out_on_a_tiny_state_space():
+    # the paper's U-to-n example: optimum 7 (the exact solver agrees), total bound only 1,
+    # so nothing proves optimality and the tree runs out of new configurations
     problem = make_problem("""
-        bs
-        bg
+        bgb
+        bsb
         """)
     result = RRTStar(RRTParameters(max_nodes=10_000, max_stall=200, seed=0)).solve(problem)
     assert result.status is PlannerStatus.SOLVED and result.stats["stop"] == "stalled"
-    assert result.cost.total == 1
+    assert result.cost.total == 7
+
+
+def test_stops_as_soon_as_the_total_bound_is_met():
+    problem = make_problem("ssbgg")  # total bound 8 = the optimum
+    result = RRTStar(RRTParameters(max_nodes=10_000, seed=0)).solve(problem)
+    assert result.status is PlannerStatus.EXACT and result.stats["stop"] == "optimal"
+    assert result.cost.total == 8 and result.stats["nodes"] < 50
+    same = make_problem("bb")
+    result = RRTStar(RRTParameters(max_nodes=10_000, seed=0)).solve(same)
+    assert result.status is PlannerStatus.EXACT and result.plan.moves == ()
+    assert result.stats["nodes"] == 1
 
 
 @pytest.mark.parametrize(
