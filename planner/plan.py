@@ -12,10 +12,10 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from maps.atomic import write_text_atomically
+from maps.documents import cell_field, expect_format, is_int, parse_document, read_document, shown
 from maps.tilemap import Cell
 from planner.bounds import carry_lower_bound
 from planner.cost import Cost, sequence_cost
@@ -92,91 +92,50 @@ def write_plan(document: PlanDocument, path: str | os.PathLike[str]) -> None:
 
 
 def read_plan(path: str | os.PathLike[str]) -> PlanDocument:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PlanFormatError(f"{path}: no such plan file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise PlanFormatError(f"{path}: cannot read plan file ({error})") from None
-    return parse_plan(text, source=str(path))
+    return plan_from_json(read_document(path, "plan", PlanFormatError), str(path))
 
 
 def parse_plan(text: str, source: str = "<plan>") -> PlanDocument:
-    try:
-        data = json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as error:
-        raise PlanFormatError(
-            f"{source}:{error.lineno}:{error.colno}: not valid JSON ({error.msg})"
-        ) from None
-    except ValueError as error:
-        raise PlanFormatError(f"{source}: not valid JSON ({error})") from None
-    except RecursionError:
-        raise PlanFormatError(f"{source}:1:1: not valid JSON (nested too deeply)") from None
-    return plan_from_json(data, source)
-
-
-def _reject_constant(name: str) -> None:
-    raise ValueError(f"{name} is not allowed")
+    return plan_from_json(parse_document(text, source, PlanFormatError), source)
 
 
 def plan_from_json(data: Any, source: str = "<plan>") -> PlanDocument:
-    if not isinstance(data, dict):
-        raise PlanFormatError(f"{source}: expected a JSON object, found {type(data).__name__}")
-    fmt = data.get("format")
-    if fmt != PLAN_FORMAT:
-        raise PlanFormatError(f"{source}: format: expected {PLAN_FORMAT!r}, found {shown(fmt)}")
+    error = PlanFormatError
+    data = expect_format(data, PLAN_FORMAT, source, error)
     name = data.get("map", "")
     if not isinstance(name, str):
-        raise PlanFormatError(f"{source}: map: expected a string, found {shown(name)}")
+        raise error(f"{source}: map: expected a string, found {shown(name)}")
     robot = data.get("robot_start")
-    robot_cell = None if robot is None else _cell(robot, f"{source}: robot_start")
+    robot_cell = None if robot is None else cell_field(robot, f"{source}: robot_start", error)
     moves_data = data.get("moves")
     if not isinstance(moves_data, list):
-        raise PlanFormatError(f"{source}: moves: expected a list, found {shown(moves_data)}")
+        raise error(f"{source}: moves: expected a list, found {shown(moves_data)}")
     moves = []
     for i, entry in enumerate(moves_data):
         where = f"{source}: moves[{i}]"
         if not isinstance(entry, dict) or "pickup" not in entry or "dropoff" not in entry:
-            raise PlanFormatError(f"{where}: expected {{'pickup': [r, c], 'dropoff': [r, c]}}")
+            raise error(f"{where}: expected {{'pickup': [r, c], 'dropoff': [r, c]}}")
         moves.append(
-            (_cell(entry["pickup"], f"{where}.pickup"), _cell(entry["dropoff"], f"{where}.dropoff"))
+            (
+                cell_field(entry["pickup"], f"{where}.pickup", error),
+                cell_field(entry["dropoff"], f"{where}.dropoff", error),
+            )
         )
     cost = data.get("cost")
     if cost is not None:
         if not isinstance(cost, dict):
-            raise PlanFormatError(f"{source}: cost: expected an object, found {shown(cost)}")
+            raise error(f"{source}: cost: expected an object, found {shown(cost)}")
         for key, value in cost.items():
-            if not _is_int(value):
-                raise PlanFormatError(
-                    f"{source}: cost.{key}: expected an integer, found {shown(value)}"
-                )
-    planner = data.get("planner")
-    stats = data.get("stats")
-    planner = {} if planner is None else planner
-    stats = {} if stats is None else stats
-    for key, value in (("planner", planner), ("stats", stats)):
+            if not is_int(value):
+                raise error(f"{source}: cost.{key}: expected an integer, found {shown(value)}")
+    blocks = []
+    for key in ("planner", "stats"):
+        value = data.get(key)
+        value = {} if value is None else value
         if not isinstance(value, dict):
-            raise PlanFormatError(f"{source}: {key}: expected an object, found {shown(value)}")
-    return PlanDocument(name, robot_cell, tuple(moves), cost, planner, stats)
-
-
-def shown(value: Any, limit: int = 60) -> str:
-    """A value as it appears in an error message, cut to ``limit`` characters."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def _cell(value: Any, where: str) -> Cell:
-    if isinstance(value, list) and len(value) == 2 and all(_is_int(v) for v in value):
-        return (value[0], value[1])
-    raise PlanFormatError(
-        f"{where}: expected a cell [row, col] of two integers, found {shown(value)}"
-    )
+            raise error(f"{source}: {key}: expected an object, found {shown(value)}")
+        blocks.append(value)
+    return PlanDocument(name, robot_cell, tuple(moves), cost, blocks[0], blocks[1])
 
 
 def finite(value: float) -> float | None:

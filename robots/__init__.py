@@ -1,1 +1,2 @@
-"""The BILL-E robot model and the port through which a robot is driven."""
+"""The BILL-E robot model (cell, carrying, actions, durations) and the port through which a
+robot is driven: simulated here, or a hardware bridge elsewhere."""

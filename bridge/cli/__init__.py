@@ -11,7 +11,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from bridge.cli import bench, inspect, planning
+from bridge.cli import bench, inspect, planning, running
 from bridge.cli.errors import CommandError
 from maps.generator import GenerationError
 from maps.mapfile import MapError
@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     inspect.register(commands)
     planning.register(commands)
+    running.register(commands)
     bench.register(commands)
     return parser
 

@@ -37,6 +37,7 @@ BENCHMARK_MODULES: tuple[str, ...] = (
     "bridge.cli.bench_planners",
     "bridge.cli.bench_rrt",
     "bridge.cli.bench_optimality",
+    "bridge.cli.bench_executor",
 )
 
 

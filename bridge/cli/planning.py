@@ -129,15 +129,26 @@ def summary(name: str, document: PlanDocument, elapsed: float) -> str:
     )
 
 
-def run_plan(args: argparse.Namespace) -> int:
-    problem = Problem.from_map(read_map(args.map), args.robot_start)
+def plan_for_command(
+    args: argparse.Namespace, problem: Problem
+) -> tuple[PlannerResult, PlanDocument, float] | None:
+    """:func:`plan_problem` for a command: a planner without a plan is said in one line on
+    stdout (``None`` returned, the command exits 1); bad settings become a CommandError."""
     try:
-        _, document, elapsed = plan_problem(args, problem)
+        return plan_problem(args, problem)
     except PlanningFailed as failure:
         print(f"tilebots: {failure}", flush=True)
-        return 1
+        return None
     except ValueError as error:
         raise CommandError(str(error)) from None
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    problem = Problem.from_map(read_map(args.map), args.robot_start)
+    planned = plan_for_command(args, problem)
+    if planned is None:
+        return 1
+    _, document, elapsed = planned
     line = summary(args.planner, document, elapsed)
     if args.output:
         write_plan(document, args.output)

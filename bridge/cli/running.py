@@ -1,0 +1,124 @@
+"""`tilebots run`: execute a plan (read from a file, or planned first) with k robots, print
+the schedule's metrics and write the schedule file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from bridge.cli.errors import CommandError
+from bridge.cli.planning import add_planner_arguments, cell_argument, plan_for_command
+from executor.execution import ExecutionResult, ExecutionSettings, ExecutionStatus, execute
+from executor.schedule import write_schedule
+from maps.mapfile import read_map
+from planner.plan import Plan, read_plan
+from planner.problem import Problem
+from planner.validator import validate_document
+from robots.model import Durations
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    run = commands.add_parser("run", help="execute a plan with k robots and write the schedule")
+    run.add_argument("map", help="a .map file")
+    run.add_argument("--plan", default=None, help="a tilebots-plan/1 file to execute")
+    add_planner_arguments(run, required=False)
+    run.add_argument("--robots", type=int, default=1, help="number of robots (k)")
+    run.add_argument(
+        "--start",
+        type=cell_argument,
+        action="append",
+        default=None,
+        metavar="ROW,COL",
+        help="a robot's start tile, once per robot (default: chosen and reported)",
+    )
+    run.add_argument("--move-ticks", type=int, default=1, help="ticks per move")
+    run.add_argument("--pick-ticks", type=int, default=1, help="ticks per pick")
+    run.add_argument("--place-ticks", type=int, default=1, help="ticks per place")
+    run.add_argument("--schedule-out", default=None, help="tilebots-schedule/1 file to write")
+    run.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    run.set_defaults(run=run_run)
+
+
+def plan_to_execute(args: argparse.Namespace, problem: Problem) -> Plan | int:
+    """The plan of ``--plan`` (checked against the map) or of ``--planner``; an exit status
+    when the planner fails."""
+    if (args.plan is None) == (args.planner is None):
+        raise CommandError("run: give exactly one of --plan PLAN and --planner NAME")
+    if args.plan is not None:
+        document = read_plan(args.plan)
+        validation = validate_document(problem, document)
+        if not validation.valid or validation.plan is None:
+            raise CommandError(f"{args.plan}: invalid plan: {validation.message}")
+        return validation.plan
+    planned = plan_for_command(args, problem)
+    if planned is None:
+        return 1
+    assert planned[0].plan is not None
+    return planned[0].plan
+
+
+def run_run(args: argparse.Namespace) -> int:
+    problem = Problem.from_map(read_map(args.map), args.robot_start)
+    plan = plan_to_execute(args, problem)
+    if isinstance(plan, int):
+        return plan
+    try:
+        durations = Durations(args.move_ticks, args.pick_ticks, args.place_ticks)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    starts = tuple(args.start) if args.start else None
+    settings = ExecutionSettings(args.robots, starts, durations, compare_single=True)
+    result = execute(problem, plan, settings)
+    if result.status is ExecutionStatus.REFUSED or result.status is ExecutionStatus.INVALID_PLAN:
+        raise CommandError(f"run: {result.message}")
+    if result.status is ExecutionStatus.BLOCKED:
+        print(f"tilebots: blocked: {result.message}", flush=True)
+        return 1
+    if args.schedule_out:
+        assert result.schedule is not None
+        write_schedule(result.schedule, args.schedule_out)
+    if args.json:
+        print(json.dumps(report_json(result, len(plan.moves))))
+    else:
+        print("\n".join(report_lines(result, len(plan.moves), args.schedule_out)))
+    return 0
+
+
+def report_json(result: ExecutionResult, moves: int) -> dict:
+    assert result.metrics is not None
+    return {
+        "status": result.status.value,
+        "moves": moves,
+        "starts": [list(cell) for cell in result.starts],
+        "starts_chosen": result.starts_chosen,
+        "fallbacks": result.fallbacks,
+        "attempts": result.attempts,
+        "seconds": round(result.seconds, 6),
+    } | result.metrics.as_dict()
+
+
+def report_lines(result: ExecutionResult, moves: int, schedule_out: str | None) -> list[str]:
+    metrics = result.metrics
+    assert metrics is not None
+    robots = len(result.starts)
+    speedup = metrics.speedup
+    single = (
+        f" (1 robot: {metrics.single_robot_makespan} ticks, speed-up {speedup:.2f}x)"
+        if robots > 1 and speedup is not None
+        else ""
+    )
+    lines = [
+        f"run: {moves} moves, {robots} robot{'s' if robots > 1 else ''}; makespan "
+        f"{metrics.makespan} ticks{single}; utilisation {metrics.utilisation:.0%}; scheduled in "
+        f"{result.seconds:.3f} s"
+    ]
+    how = "chosen" if result.starts_chosen else "given"
+    for figures, cell in zip(metrics.robots, result.starts, strict=True):
+        lines.append(
+            f"  robot {figures.robot} (start {list(cell)}, {how}): {figures.steps} steps "
+            f"({figures.carry_steps} carrying), {figures.picks} picks, {figures.places} places, "
+            f"{figures.waiting} ticks waiting, utilisation {figures.utilisation:.0%}"
+        )
+    if schedule_out:
+        lines.append(f"schedule -> {schedule_out}")
+    return lines

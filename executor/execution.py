@@ -1,0 +1,220 @@
+"""The executor's front door: from a plan, a map and k robots to a checked schedule, its
+metrics, and its execution through robot ports with events to observers.
+
+Order of work: the plan is validated, the robots' count and starts are checked (or starts are
+chosen), the whole schedule is built and checked rule by rule by the simulator, and only then
+is the first tick sent to the robots. A refusal therefore always comes before any tick.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
+
+from executor.events import Observer
+from executor.metrics import Metrics, measure
+from executor.schedule import Schedule
+from executor.scheduler import Scheduler, SchedulerSettings, Scheduling, SchedulingStatus
+from executor.simulator import Assignment, ScheduleViolation, World, replay, start_world
+from executor.starts import StartError, check_count, check_starts, choose_starts, spread_starts
+from executor.tasks import tasks_of
+from maps.tilemap import Cell
+from planner.plan import Plan
+from planner.problem import Problem
+from planner.validator import validate_plan
+from robots.model import Durations
+from robots.port import RobotPort
+from robots.simulated import SimulatedRobot
+
+
+class ExecutionStatus(enum.Enum):
+    FINISHED = "finished"
+    INVALID_PLAN = "invalid plan"
+    REFUSED = "refused"
+    """Bad robot count or starts; nothing was scheduled."""
+    BLOCKED = "blocked"
+    """The robots block each other on this structure; nothing was executed."""
+
+
+@dataclass(frozen=True)
+class ExecutionSettings:
+    """``robots`` robots on ``starts`` (``None``: chosen on start tiles and reported; a plan's
+    ``robot_start`` is used for a single robot); ``durations`` of the actions;
+    ``compare_single`` also schedules one robot to report the speed-up; ``portfolio`` goes on
+    trying fewer robots acting at once while that shortens the schedule, instead of stopping
+    at the first schedule that finishes."""
+
+    robots: int = 1
+    starts: tuple[Cell, ...] | None = None
+    durations: Durations = field(default_factory=Durations)
+    scheduler: SchedulerSettings = field(default_factory=SchedulerSettings)
+    compare_single: bool = False
+    portfolio: bool = True
+
+
+@dataclass(frozen=True)
+class ExecutionResult:
+    status: ExecutionStatus
+    message: str
+    schedule: Schedule | None = None
+    metrics: Metrics | None = None
+    starts: tuple[Cell, ...] = ()
+    starts_chosen: bool = False
+    fallbacks: int = 0
+    seconds: float = 0.0
+    """Time spent building the schedule (without the single-robot comparison)."""
+    assignments: tuple[Assignment, ...] = ()
+    attempts: int = 0
+    """Schedules built (with fewer robots acting at once each time) to find this one."""
+
+    @property
+    def finished(self) -> bool:
+        return self.status is ExecutionStatus.FINISHED
+
+
+def world_of(problem: Problem, starts: Sequence[Cell]) -> World:
+    workspace = problem.workspace
+    obstacles = frozenset(workspace.cell(i) for i in range(workspace.size) if not workspace.free[i])
+    tiles = frozenset(workspace.cell(i) for i in problem.start.cells)
+    return start_world(workspace.height, workspace.width, obstacles, tiles, starts)
+
+
+def goal_cells(problem: Problem) -> frozenset[Cell]:
+    return frozenset(problem.workspace.cell(i) for i in problem.goal.cells)
+
+
+def plan_schedule(
+    problem: Problem, plan: Plan, settings: ExecutionSettings = ExecutionSettings()
+) -> ExecutionResult:
+    """Validate, check the robots, build and check the schedule; no robot is driven."""
+    validation = validate_plan(problem, plan)
+    if not validation.valid:
+        return ExecutionResult(ExecutionStatus.INVALID_PLAN, f"invalid plan: {validation.message}")
+    workspace = problem.workspace
+    tasks = tasks_of(plan.moves)
+    try:
+        check_count(problem, settings.robots, len(plan.moves))
+        if settings.starts is not None:
+            starts = check_starts(problem, settings.starts, settings.robots)
+        elif settings.robots == 1 and plan.robot_start is not None:
+            starts = (plan.robot_start,)
+        else:
+            starts = choose_starts(problem, settings.robots, tasks)
+    except StartError as error:
+        return ExecutionResult(ExecutionStatus.REFUSED, str(error))
+    cells = tuple(workspace.cell(c) for c in starts)
+    chosen = settings.starts is None
+    began = time.perf_counter()
+    scheduling, attempts = _best_scheduling(problem, plan, starts, settings)
+    if scheduling.status is SchedulingStatus.BLOCKED and chosen and settings.robots > 1:
+        # Robots started next to the first pickups got in each other's way: start them
+        # spread out on wide parts of the structure instead.
+        spread = spread_starts(problem, settings.robots, tasks)
+        retry, more = _best_scheduling(problem, plan, spread, settings)
+        attempts += more
+        if retry.status is SchedulingStatus.FINISHED:
+            scheduling, starts = retry, spread
+            cells = tuple(workspace.cell(c) for c in starts)
+    seconds = time.perf_counter() - began
+    if scheduling.status is SchedulingStatus.BLOCKED:
+        return ExecutionResult(
+            ExecutionStatus.BLOCKED, scheduling.message, None, None, cells, chosen,
+            scheduling.fallbacks, seconds, scheduling.assignments, attempts,
+        )  # fmt: skip
+    schedule = Schedule(problem.name, cells, scheduling.ticks)
+    metrics = measure(schedule, settings.durations)
+    if settings.compare_single and settings.robots > 1:
+        single = Scheduler(problem, plan.moves, starts[:1], settings.durations).run()
+        metrics = metrics.with_single_robot(len(single.ticks))
+    elif settings.compare_single:
+        metrics = metrics.with_single_robot(schedule.makespan)
+    message = f"{len(plan.moves)} moves by {settings.robots} robots in {schedule.makespan} ticks"
+    return ExecutionResult(
+        ExecutionStatus.FINISHED, message, schedule, metrics, cells, chosen,
+        scheduling.fallbacks, seconds, scheduling.assignments, attempts,
+    )  # fmt: skip
+
+
+def _best_scheduling(
+    problem: Problem, plan: Plan, starts: tuple[int, ...], settings: ExecutionSettings
+) -> tuple[Scheduling, int]:
+    """Schedules with ``m`` robots acting at once, ``m`` from all of them down to one.
+
+    Concurrency can lead robots into corners (a BLOCKED attempt) that fewer acting robots
+    avoid, and one acting robot is the last resort. With ``settings.portfolio`` the descent
+    goes on while it shortens the schedule; without, it stops at the first schedule that
+    finishes. The shortest schedule the simulator accepts wins (should one ever break a rule,
+    the descent goes on). Also returns how many schedules were built.
+    """
+    most = min(settings.robots, settings.scheduler.max_active or settings.robots)
+    finished: list[Scheduling] = []
+    blocked: Scheduling | None = None
+    attempts = 0
+    searching = True
+    for active in range(most, 0, -1):
+        attempts += 1
+        scheduler = replace(settings.scheduler, max_active=active)
+        attempt = Scheduler(problem, plan.moves, starts, settings.durations, scheduler).run()
+        if attempt.status is not SchedulingStatus.FINISHED:
+            blocked = blocked or attempt
+            continue
+        shortest = min((len(f.ticks) for f in finished), default=None)
+        finished.append(attempt)
+        if searching and settings.portfolio and (shortest is None or len(attempt.ticks) < shortest):
+            continue  # fewer acting robots may help further
+        # Checking is as dear as scheduling: check only the best, when it is time to stop.
+        for candidate in sorted(finished, key=lambda f: len(f.ticks)):
+            if _accepted(problem, starts, settings, candidate):
+                return candidate, attempts
+        finished.clear()
+        searching = False  # every schedule so far broke a rule: take the next that does not
+    for candidate in sorted(finished, key=lambda f: len(f.ticks)):
+        if _accepted(problem, starts, settings, candidate):
+            return candidate, attempts
+    if blocked is None:
+        raise RuntimeError("every schedule broke a rule: this is a scheduler bug")
+    return blocked, attempts
+
+
+def _accepted(
+    problem: Problem, starts: tuple[int, ...], settings: ExecutionSettings, scheduling: Scheduling
+) -> bool:
+    """Whether the simulator accepts a finished scheduling, rule by rule, tick by tick."""
+    cells = tuple(problem.workspace.cell(c) for c in starts)
+    schedule = Schedule(problem.name, cells, scheduling.ticks)
+    try:
+        replay(world_of(problem, cells), schedule, goal_cells(problem), settings.durations)
+    except ScheduleViolation:
+        return False
+    return True
+
+
+def execute(
+    problem: Problem,
+    plan: Plan,
+    settings: ExecutionSettings = ExecutionSettings(),
+    observers: Iterable[Observer] = (),
+    ports: Sequence[RobotPort] | None = None,
+) -> ExecutionResult:
+    """Plan the schedule, then drive the robots through it tick by tick, telling observers.
+
+    ``ports`` default to simulated robots on the start cells.
+    """
+    result = plan_schedule(problem, plan, settings)
+    if not result.finished or result.schedule is None:
+        return result
+    schedule = result.schedule
+    if ports is None:
+        ports = [SimulatedRobot(robot, cell) for robot, cell in enumerate(schedule.starts)]
+    replay(
+        world_of(problem, schedule.starts),
+        schedule,
+        goal_cells(problem),
+        settings.durations,
+        ports,
+        observers,
+        result.assignments,
+    )
+    return result

@@ -1,0 +1,110 @@
+"""Schedule metrics: makespan, per-robot steps, carry steps, waiting ticks and utilisation,
+and the speed-up against one robot. Everything is computed from the schedule and the action
+durations alone, so a schedule file can be measured without the executor."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from executor.schedule import Schedule
+from executor.simulator import busy_ticks
+from robots.model import UNIT_DURATIONS, ActionKind, Durations
+
+
+@dataclass(frozen=True)
+class RobotMetrics:
+    """One robot's figures; ``waiting`` counts idle waits, not the first ticks of a longer
+    action; ``utilisation`` is the share of the makespan the robot was not idle."""
+
+    robot: int
+    steps: int
+    carry_steps: int
+    picks: int
+    places: int
+    waiting: int
+    utilisation: float
+
+    def as_dict(self) -> dict[str, int | float]:
+        return {
+            "robot": self.robot,
+            "steps": self.steps,
+            "carry_steps": self.carry_steps,
+            "picks": self.picks,
+            "places": self.places,
+            "waiting": self.waiting,
+            "utilisation": round(self.utilisation, 4),
+        }
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """A schedule's figures; ``single_robot_makespan`` and ``speedup`` when measured."""
+
+    makespan: int
+    robots: tuple[RobotMetrics, ...]
+    single_robot_makespan: int | None = None
+
+    @property
+    def steps(self) -> int:
+        return sum(r.steps for r in self.robots)
+
+    @property
+    def carry_steps(self) -> int:
+        return sum(r.carry_steps for r in self.robots)
+
+    @property
+    def waiting(self) -> int:
+        return sum(r.waiting for r in self.robots)
+
+    @property
+    def utilisation(self) -> float:
+        """Mean utilisation over the robots."""
+        return sum(r.utilisation for r in self.robots) / len(self.robots) if self.robots else 0.0
+
+    @property
+    def speedup(self) -> float | None:
+        if self.single_robot_makespan is None or self.makespan == 0:
+            return None
+        return self.single_robot_makespan / self.makespan
+
+    def with_single_robot(self, makespan: int) -> Metrics:
+        return Metrics(self.makespan, self.robots, makespan)
+
+    def as_dict(self) -> dict:
+        speedup = self.speedup
+        return {
+            "makespan": self.makespan,
+            "steps": self.steps,
+            "carry_steps": self.carry_steps,
+            "waiting": self.waiting,
+            "utilisation": round(self.utilisation, 4),
+            "single_robot_makespan": self.single_robot_makespan,
+            "speedup": None if speedup is None else round(speedup, 4),
+            "robots": [r.as_dict() for r in self.robots],
+        }
+
+
+def measure(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Metrics:
+    makespan = schedule.makespan
+    robots = []
+    for robot in range(schedule.robots):
+        column = [tick[robot] for tick in schedule.ticks]
+        busy = busy_ticks(column, durations)
+        steps = carry = picks = places = waiting = 0
+        carrying = False
+        for action, was_busy in zip(column, busy, strict=True):
+            kind = action.kind
+            if kind is ActionKind.MOVE:
+                steps += 1
+                carry += carrying
+            elif kind is ActionKind.PICK:
+                picks += 1
+                carrying = True
+            elif kind is ActionKind.PLACE:
+                places += 1
+                carrying = False
+            elif not was_busy:
+                waiting += 1
+        share = (makespan - waiting) / makespan if makespan else 1.0
+        robots.append(RobotMetrics(robot, steps, carry, picks, places, waiting, share))
+    return Metrics(makespan, tuple(robots))

@@ -1,0 +1,230 @@
+"""Robot paths in space-time: tracks, reservations and A* with vertex and swap conflicts.
+
+A *track* says where a robot stands at the end of every tick from its start tick on; after its
+last tick the robot holds its last cell until it is given a new track. A robot planning a path
+treats the other robots' tracks as reservations: it may not end a tick where another robot
+stands (vertex conflict) nor trade cells with one (swap conflict), and it only stops for good
+on a cell that no other robot needs afterwards, so holding there never blocks a later tick.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections import deque
+from collections.abc import Collection, Iterable, Mapping, Sequence
+from itertools import pairwise
+
+FOREVER = 1 << 60
+"""``last_use`` of a cell a robot holds for good."""
+
+
+class Track:
+    """Cells of one robot at the end of ticks ``start``, ``start + 1``, ..."""
+
+    __slots__ = ("cells", "start")
+
+    def __init__(self, start: int, cells: Sequence[int]) -> None:
+        if not cells:
+            raise ValueError("a track has at least one cell")
+        self.start = start
+        self.cells = list(cells)
+
+    @classmethod
+    def hold(cls, tick: int, cell: int) -> Track:
+        return cls(tick, [cell])
+
+    @property
+    def end(self) -> int:
+        """The last tick with a planned cell; the robot holds ``final`` afterwards."""
+        return self.start + len(self.cells) - 1
+
+    @property
+    def final(self) -> int:
+        return self.cells[-1]
+
+    def at(self, tick: int) -> int:
+        index = tick - self.start
+        if index >= len(self.cells):
+            return self.cells[-1]
+        return self.cells[max(index, 0)]
+
+    def uses(self, cell: int, since: int) -> bool:
+        """Whether the robot stands on ``cell`` at some tick from ``since`` on."""
+        first = max(since - self.start, 0)
+        return cell in self.cells[first:] or (first >= len(self.cells) and cell == self.final)
+
+
+class Reservations:
+    """The other robots' tracks from tick ``now`` on, indexed for the planner's questions."""
+
+    def __init__(self, tracks: Iterable[Track], now: int) -> None:
+        self.now = now
+        self.horizon = now
+        self._at: dict[tuple[int, int], int] = {}
+        self.final: dict[int, int] = {}
+        self.last_use: dict[int, int] = {}
+        for owner, track in enumerate(tracks):
+            self.horizon = max(self.horizon, track.end)
+            for tick in range(max(track.start, now), track.end + 1):
+                cell = track.at(tick)
+                self._at[tick, cell] = owner
+                self.last_use[cell] = max(self.last_use.get(cell, -1), tick)
+            self.final[track.final] = track.end
+            self.last_use[track.final] = FOREVER
+
+    def occupied(self, cell: int, tick: int) -> bool:
+        if (tick, cell) in self._at:
+            return True
+        since = self.final.get(cell)
+        return since is not None and tick >= since
+
+    def swapped(self, source: int, target: int, tick: int) -> bool:
+        """Whether some robot moves ``target -> source`` on ``tick`` (a swap with ours)."""
+        owner = self._at.get((tick - 1, target))
+        return owner is not None and self._at.get((tick, source)) == owner
+
+    def free_after(self, cell: int, tick: int) -> bool:
+        """Whether no other robot stands on ``cell`` at ``tick`` or later."""
+        return self.last_use.get(cell, -1) < tick
+
+
+def distances_to(
+    neighbours: Sequence[tuple[int, ...]],
+    walkable: Sequence[int],
+    goals: Mapping[int, int],
+    step: int,
+) -> dict[int, int]:
+    """Ticks from every walkable cell to the cheapest goal (goal cost + ``step`` per move).
+
+    ``walkable`` is a mask over the flat cells (non-zero: a robot may stand there).
+    """
+    found: dict[int, int] = {}
+    heap = [(cost, cell) for cell, cost in goals.items() if walkable[cell]]
+    heapq.heapify(heap)
+    while heap:
+        cost, cell = heapq.heappop(heap)
+        if cell in found:
+            continue
+        found[cell] = cost
+        for nb in neighbours[cell]:
+            if walkable[nb] and nb not in found:
+                heapq.heappush(heap, (cost + step, nb))
+    return found
+
+
+def walk(
+    neighbours: Sequence[tuple[int, ...]],
+    walkable: Sequence[int],
+    start: int,
+    targets: Iterable[int],
+    blocked: Collection[int] = frozenset(),
+) -> list[int] | None:
+    """A shortest walk over the ``walkable`` mask minus ``blocked`` from ``start`` to any
+    target (BFS), ignoring time; ``None`` when there is none."""
+    goal = set(targets)
+    if start in goal:
+        return [start]
+    parent = {start: start}
+    queue = deque([start])
+    while queue:
+        cell = queue.popleft()
+        for nb in neighbours[cell]:
+            if walkable[nb] and nb not in parent and nb not in blocked:
+                parent[nb] = cell
+                if nb in goal:
+                    route = [nb]
+                    while route[-1] != start:
+                        route.append(parent[route[-1]])
+                    return route[::-1]
+                queue.append(nb)
+    return None
+
+
+def plan_path(
+    neighbours: Sequence[tuple[int, ...]],
+    walkable: Sequence[int],
+    start: int,
+    start_tick: int,
+    goals: Mapping[int, int],
+    reservations: Reservations,
+    move_ticks: int = 1,
+    budget: int | None = None,
+    heuristic: Mapping[int, int] | None = None,
+) -> Track | None:
+    """The cheapest conflict-free track from ``start`` (held at ``start_tick``) to a goal cell
+    it can then hold; a goal's cost (in ticks) is added to the arrival tick. ``None`` when
+    there is none, or when ``budget`` state expansions did not find one. ``heuristic`` is
+    :func:`distances_to` of the goals when the caller has it already.
+
+    Waiting is only useful while other robots still move, so states after the reservations'
+    horizon are merged over time: the search space is finite and the search always ends.
+    """
+    if heuristic is None:
+        heuristic = distances_to(neighbours, walkable, goals, move_ticks)
+    if start not in heuristic:
+        return None
+    horizon = reservations.horizon
+    # Heap entries: (f, h, sequence, tick, cell, done); `done` marks a reached goal.
+    heap: list[tuple[int, int, int, int, int, bool]] = [
+        (heuristic[start], heuristic[start], 0, start_tick, start, False)
+    ]
+    parent: dict[tuple[int, int], tuple[int, int] | None] = {(start, start_tick): None}
+    closed: set[tuple[int, int]] = set()
+    sequence = 0
+    expanded = 0
+    while heap:
+        _, _, _, tick, cell, done = heapq.heappop(heap)
+        if done:
+            return _track(parent, cell, tick, start_tick, move_ticks)
+        key = (cell, min(tick, horizon + 1))
+        if key in closed:
+            continue
+        closed.add(key)
+        expanded += 1
+        if budget is not None and expanded > budget:
+            return None
+        spent = tick - start_tick
+        if cell in goals and reservations.free_after(cell, tick + 1):
+            total = spent + goals[cell]
+            sequence += 1
+            heapq.heappush(heap, (total, 0, sequence, tick, cell, True))
+        following: list[tuple[int, int]] = []
+        if tick <= horizon and not reservations.occupied(cell, tick + 1):
+            following.append((cell, tick + 1))
+        arrive = tick + move_ticks
+        if all(not reservations.occupied(cell, tick + k) for k in range(1, move_ticks)):
+            for nb in neighbours[cell]:
+                if nb not in heuristic:
+                    continue
+                if reservations.occupied(nb, arrive) or reservations.swapped(cell, nb, arrive):
+                    continue
+                following.append((nb, arrive))
+        for nb, when in following:
+            nb_key = (nb, min(when, horizon + 1))
+            if nb_key in closed:
+                continue
+            if (nb, when) not in parent:
+                parent[nb, when] = (cell, tick)
+            h = heuristic[nb]
+            sequence += 1
+            heapq.heappush(heap, (when - start_tick + h, h, sequence, when, nb, False))
+    return None
+
+
+def _track(
+    parent: dict[tuple[int, int], tuple[int, int] | None],
+    cell: int,
+    tick: int,
+    start_tick: int,
+    move_ticks: int,
+) -> Track:
+    states = [(cell, tick)]
+    while (step := parent[states[-1]]) is not None:
+        states.append(step)
+    states.reverse()
+    cells = [states[0][0]]
+    for (_, before), (here, when) in pairwise(states):
+        # A move of `move_ticks` ticks keeps the robot on its cell until the last one.
+        cells.extend([cells[-1]] * (when - before - 1))
+        cells.append(here)
+    return Track(start_tick, cells)

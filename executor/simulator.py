@@ -1,0 +1,216 @@
+"""The tick-by-tick simulator: applies a schedule to the world, checks every rule of GUIDE
+section 2 at every tick, drives the robot ports and tells the observers.
+
+The scheduler's output passes through here before anything is reported, so a schedule the
+executor hands out has been checked rule by rule; the tests check it again with their own,
+independent checker.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+from executor.events import (
+    Event,
+    Finished,
+    Observer,
+    RobotMoved,
+    RobotWaited,
+    TaskAssigned,
+    TickStarted,
+    TilePicked,
+    TilePlaced,
+)
+from executor.schedule import Schedule
+from maps.tilemap import Cell, components, neighbours
+from robots.model import UNIT_DURATIONS, Action, ActionKind, Durations, RobotState, adjacent
+from robots.port import RobotPort
+
+
+class ScheduleViolation(ValueError):
+    """A schedule breaks a rule; the message names the tick, the robot and the rule."""
+
+
+@dataclass(frozen=True)
+class World:
+    """The ground tiles, the obstacles, the map size and every robot's state."""
+
+    height: int
+    width: int
+    obstacles: frozenset[Cell]
+    tiles: frozenset[Cell]
+    robots: tuple[RobotState, ...]
+
+    def is_free(self, cell: Cell) -> bool:
+        inside = 0 <= cell[0] < self.height and 0 <= cell[1] < self.width
+        return inside and cell not in self.obstacles and cell not in self.tiles
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """``robot`` took ``task`` (pickup, dropoff) at the start of ``tick``."""
+
+    tick: int
+    robot: int
+    task: int
+    pickup: Cell
+    dropoff: Cell
+
+
+def start_world(
+    height: int, width: int, obstacles: frozenset[Cell], tiles: frozenset[Cell], starts
+) -> World:
+    """The world before the first tick; starts must be distinct tiles."""
+    robots = []
+    for robot, cell in enumerate(starts):
+        if cell not in tiles:
+            raise ScheduleViolation(f"robot {robot}: start {list(cell)} is not a tile")
+        robots.append(RobotState(robot, tuple(cell)))
+    if len({r.cell for r in robots}) != len(robots):
+        raise ScheduleViolation("two robots start on the same cell")
+    return World(height, width, obstacles, tiles, tuple(robots))
+
+
+def step(world: World, tick: int, actions: Sequence[Action]) -> World:
+    """The world after one tick, or :class:`ScheduleViolation` naming the broken rule."""
+    by_robot = {a.robot: a for a in actions}
+    tiles = world.tiles
+    picked: set[Cell] = set()
+    placed: set[Cell] = set()
+    robots = []
+    standing = {r.cell for r in world.robots}
+    for state in world.robots:
+        action = by_robot.get(state.robot, Action.wait(state.robot))
+        kind, cell = action.kind, action.cell
+        where = f"tick {tick}: robot {state.robot}: {kind.value}"
+        if kind is ActionKind.WAIT:
+            robots.append(state)
+            continue
+        assert cell is not None
+        if not adjacent(state.cell, cell):
+            raise ScheduleViolation(f"{where} {list(cell)}: not edge-adjacent to its cell")
+        if kind is ActionKind.MOVE:
+            if cell not in tiles:
+                raise ScheduleViolation(f"{where} {list(cell)}: no tile there")
+            robots.append(RobotState(state.robot, cell, state.carrying))
+        elif kind is ActionKind.PICK:
+            if state.carrying:
+                raise ScheduleViolation(f"{where} {list(cell)}: already carries a tile")
+            if cell not in tiles or cell in standing or cell in picked:
+                raise ScheduleViolation(f"{where} {list(cell)}: no free tile to pick")
+            picked.add(cell)
+            robots.append(RobotState(state.robot, state.cell, True))
+        else:
+            if not state.carrying:
+                raise ScheduleViolation(f"{where} {list(cell)}: carries no tile")
+            if not world.is_free(cell) or cell in placed:
+                raise ScheduleViolation(f"{where} {list(cell)}: the cell is not free")
+            placed.add(cell)
+            robots.append(RobotState(state.robot, state.cell, False))
+    after_picks = tiles - picked
+    after = after_picks | placed
+    cells = [r.cell for r in robots]
+    if len(set(cells)) != len(cells):
+        raise ScheduleViolation(f"tick {tick}: two robots share a cell")
+    before = {r.robot: r.cell for r in world.robots}
+    where_now = {cell: r.robot for r, cell in zip(robots, cells, strict=True)}
+    for r in robots:
+        other = where_now.get(before[r.robot])
+        if other is not None and other != r.robot and before[other] == r.cell:
+            raise ScheduleViolation(f"tick {tick}: robots {r.robot} and {other} swap cells")
+    for r in robots:
+        if r.cell not in after_picks or r.cell not in after:
+            raise ScheduleViolation(f"tick {tick}: robot {r.robot} ends off the tiles")
+    # Moves alone cannot change the tiles, so only ticks that pick or place need the check.
+    if picked and len(components(after_picks)) > 1:
+        raise ScheduleViolation(f"tick {tick}: the tiles come apart after the picks")
+    # A connected ground stays connected when every placed tile touches it.
+    attached = all(any(nb in after_picks for nb in neighbours(cell)) for cell in placed)
+    if placed and not attached and len(components(after)) > 1:
+        raise ScheduleViolation(f"tick {tick}: the tiles come apart at the end of the tick")
+    return World(world.height, world.width, world.obstacles, frozenset(after), tuple(robots))
+
+
+def busy_ticks(actions: Sequence[Action], durations: Durations) -> list[bool]:
+    """For one robot's actions tick by tick: which waits are the first ticks of a longer
+    action (an action of ``d`` ticks is written as ``d - 1`` waits and then itself)."""
+    busy = [False] * len(actions)
+    for t, action in enumerate(actions):
+        if action.kind is ActionKind.WAIT:
+            continue
+        for k in range(max(t - durations.of(action.kind) + 1, 0), t):
+            if actions[k].kind is ActionKind.WAIT:
+                busy[k] = True
+    return busy
+
+
+def replay(
+    world: World,
+    schedule: Schedule,
+    goal: frozenset[Cell],
+    durations: Durations = UNIT_DURATIONS,
+    ports: Sequence[RobotPort] | None = None,
+    observers: Iterable[Observer] = (),
+    assignments: Iterable[Assignment] = (),
+) -> World:
+    """Apply ``schedule`` tick by tick: check every rule, drive the ports, emit events.
+
+    Raises :class:`ScheduleViolation` at the first broken rule, or when the last tick does
+    not leave exactly ``goal`` with no robot carrying.
+    """
+    listeners = tuple(observers)
+
+    def emit(event: Event) -> None:
+        for observer in listeners:
+            observer(event)
+
+    by_tick: dict[int, list[Assignment]] = {}
+    for assignment in assignments:
+        by_tick.setdefault(assignment.tick, []).append(assignment)
+    columns = [[tick[r] for tick in schedule.ticks] for r in range(schedule.robots)]
+    busy = [busy_ticks(column, durations) for column in columns]
+    task_of: dict[int, int] = {}
+    for index, actions in enumerate(schedule.ticks):
+        tick = index + 1
+        emit(TickStarted(tick))
+        for a in by_tick.get(tick, ()):
+            task_of[a.robot] = a.task
+            emit(TaskAssigned(tick, a.robot, a.task, a.pickup, a.dropoff))
+        following = step(world, tick, actions)
+        for action in actions:
+            if ports is not None:
+                ports[action.robot].perform(action, tick)
+            emit(_event(world, following, tick, action, busy, index, task_of))
+        world = following
+    if world.tiles != goal or any(r.carrying for r in world.robots):
+        missing = len(goal - world.tiles)
+        raise ScheduleViolation(
+            f"after tick {schedule.makespan}: {missing} goal cells are empty"
+            + (", a robot still carries a tile" if any(r.carrying for r in world.robots) else "")
+        )
+    emit(Finished(schedule.makespan, "finished", "the goal configuration is reached"))
+    return world
+
+
+def _event(
+    before: World,
+    after: World,
+    tick: int,
+    action: Action,
+    busy: Sequence[Sequence[bool]],
+    index: int,
+    task_of: Mapping[int, int],
+) -> Event:
+    robot = action.robot
+    if action.kind is ActionKind.MOVE:
+        assert action.cell is not None
+        state = after.robots[robot]
+        return RobotMoved(tick, robot, before.robots[robot].cell, action.cell, state.carrying)
+    if action.kind is ActionKind.PICK:
+        assert action.cell is not None
+        return TilePicked(tick, robot, action.cell, task_of.get(robot))
+    if action.kind is ActionKind.PLACE:
+        assert action.cell is not None
+        return TilePlaced(tick, robot, action.cell, task_of.get(robot))
+    return RobotWaited(tick, robot, busy[robot][index])

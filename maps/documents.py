@@ -1,0 +1,71 @@
+"""Reading the JSON documents tilebots exchanges (plans, schedules): the parsing, the field
+checks and the one-line errors that say where (``file:line:col`` or the JSON path) and what.
+
+Each format passes its own error class, so callers catch ``PlanFormatError`` or
+``ScheduleFormatError`` and never a bare ``ValueError`` from here.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from maps.tilemap import Cell
+
+
+def shown(value: Any, limit: int = 60) -> str:
+    """A value as it appears in an error message, cut to ``limit`` characters."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _reject_constant(name: str) -> None:
+    raise ValueError(f"{name} is not allowed")
+
+
+def parse_document(text: str, source: str, error: type[ValueError]) -> Any:
+    """The JSON value of ``text``; NaN and Infinity are refused, as JSON has neither."""
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as failure:
+        raise error(
+            f"{source}:{failure.lineno}:{failure.colno}: not valid JSON ({failure.msg})"
+        ) from None
+    except ValueError as failure:
+        raise error(f"{source}: not valid JSON ({failure})") from None
+    except RecursionError:
+        raise error(f"{source}:1:1: not valid JSON (nested too deeply)") from None
+
+
+def read_document(path: str | os.PathLike[str], kind: str, error: type[ValueError]) -> Any:
+    """Read and parse the JSON file of a ``kind`` ("plan", "schedule") document."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise error(f"{path}: no such {kind} file") from None
+    except (OSError, UnicodeDecodeError) as failure:
+        raise error(f"{path}: cannot read {kind} file ({failure})") from None
+    return parse_document(text, str(path), error)
+
+
+def expect_format(data: Any, expected: str, source: str, error: type[ValueError]) -> dict:
+    """``data`` as a JSON object whose ``format`` is ``expected``."""
+    if not isinstance(data, dict):
+        raise error(f"{source}: expected a JSON object, found {type(data).__name__}")
+    found = data.get("format")
+    if found != expected:
+        raise error(f"{source}: format: expected {expected!r}, found {shown(found)}")
+    return data
+
+
+def cell_field(value: Any, where: str, error: type[ValueError]) -> Cell:
+    if isinstance(value, list) and len(value) == 2 and all(is_int(v) for v in value):
+        return (value[0], value[1])
+    raise error(f"{where}: expected a cell [row, col] of two integers, found {shown(value)}")

@@ -1,0 +1,82 @@
+"""Events reach observers tick by tick, robot ports are driven, and the core stays pure: no
+module of executor/ or robots/ imports bridge, rerun or zenoh."""
+
+from __future__ import annotations
+
+import ast
+from collections import Counter
+from pathlib import Path
+
+from executor.events import (
+    Finished,
+    RobotMoved,
+    RobotWaited,
+    TaskAssigned,
+    TickStarted,
+    TilePicked,
+    TilePlaced,
+)
+from executor.execution import ExecutionSettings, ExecutionStatus, execute
+from executor.metrics import measure
+from executor.schedule import Schedule
+from robots.model import Action, ActionKind, Durations
+from robots.simulated import SimulatedRobot
+from tests.executor.instances import block_instance
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_observers_get_every_tick_and_action_and_ports_every_action():
+    problem, plan = block_instance(1)
+    events: list = []
+    settings = ExecutionSettings(robots=2)
+    first = execute(problem, plan, settings)
+    ports = [SimulatedRobot(robot, cell) for robot, cell in enumerate(first.starts)]
+    result = execute(problem, plan, settings, [events.append], ports)
+    assert result.status is ExecutionStatus.FINISHED
+    schedule = result.schedule
+    kinds = Counter(type(event) for event in events)
+    assert kinds[TickStarted] == schedule.makespan
+    actions = Counter(a.kind for tick in schedule.ticks for a in tick)
+    assert kinds[RobotMoved] == actions[ActionKind.MOVE]
+    assert kinds[TilePicked] == kinds[TilePlaced] == len(plan.moves)
+    assert kinds[RobotWaited] == actions[ActionKind.WAIT]
+    assert kinds[TaskAssigned] >= len(plan.moves)
+    assert isinstance(events[-1], Finished) and events[-1].makespan == schedule.makespan
+    picked = {event.task for event in events if isinstance(event, TilePicked)}
+    assert picked == set(range(len(plan.moves)))
+    for port in ports:
+        assert len(port.log) == schedule.makespan and not port.state().carrying
+
+
+def test_metrics_leave_out_the_waits_that_are_part_of_longer_actions():
+    move, pick, place = ActionKind.MOVE, ActionKind.PICK, ActionKind.PLACE
+    ticks = [
+        (Action.wait(0),),  # first tick of a 2-tick pick: busy
+        (Action(0, pick, (0, 0)),),
+        (Action.wait(0),),  # busy: the move below takes 2 ticks
+        (Action(0, move, (0, 2)),),
+        (Action.wait(0),),  # idle
+        (Action(0, place, (0, 3)),),
+    ]
+    schedule = Schedule("row", ((0, 1),), tuple(ticks))
+    robot = measure(schedule, Durations(move=2, pick=2, place=1)).robots[0]
+    assert (robot.steps, robot.carry_steps, robot.picks, robot.places) == (1, 1, 1, 1)
+    assert robot.waiting == 1 and robot.utilisation == 5 / 6
+
+
+def test_core_packages_import_no_bridge_rerun_or_zenoh():
+    for package in ("executor", "robots"):
+        for path in (ROOT / package).glob("*.py"):
+            tree = ast.parse(path.read_text())
+            for node in ast.walk(tree):
+                names = []
+                if isinstance(node, ast.Import):
+                    names = [alias.name for alias in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.module:
+                    names = [node.module]
+                for name in names:
+                    top = name.split(".")[0]
+                    assert top not in ("bridge", "rerun", "zenoh"), f"{path.name}: {name}"
+                    if package == "robots":
+                        assert top not in ("planner", "executor"), f"{path.name}: {name}"

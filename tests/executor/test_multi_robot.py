@@ -1,0 +1,149 @@
+"""Several robots: concurrency where it is safe, waiting in corridors, refusals before any tick,
+and BLOCKED when the structure leaves no room for robots to get past each other."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from executor import execution
+from executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
+from executor.metrics import measure
+from executor.scheduler import SchedulerSettings
+from planner.move import Move
+from planner.plan import Plan
+from robots.model import Action, ActionKind, Durations
+from tests.conftest import make_problem
+from tests.executor.checker import problems_of
+from tests.executor.instances import block_instance
+
+# Two separate jobs far apart on one wide structure: the robots can work at the same time.
+WIDE = """
+gsbbbbbbbbsg
+bbbbbbbbbbbb
+"""
+
+# Two rooms joined by a one-tile corridor; tiles go from the left room to the right one.
+ROOMS = """
+sss####bbb
+ssbbbbbbbb
+sss####bbb
+#######ggg
+#######ggg
+#######.gg
+"""
+
+
+def moves(problem, *pairs) -> Plan:
+    ws = problem.workspace
+    return Plan(tuple(Move(ws.index(p), ws.index(d)) for p, d in pairs))
+
+
+def execute_ok(problem, plan, robots, **kwargs):
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=robots, **kwargs))
+    assert result.status is ExecutionStatus.FINISHED, result.message
+    assert problems_of(problem, result.schedule) == []
+    return result
+
+
+def carrying_ticks(result) -> list[int]:
+    """How many robots carry a tile at the end of each tick."""
+    carrying = [False] * result.schedule.robots
+    counts = []
+    for tick in result.schedule.ticks:
+        for action in tick:
+            if action.kind is ActionKind.PICK:
+                carrying[action.robot] = True
+            elif action.kind is ActionKind.PLACE:
+                carrying[action.robot] = False
+        counts.append(sum(carrying))
+    return counts
+
+
+def test_two_robots_carry_at_once_and_halve_the_makespan():
+    problem = make_problem(WIDE)
+    plan = moves(problem, ((0, 1), (0, 0)), ((0, 10), (0, 11)))
+    single = execute_ok(problem, plan, 1)
+    double = execute_ok(problem, plan, 2, compare_single=True)
+    assert max(carrying_ticks(double)) == 2
+    assert double.schedule.makespan <= single.schedule.makespan / 2
+    assert double.metrics.speedup == single.schedule.makespan / double.schedule.makespan
+
+
+def test_robots_wait_for_each_other_at_a_corridor():
+    problem = make_problem(ROOMS)
+    left = sorted(
+        ((r, c) for r in (0, 1, 2) for c in (0, 1, 2) if (r, c) != (1, 2)), key=lambda x: x[1]
+    )
+    right = [(r, c) for r in (3, 4, 5) for c in (7, 8, 9) if (r, c) != (5, 7)]
+    plan = moves(problem, *zip(left, right, strict=True))
+    single = execute_ok(problem, plan, 1)
+    for robots in (2, 3, 4):
+        result = execute_ok(problem, plan, robots)
+        assert result.schedule.makespan < single.schedule.makespan
+
+
+def test_a_line_of_tiles_crossed_end_to_end_blocks_two_robots():
+    # The structure is a path; the carried tile goes from one end to the other, and the
+    # second robot has nowhere to step aside: no schedule exists for two robots.
+    problem = make_problem("sbbbbg")
+    plan = moves(problem, ((0, 0), (0, 5)))
+    assert execute_ok(problem, plan, 1).schedule.makespan == 5  # pick, 3 steps, place
+    blocked = plan_schedule(problem, plan, ExecutionSettings(robots=2))
+    assert blocked.status is ExecutionStatus.BLOCKED and blocked.schedule is None
+    assert blocked.message == (
+        "2 robots cannot carry out move 0 (pickup [0, 0], dropoff [0, 5]): they block each "
+        "other on the tiles even with one robot acting; use fewer robots"
+    )
+
+
+def test_one_acting_robot_at_a_time_is_valid_and_deterministic():
+    problem, plan = block_instance(3)
+    sequential = SchedulerSettings(max_active=1)
+    first = execute_ok(problem, plan, 3, scheduler=sequential)
+    again = execute_ok(problem, plan, 3, scheduler=sequential)
+    assert first.schedule == again.schedule
+    assert max(carrying_ticks(first)) == 1
+
+
+@pytest.mark.parametrize("robots", [2, 3, 4])
+def test_no_target_swapping_still_finishes(robots):
+    problem, plan = block_instance(7)
+    settings = SchedulerSettings(swap_targets=False)
+    result = execute_ok(problem, plan, robots, scheduler=settings)
+    assert result.schedule.robots == robots
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_longer_actions_keep_every_rule(seed):
+    problem, plan = block_instance(seed)
+    durations = Durations(move=2, pick=3, place=1)
+    for robots in (2, 3):
+        result = plan_schedule(problem, plan, ExecutionSettings(robots=robots, durations=durations))
+        if result.status is ExecutionStatus.FINISHED:
+            assert problems_of(problem, result.schedule) == []
+            # Every pick waits its first two ticks, busy: not counted as waiting.
+            metrics = measure(result.schedule, durations)
+            picks = sum(r.picks for r in metrics.robots)
+            all_waits = sum(a.kind is ActionKind.WAIT for t in result.schedule.ticks for a in t)
+            assert metrics.waiting <= all_waits - 2 * picks
+
+
+def test_a_schedule_that_breaks_a_rule_is_never_handed_out(monkeypatch):
+    # Simulate a scheduler bug in concurrent attempts: the simulator's check catches it and
+    # the executor falls back to one robot acting at a time.
+    problem = make_problem(WIDE)
+    plan = moves(problem, ((0, 1), (0, 0)), ((0, 10), (0, 11)))
+
+    class Faulty(execution.Scheduler):
+        def run(self):
+            scheduling = super().run()
+            if self.most_active == 1:
+                return scheduling
+            broken = (tuple(Action(a.robot, ActionKind.MOVE, (5, 5)) for a in scheduling.ticks[0]),)
+            return replace(scheduling, ticks=broken + scheduling.ticks[1:])
+
+    monkeypatch.setattr(execution, "Scheduler", Faulty)
+    result = execute_ok(problem, plan, 2)
+    assert max(carrying_ticks(result)) == 1

@@ -1,0 +1,67 @@
+"""Space-time paths: reservations with vertex and swap conflicts, holding, durations."""
+
+from __future__ import annotations
+
+from executor.paths import Reservations, Track, plan_path, walk
+from planner.workspace import Workspace
+
+# A corridor of 5 cells with one side cell above the middle:
+#   . . S . .      row 0: only (0,2) is free
+#   . . . . .      row 1: the corridor
+WORKSPACE = Workspace(2, 5, frozenset({(0, 0), (0, 1), (0, 3), (0, 4)}))
+MASK = bytes(1 if ok else 0 for ok in WORKSPACE.free)
+NB = WORKSPACE.neighbours
+
+
+def at(r: int, c: int) -> int:
+    return WORKSPACE.index((r, c))
+
+
+def cells(track: Track) -> list[tuple[int, int]]:
+    return [WORKSPACE.cell(c) for c in track.cells]
+
+
+def test_free_corridor_gives_the_shortest_walk():
+    track = plan_path(NB, MASK, at(1, 0), 0, {at(1, 4): 0}, Reservations([], 0))
+    assert track is not None
+    assert cells(track) == [(1, 0), (1, 1), (1, 2), (1, 3), (1, 4)]
+
+
+def test_head_on_robots_never_swap_and_one_uses_the_side_cell():
+    other = Track(0, [at(1, 4), at(1, 4), at(1, 4), at(1, 3), at(1, 2), at(1, 1), at(1, 0)])
+    track = plan_path(NB, MASK, at(1, 0), 0, {at(1, 4): 0}, Reservations([other], 0))
+    # The other robot comes straight at us and ends on our start cell: we can only get past
+    # it by waiting in the side cell.
+    assert track is not None
+    assert (0, 2) in cells(track)
+    for tick in range(track.start, track.end + 1):
+        assert track.at(tick) != other.at(tick)
+        if tick > track.start:
+            swapped = track.at(tick) == other.at(tick - 1) and track.at(tick - 1) == other.at(tick)
+            assert not swapped
+
+
+def test_a_goal_another_robot_passes_later_is_not_held():
+    other = Track(0, [at(0, 2), at(0, 2), at(0, 2), at(1, 2), at(1, 3)])
+    track = plan_path(NB, MASK, at(1, 0), 0, {at(1, 3): 0, at(1, 1): 5}, Reservations([other], 0))
+    # (1,3) is the other robot's last cell: it holds it for good, so only (1,1) remains.
+    assert track is not None and track.final == at(1, 1)
+
+
+def test_unreachable_goal_gives_none_and_walk_respects_blocked_cells():
+    blocked = Reservations([Track.hold(0, at(1, 2))], 0)
+    assert plan_path(NB, MASK, at(1, 0), 0, {at(1, 4): 0}, blocked) is None
+    assert walk(NB, MASK, at(1, 0), [at(1, 4)], frozenset({at(1, 2)})) is None
+    assert walk(NB, MASK, at(1, 0), [at(1, 4)]) == [at(1, c) for c in range(5)]
+
+
+def test_moves_of_two_ticks_keep_the_robot_on_its_cell_until_the_last():
+    track = plan_path(NB, MASK, at(1, 0), 3, {at(1, 2): 0}, Reservations([], 3), move_ticks=2)
+    assert track is not None and track.start == 3
+    assert cells(track) == [(1, 0), (1, 0), (1, 1), (1, 1), (1, 2)]
+
+
+def test_track_holds_its_last_cell_and_knows_what_it_uses():
+    track = Track(2, [at(1, 0), at(1, 1)])
+    assert track.end == 3 and track.at(1) == at(1, 0) and track.at(9) == at(1, 1)
+    assert track.uses(at(1, 1), 5) and not track.uses(at(1, 0), 3)

@@ -1,0 +1,84 @@
+"""Property test over random small instances, narrow corridors included, for 1 to 4 robots.
+
+Every produced schedule passes the independent checker (tests/executor/checker.py) and ends
+in the goal, and finishes within the bound stated here:
+
+- one robot: each move takes at most a walk of ``n - 1`` steps, a pick, a carry of ``n - 1``
+  steps and a place, so ``makespan <= moves * 2n``;
+- several robots: the scheduler never goes ``stall + 1`` ticks without a pick, a place or a
+  fallback to fewer acting robots; there are at most ``2 moves`` picks and places and at most
+  ``k - 1 + moves`` fallbacks (the acting count is restored after ``2k`` moves at the
+  earliest), so ``makespan <= (3 moves + k) (stall + 1)`` with
+  ``stall = 4 (n + k) + 40``.
+
+One robot always finishes. With more robots the executor either finishes, refuses before any
+tick (more robots than ``n - 1``), or reports BLOCKED when the robots cannot get past each
+other on the structure (a line of tiles crossed end to end admits no schedule at all, see
+test_multi_robot.py); how often that happens on roomy structures is pinned below.
+"""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
+from tests.executor.checker import problems_of
+from tests.executor.instances import (
+    block_instance,
+    corridor_instance,
+    random_instance,
+    rooms_instance,
+)
+
+FAMILIES = {
+    "random": random_instance,
+    "corridor": corridor_instance,
+    "rooms": rooms_instance,
+    "block": block_instance,
+}
+
+
+def bound(moves: int, n: int, robots: int) -> int:
+    if robots == 1:
+        return moves * 2 * n
+    stall = 4 * (n + robots) + 40
+    return (3 * moves + robots) * (stall + 1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(family=st.sampled_from(sorted(FAMILIES)), seed=st.integers(0, 10**6))
+def test_every_schedule_is_valid_reaches_the_goal_and_is_bounded(family, seed):
+    problem, plan = FAMILIES[family](seed)
+    n, moves = problem.n, len(plan.moves)
+    for robots in (1, 2, 3, 4):
+        result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
+        if robots > (n - 1 if moves else n):
+            assert result.status is ExecutionStatus.REFUSED
+            continue
+        if robots == 1:
+            assert result.status is ExecutionStatus.FINISHED
+        if result.status is ExecutionStatus.BLOCKED:
+            assert result.schedule is None
+            assert result.message.startswith(f"{robots} robots cannot carry out move ")
+            continue
+        assert result.status is ExecutionStatus.FINISHED, result.message
+        assert problems_of(problem, result.schedule) == []
+        assert result.schedule.makespan <= bound(moves, n, robots)
+
+
+def finished_share(maker, robots: int, seeds: range) -> float:
+    done = 0
+    for seed in seeds:
+        problem, plan = maker(seed)
+        result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
+        done += result.status is ExecutionStatus.FINISHED
+    return done / len(seeds)
+
+
+def test_roomy_structures_rarely_block():
+    # Regression guard on fixed seeds: a full block of tiles, and two full rooms joined by a
+    # one-tile corridor, leave robots room to get past each other most of the time.
+    assert finished_share(block_instance, 2, range(40)) >= 0.9
+    assert finished_share(rooms_instance, 2, range(40)) >= 0.9
+    assert finished_share(block_instance, 4, range(40)) >= 0.7

@@ -1,0 +1,97 @@
+"""`tilebots run`: execute a plan file (or plan first), print metrics, write the schedule;
+every bad input is one line on stderr, a non-zero exit and no schedule file."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from bridge.cli import main
+from executor.schedule import read_schedule
+from tests.bridge.test_cli import PLAN, ROW_MAP
+from tests.conftest import make_problem
+from tests.executor.checker import problems_of
+
+LINE_MAP = "; name: line\nsbbbbg\n"
+WIDE_MAP = "; name: wide\ngsbbsg\nbbbbbb\n"
+
+
+@pytest.fixture
+def inputs(tmp_path):
+    """The map and plan of the `validate` tests, and maps for more robots."""
+    (tmp_path / "row.map").write_text(ROW_MAP)
+    (tmp_path / "plan.json").write_text(json.dumps(PLAN))
+    (tmp_path / "line.map").write_text(LINE_MAP)
+    line_plan = dict(PLAN, map="line", moves=[{"pickup": [0, 0], "dropoff": [0, 5]}])
+    (tmp_path / "line.json").write_text(json.dumps(line_plan))
+    (tmp_path / "wide.map").write_text(WIDE_MAP)
+    wide = [{"pickup": [0, 1], "dropoff": [0, 0]}, {"pickup": [0, 4], "dropoff": [0, 5]}]
+    (tmp_path / "wide.json").write_text(json.dumps(dict(PLAN, map="wide", moves=wide)))
+    return tmp_path
+
+
+def test_run_a_plan_file_prints_metrics_and_writes_the_schedule(inputs, capsys):
+    out_file = inputs / "sched.json"
+    args = ["run", str(inputs / "row.map"), "--plan", str(inputs / "plan.json"), "--robots", "1"]
+    assert main([*args, "--schedule-out", str(out_file)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("run: 2 moves, 1 robot; makespan 7 ticks; utilisation 100%")
+    assert lines[1].startswith("  robot 0 (start [0, 2], chosen): 3 steps (2 carrying), 2 picks")
+    assert lines[-1] == f"schedule -> {out_file}"
+    schedule = read_schedule(out_file)
+    assert problems_of(make_problem(ROW_MAP), schedule) == []
+
+
+def test_run_with_two_robots_reports_the_speed_up_as_json(inputs, capsys):
+    args = ["run", str(inputs / "wide.map"), "--plan", str(inputs / "wide.json"), "--robots", "2"]
+    assert main([*args, "--json", "--start", "1,1", "--start", "1,4"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["status"] == "finished" and report["starts"] == [[1, 1], [1, 4]]
+    # Each robot picks next to where it starts and places one step away: 3 ticks.
+    assert report["starts_chosen"] is False and report["makespan"] == 3
+    assert report["single_robot_makespan"] == 3 + 7  # the second move first walks 4 steps
+    assert report["speedup"] == round(report["single_robot_makespan"] / report["makespan"], 4)
+    assert len(report["robots"]) == 2
+
+
+def test_run_plans_first_with_a_planner(inputs, capsys):
+    out_file = inputs / "sched.json"
+    args = ["run", str(inputs / "row.map"), "--planner", "glc", "--schedule-out", str(out_file)]
+    assert main(args) == 0
+    assert capsys.readouterr().out.startswith("run: ")
+    assert problems_of(make_problem(ROW_MAP), read_schedule(out_file)) == []
+
+
+@pytest.mark.parametrize(
+    ("extra", "expected"),
+    [
+        ([], "run: give exactly one of --plan PLAN and --planner NAME"),
+        (["--plan", "PLAN", "--planner", "glc"], "run: give exactly one of --plan"),
+        (["--plan", "PLAN", "--robots", "3"], "run: robots: 3 robots are more than"),
+        (["--plan", "PLAN", "--start", "0,4"], "run: robot 0: start [0, 4] is not a start tile"),
+        (["--plan", "PLAN", "--move-ticks", "0"], "durations.move: expected an integer >= 1"),
+        (["--plan", "BAD"], "bad.json: invalid plan: move 0 (pickup [0, 1], dropoff [0, 3])"),
+        (["--plan", "MISSING"], "missing.json: no such plan file"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_no_schedule(inputs, capsys, extra, expected):
+    bad = dict(PLAN, moves=[{"pickup": [0, 1], "dropoff": [0, 3]}])
+    (inputs / "bad.json").write_text(json.dumps(bad))
+    names = {"PLAN": "plan.json", "BAD": "bad.json", "MISSING": "missing.json"}
+    extra = [str(inputs / names[a]) if a in names else a for a in extra]
+    out_file = inputs / "sched.json"
+    code = main(["run", str(inputs / "row.map"), *extra, "--schedule-out", str(out_file)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith("tilebots: error: ") and expected in err
+    assert not out_file.exists()
+
+
+def test_blocked_robots_exit_1_without_a_schedule(inputs, capsys):
+    out_file = inputs / "sched.json"
+    args = ["run", str(inputs / "line.map"), "--plan", str(inputs / "line.json"), "--robots", "2"]
+    assert main([*args, "--schedule-out", str(out_file)]) == 1
+    out = capsys.readouterr().out
+    assert out.startswith("tilebots: blocked: 2 robots cannot carry out move 0")
+    assert not out_file.exists()
