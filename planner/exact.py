@@ -37,12 +37,12 @@ from typing import Any
 
 from planner.bounds import RemainingCostBound
 from planner.configuration import Configuration, tile_distances
-from planner.interface import PlannerResult, PlannerStatus, ProgressCallback
+from planner.interface import PlannerBase, PlannerResult, PlannerStatus, ProgressCallback
 from planner.move import Move
 from planner.plan import Plan
-from planner.problem import Problem, infeasibility
+from planner.problem import Problem
 from planner.registry import PlannerOptions
-from planner.termination import Never, Progress, Termination
+from planner.termination import Progress, Termination
 from planner.workspace import Workspace
 
 MoveTable = tuple[tuple[int, dict[int, int], tuple[tuple[int, int, int], ...]], ...]
@@ -78,7 +78,7 @@ def move_table(workspace: Workspace, bits: int) -> MoveTable:
     return tuple(table)
 
 
-class OptimalPlanner:
+class OptimalPlanner(PlannerBase):
     """A* with the :class:`RemainingCostBound` heuristic; ``EXACT`` means proven optimal."""
 
     name = "optimal"
@@ -92,18 +92,13 @@ class OptimalPlanner:
             "heuristic": "max(chain bound, walk bound)",
         }
 
-    def solve(
-        self,
-        problem: Problem,
-        termination: Termination | None = None,
-        progress: ProgressCallback | None = None,
+    def idle_stats(self) -> dict[str, Any]:
+        return {"expanded": 0, "generated": 0, "states": 0}
+
+    def _solve(
+        self, problem: Problem, termination: Termination, progress: ProgressCallback | None
     ) -> PlannerResult:
-        search = _Search(problem, self._settings, (termination or Never()).started(), progress)
-        reason = infeasibility(problem)
-        if reason is not None:
-            # The search would prove it too, after expanding every reachable state.
-            return search.failed(PlannerStatus.INFEASIBLE, reason, 0, 0, 0)
-        return search.run()
+        return _Search(problem, self._settings, termination, progress).run()
 
 
 class _Search:

@@ -13,7 +13,7 @@ from planner.cost import Cost
 from planner.move import Move
 from planner.plan import Plan
 from planner.problem import Problem, infeasibility
-from planner.termination import Progress, Termination
+from planner.termination import Never, Progress, Termination
 
 
 class PlannerStatus(enum.Enum):
@@ -48,13 +48,47 @@ class PlannerResult:
     stats: Mapping[str, Any] = field(default_factory=dict)
 
 
-def infeasible_result(problem: Problem, settings: Mapping[str, Any]) -> PlannerResult | None:
+def infeasible_result(
+    problem: Problem, settings: Mapping[str, Any], stats: Mapping[str, Any] | None = None
+) -> PlannerResult | None:
     """The ``INFEASIBLE`` result every planner returns at once when a cheap check shows that
     no valid sequence exists (see :func:`planner.problem.infeasibility`), else ``None``."""
     reason = infeasibility(problem)
     if reason is None:
         return None
-    return PlannerResult(PlannerStatus.INFEASIBLE, None, None, reason, dict(settings))
+    return PlannerResult(
+        PlannerStatus.INFEASIBLE, None, None, reason, dict(settings), dict(stats or {})
+    )
+
+
+class PlannerBase:
+    """The shared front of every planner: refuse what is infeasible at once, start the
+    termination's clock, then run the planner's own ``_solve``."""
+
+    name: str
+
+    def settings(self) -> dict[str, Any]:
+        return {}
+
+    def idle_stats(self) -> dict[str, Any]:
+        """The statistics of a run that did no work (an infeasible instance)."""
+        return {}
+
+    def solve(
+        self,
+        problem: Problem,
+        termination: Termination | None = None,
+        progress: ProgressCallback | None = None,
+    ) -> PlannerResult:
+        refused = infeasible_result(problem, self.settings(), self.idle_stats())
+        if refused is not None:
+            return refused
+        return self._solve(problem, (termination or Never()).started(), progress)
+
+    def _solve(
+        self, problem: Problem, termination: Termination, progress: ProgressCallback | None
+    ) -> PlannerResult:
+        raise NotImplementedError
 
 
 class Planner(Protocol):

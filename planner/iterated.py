@@ -12,17 +12,17 @@ from planner.configuration import Configuration
 from planner.cost import sequence_cost
 from planner.glc import GrowLargestComponent
 from planner.interface import (
+    PlannerBase,
     PlannerResult,
     PlannerStatus,
     ProgressCallback,
-    infeasible_result,
 )
 from planner.move import Move, check_move
 from planner.mwpm import MWPMExpand
 from planner.plan import Plan
 from planner.problem import Problem
 from planner.registry import PlannerOptions
-from planner.termination import Never, Progress, Termination
+from planner.termination import Progress, Termination
 
 
 class LocalPlanner(Protocol):
@@ -91,7 +91,7 @@ def walk(
     return Walk(PlannerStatus.SOLVED, tuple(moves), config)
 
 
-class IteratedPlanner:
+class IteratedPlanner(PlannerBase):
     """A local planner used as a global planner."""
 
     def __init__(self, local: LocalPlanner, max_steps: int | None = None) -> None:
@@ -102,20 +102,12 @@ class IteratedPlanner:
     def settings(self) -> dict[str, Any]:
         return {"local": self.local.name, "max_steps": self.max_steps}
 
-    def solve(
-        self,
-        problem: Problem,
-        termination: Termination | None = None,
-        progress: ProgressCallback | None = None,
+    def _solve(
+        self, problem: Problem, termination: Termination, progress: ProgressCallback | None
     ) -> PlannerResult:
         began = time.perf_counter()
-        refused = infeasible_result(problem, self.settings())
-        if refused is not None:
-            return refused
         cap = self.max_steps or default_step_cap(problem)
-        outcome = walk(
-            self.local, problem.start, problem.goal, cap, (termination or Never()).started()
-        )
+        outcome = walk(self.local, problem.start, problem.goal, cap, termination)
         elapsed = time.perf_counter() - began
         stats = {"steps": len(outcome.moves), "seconds": round(elapsed, 6)}
         if outcome.status is not PlannerStatus.SOLVED:

@@ -21,10 +21,10 @@ from planner.bounds import total_lower_bound
 from planner.configuration import Configuration
 from planner.glc import GrowLargestComponent
 from planner.interface import (
+    PlannerBase,
     PlannerResult,
     PlannerStatus,
     ProgressCallback,
-    infeasible_result,
 )
 from planner.iterated import IteratedPlanner
 from planner.move import Move, check_move
@@ -34,7 +34,7 @@ from planner.problem import Problem
 from planner.rrt.parameters import RRTParameters
 from planner.rrt.sampling import PolyominoSampler
 from planner.rrt.tree import Tree
-from planner.termination import Never, Progress, Termination
+from planner.termination import Progress, Termination
 
 LOCAL_PLANNERS = {"glc": GrowLargestComponent, "mwpm": MWPMExpand}
 
@@ -43,7 +43,7 @@ def single_bit(bits: int) -> int:
     return bits.bit_length() - 1
 
 
-class RRTStar:
+class RRTStar(PlannerBase):
     """The anytime RRT* planner; ``solve`` may be called repeatedly (each call starts anew)."""
 
     name = "rrt*"
@@ -167,18 +167,11 @@ class RRTStar:
 
     # -- the loop -----------------------------------------------------------------------
 
-    def solve(
-        self,
-        problem: Problem,
-        termination: Termination | None = None,
-        progress: ProgressCallback | None = None,
+    def _solve(
+        self, problem: Problem, termination: Termination, progress: ProgressCallback | None
     ) -> PlannerResult:
         params = self.parameters
         began = time.perf_counter()
-        refused = infeasible_result(problem, self.settings())
-        if refused is not None:
-            return refused
-        termination = (termination or Never()).started()
         workspace, goal, n = problem.workspace, problem.goal, len(problem.start)
         tree = Tree(problem.start, problem.robot_start, goal, capacity=params.max_nodes + 64)
         self.tree = tree
