@@ -52,9 +52,19 @@ class RRTStar(PlannerBase):
         self.parameters = parameters or RRTParameters()
         self.local = LOCAL_PLANNERS[self.parameters.local]()
         self.tree: Tree | None = None
+        self._robot_start: int | None = None
 
     def settings(self) -> dict[str, Any]:
         return self.parameters.as_dict()
+
+    def best_plan(self) -> Plan | None:
+        """The cheapest plan in the tree right now (callable from a progress callback while
+        ``solve`` runs, or after it); ``None`` before the goal is reached."""
+        tree = self.tree
+        node = None if tree is None else tree.best_goal()
+        if node is None:
+            return None
+        return Plan(tree.path(node), self._robot_start)
 
     # -- tree growth --------------------------------------------------------------------
 
@@ -175,6 +185,7 @@ class RRTStar(PlannerBase):
         workspace, goal, n = problem.workspace, problem.goal, len(problem.start)
         tree = Tree(problem.start, problem.robot_start, goal, capacity=params.max_nodes + 64)
         self.tree = tree
+        self._robot_start = problem.robot_start
         label = workspace.component
         region = tuple(
             c
@@ -270,7 +281,8 @@ class RRTStar(PlannerBase):
                 self.settings(),
                 stats,
             )
-        plan = Plan(tree.path(node), problem.robot_start)
+        plan = self.best_plan()
+        assert plan is not None
         return PlannerResult(
             PlannerStatus.EXACT if best <= proven else PlannerStatus.SOLVED,
             plan,

@@ -74,6 +74,25 @@ def test_best_cost_never_increases_and_is_reported():
     assert result.stats["rewires"] >= 0 and result.stats["iterations"] >= 1500 - 1
 
 
+def test_best_plan_is_available_while_it_runs():
+    problem = generated(seed=5, size=12, n=8)
+    planner = RRTStar(RRTParameters(max_nodes=800, seed=2, progress_every=25))
+    checked: list[int] = []
+
+    def look(progress):
+        plan = planner.best_plan()
+        if plan is None:
+            assert progress.best_cost == float("inf")
+            return
+        check = validate_plan(problem, plan)
+        assert check.valid and check.cost.total == progress.best_cost
+        checked.append(check.cost.total)
+
+    result = planner.solve(problem, progress=look)
+    assert result.status.solved and len(checked) > 5
+    assert checked[-1] == result.cost.total and planner.best_plan() == result.plan
+
+
 def test_same_seed_same_plan_other_seed_other_tree():
     problem = generated(seed=6)
     a = RRTStar(RRTParameters(max_nodes=500, seed=11)).solve(problem)
