@@ -21,8 +21,15 @@ from planner.problem import ProblemError
 USER_ERRORS = (MapError, PlanFormatError, ProblemError, GenerationError, OSError)
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with the house's one-line errors (no usage block), exit status 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"tilebots: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="tilebots",
         description="Plan and execute connected tile reconfigurations with BILL-E robots.",
     )

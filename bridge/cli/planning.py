@@ -6,6 +6,7 @@ import argparse
 import time
 
 from bridge.cli.errors import CommandError
+from maps.atomic import check_writable
 from maps.mapfile import read_map
 from maps.tilemap import Cell
 from planner.bounds import lower_bounds
@@ -145,6 +146,8 @@ def plan_for_command(
 
 def run_plan(args: argparse.Namespace) -> int:
     problem = Problem.from_map(read_map(args.map), args.robot_start)
+    if args.output:
+        check_writable(args.output)  # refuse now rather than after a long search
     planned = plan_for_command(args, problem)
     if planned is None:
         return 1

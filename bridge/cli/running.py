@@ -10,6 +10,7 @@ from bridge.cli.errors import CommandError
 from bridge.cli.planning import add_planner_arguments, cell_argument, plan_for_command
 from executor.execution import ExecutionResult, ExecutionSettings, ExecutionStatus, execute
 from executor.schedule import write_schedule
+from maps.atomic import check_writable
 from maps.mapfile import read_map
 from planner.plan import Plan, read_plan
 from planner.problem import Problem
@@ -59,6 +60,8 @@ def plan_to_execute(args: argparse.Namespace, problem: Problem) -> Plan | int:
 
 def run_run(args: argparse.Namespace) -> int:
     problem = Problem.from_map(read_map(args.map), args.robot_start)
+    if args.schedule_out:
+        check_writable(args.schedule_out)  # refuse now rather than after planning
     plan = plan_to_execute(args, problem)
     if isinstance(plan, int):
         return plan

@@ -52,8 +52,14 @@ def test_rrt_plan_is_reproducible_and_carries_statistics(maps, capsys):
         files.append(json.loads(out.read_text()))
     a, b = files
     assert a["moves"] == b["moves"] and a["cost"] == b["cost"]
-    for key in ("nodes", "iterations", "rewires", "nodes_to_first_solution",
-                "time_to_first_solution", "best_cost_history"):
+    for key in (
+        "nodes",
+        "iterations",
+        "rewires",
+        "nodes_to_first_solution",
+        "time_to_first_solution",
+        "best_cost_history",
+    ):
         assert key in a["stats"]
     assert a["planner"]["rad"] == 2 and a["planner"]["seed"] == 4
     assert main(["validate", str(maps / "wall.map"), str(maps / "a.json")]) == 0
@@ -63,8 +69,10 @@ def test_rrt_plan_is_reproducible_and_carries_statistics(maps, capsys):
     ("argv", "message"),
     [
         (["--planner", "rrt*", "--rad", "0"], "tilebots: error: rad must be at least 1, got 0"),
-        (["--planner", "glc", "--robot-start", "0,4"],
-         "tilebots: error: robot_start [0, 4] is not a start tile of map 'wall'"),
+        (
+            ["--planner", "glc", "--robot-start", "0,4"],
+            "tilebots: error: robot_start [0, 4] is not a start tile of map 'wall'",
+        ),
         (["--planner", "rrt*", "--bias-max", "2"], "tilebots: error: goal bias needs"),
     ],
 )
@@ -74,3 +82,22 @@ def test_bad_options_are_one_line_errors(maps, capsys, argv, message):
     err = capsys.readouterr().err
     assert err.startswith(message) and err.count("\n") == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize("target", ["missing/x.json", "."])
+def test_unwritable_output_is_refused_before_planning(maps, capsys, target, monkeypatch):
+    monkeypatch.chdir(maps)
+    assert plan(maps, maps / "wall.map", "--planner", "glc", "-o", target) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # refused before the planner ran
+    assert captured.err.startswith(f"tilebots: error: {target}: ") and captured.err.count("\n") == 1
+    assert sorted(p.name for p in maps.iterdir()) == ["stuck.map", "wall.map"]
+
+
+def test_usage_errors_are_one_line(capsys):
+    with pytest.raises(SystemExit) as caught:
+        main(["plan", "x.map", "--planner", "foo"])
+    assert caught.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("tilebots: error: tilebots plan: argument --planner: invalid choice")
