@@ -36,6 +36,7 @@ def benchmark(name: str, help_text: str, configure: Configure | None = None):
 BENCHMARK_MODULES: tuple[str, ...] = (
     "bridge.cli.bench_planners",
     "bridge.cli.bench_rrt",
+    "bridge.cli.bench_paper",
     "bridge.cli.bench_optimality",
     "bridge.cli.bench_executor",
 )
