@@ -44,7 +44,9 @@ class ExecutionSettings:
     ``robot_start`` is used for a single robot); ``durations`` of the actions;
     ``compare_single`` also schedules one robot to report the speed-up; ``portfolio`` goes on
     trying fewer robots acting at once while that shortens the schedule, instead of stopping
-    at the first schedule that finishes."""
+    at the first schedule that finishes; with it, a plan of at most ``eager_relay_moves``
+    moves whose schedule needed relays or fallbacks is scheduled again with eager relays
+    (docs/executor.md, "Relays") and the shorter schedule kept."""
 
     robots: int = 1
     starts: tuple[Cell, ...] | None = None
@@ -52,6 +54,7 @@ class ExecutionSettings:
     scheduler: SchedulerSettings = field(default_factory=SchedulerSettings)
     compare_single: bool = False
     portfolio: bool = True
+    eager_relay_moves: int = 500
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,8 @@ class ExecutionResult:
     assignments: tuple[Assignment, ...] = ()
     attempts: int = 0
     """Schedules built (with fewer robots acting at once each time) to find this one."""
+    relays: int = 0
+    """Tiles put down by one robot for another to carry on (docs/executor.md, "Relays")."""
 
     @property
     def finished(self) -> bool:
@@ -108,23 +113,34 @@ def plan_schedule(
     chosen = settings.starts is None
     began = time.perf_counter()
     scheduling, attempts = _best_scheduling(problem, plan, starts, settings)
-    if scheduling.status is SchedulingStatus.BLOCKED and chosen and settings.robots > 1:
-        # Robots started next to the first pickups got in each other's way: start them
-        # spread out on wide parts of the structure instead.
-        spread = spread_starts(problem, settings.robots, tasks)
-        retry, more = _best_scheduling(problem, plan, spread, settings)
+    if (
+        scheduling.status is SchedulingStatus.FINISHED
+        and (scheduling.relays or scheduling.fallbacks)
+        and settings.portfolio
+        and len(plan.moves) <= settings.eager_relay_moves
+    ):
+        # The robots got in each other's way: on a narrow structure eager relays often beat
+        # waiting for the way to clear; a short plan can afford to try both.
+        eager, more = _best_scheduling(problem, plan, starts, _eager(settings))
+        attempts += more
+        if eager.status is SchedulingStatus.FINISHED and len(eager.ticks) < len(scheduling.ticks):
+            scheduling = eager
+    for retry_starts, retry_settings in _second_choices(problem, plan, starts, settings):
+        if scheduling.status is not SchedulingStatus.BLOCKED:
+            break
+        retry, more = _best_scheduling(problem, plan, retry_starts, retry_settings)
         attempts += more
         if retry.status is SchedulingStatus.FINISHED:
-            scheduling, starts = retry, spread
+            scheduling, starts = retry, retry_starts
             cells = tuple(workspace.cell(c) for c in starts)
     seconds = time.perf_counter() - began
     if scheduling.status is SchedulingStatus.BLOCKED:
         return ExecutionResult(
             ExecutionStatus.BLOCKED, scheduling.message, None, None, cells, chosen,
-            scheduling.fallbacks, seconds, scheduling.assignments, attempts,
+            scheduling.fallbacks, seconds, scheduling.assignments, attempts, scheduling.relays,
         )  # fmt: skip
     schedule = Schedule(problem.name, cells, scheduling.ticks)
-    metrics = measure(schedule, settings.durations)
+    metrics = measure(schedule, settings.durations, len(plan.moves))
     if settings.compare_single and settings.robots > 1:
         single = Scheduler(problem, plan.moves, starts[:1], settings.durations).run()
         metrics = metrics.with_single_robot(len(single.ticks))
@@ -133,8 +149,36 @@ def plan_schedule(
     message = f"{len(plan.moves)} moves by {settings.robots} robots in {schedule.makespan} ticks"
     return ExecutionResult(
         ExecutionStatus.FINISHED, message, schedule, metrics, cells, chosen,
-        scheduling.fallbacks, seconds, scheduling.assignments, attempts,
+        scheduling.fallbacks, seconds, scheduling.assignments, attempts, scheduling.relays,
     )  # fmt: skip
+
+
+def _eager(settings: ExecutionSettings) -> ExecutionSettings:
+    """``settings`` with eager relays: a carrier barred for one (longest) action relays."""
+    scheduler = replace(settings.scheduler, relay_patience=settings.durations.longest)
+    return replace(settings, scheduler=scheduler)
+
+
+def _second_choices(
+    problem: Problem, plan: Plan, starts: tuple[int, ...], settings: ExecutionSettings
+) -> list[tuple[tuple[int, ...], ExecutionSettings]]:
+    """What to try, in order, when every attempt is BLOCKED (several robots only).
+
+    First eager relays: a carrier hands its tile over after one blocked tick (the longest
+    action) instead of first waiting for the others to make way; it costs place and pick
+    ticks where waiting would have done, so it is not the first choice. Then, when the
+    starts were chosen, robots started next to the first pickups may have got in each
+    other's way: start them spread out on wide parts of the structure, with eager relays.
+    """
+    if settings.robots == 1:
+        return []
+    choices = []
+    eager = _eager(settings)
+    if settings.scheduler.relays:
+        choices.append((starts, eager))
+    if settings.starts is None:
+        choices.append((spread_starts(problem, settings.robots, tasks_of(plan.moves)), eager))
+    return choices
 
 
 def _best_scheduling(

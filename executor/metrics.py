@@ -4,7 +4,7 @@ durations alone, so a schedule file can be measured without the executor."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from executor.schedule import Schedule
 from executor.simulator import busy_ticks
@@ -38,11 +38,14 @@ class RobotMetrics:
 
 @dataclass(frozen=True)
 class Metrics:
-    """A schedule's figures; ``single_robot_makespan`` and ``speedup`` when measured."""
+    """A schedule's figures; ``single_robot_makespan`` and ``speedup`` when measured;
+    ``relays`` (tiles put down for another robot to carry on: the places beyond one per plan
+    move) when the plan's move count is known."""
 
     makespan: int
     robots: tuple[RobotMetrics, ...]
     single_robot_makespan: int | None = None
+    relays: int | None = None
 
     @property
     def steps(self) -> int:
@@ -68,7 +71,7 @@ class Metrics:
         return self.single_robot_makespan / self.makespan
 
     def with_single_robot(self, makespan: int) -> Metrics:
-        return Metrics(self.makespan, self.robots, makespan)
+        return replace(self, single_robot_makespan=makespan)
 
     def as_dict(self) -> dict:
         speedup = self.speedup
@@ -80,11 +83,15 @@ class Metrics:
             "utilisation": round(self.utilisation, 4),
             "single_robot_makespan": self.single_robot_makespan,
             "speedup": None if speedup is None else round(speedup, 4),
+            "relays": self.relays,
             "robots": [r.as_dict() for r in self.robots],
         }
 
 
-def measure(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Metrics:
+def measure(
+    schedule: Schedule, durations: Durations = UNIT_DURATIONS, moves: int | None = None
+) -> Metrics:
+    """The figures of ``schedule``; ``moves``, the plan's move count, gives the relays."""
     makespan = schedule.makespan
     robots = []
     for robot in range(schedule.robots):
@@ -107,4 +114,5 @@ def measure(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Metric
                 waiting += 1
         share = (makespan - waiting) / makespan if makespan else 1.0
         robots.append(RobotMetrics(robot, steps, carry, picks, places, waiting, share))
-    return Metrics(makespan, tuple(robots))
+    relays = None if moves is None else sum(r.places for r in robots) - moves
+    return Metrics(makespan, tuple(robots), relays=relays)

@@ -9,6 +9,9 @@ How it works (docs/executor.md has the full story and the guarantees):
 - picks start in plan order; a pick starts only if the ground stays connected, every tile in
   flight can still be placed where it goes, and every tile being picked stays attached
   (``_safe_to_pick``), so tiles may be carried by several robots at once;
+- a carrier barred for good by a robot that cannot make way puts its tile down on a free cell
+  beside it (a relay tile: in flight, on the ground, never walkable) and that robot picks it
+  and carries it on, so robots get past each other on lines of tiles (docs: "Relays");
 - when no tile has been picked or placed for a long time the scheduler lets one robot fewer
   act on tasks, down to one; if even one acting robot makes no progress the robots block each
   other physically and the scheduler reports it (no schedule), so it always ends.
@@ -20,7 +23,7 @@ from __future__ import annotations
 
 import enum
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from executor.paths import Reservations, Track, distances_to, plan_path, walk
@@ -41,9 +44,15 @@ class Phase(enum.Enum):
     PICKING = "picking"
     CARRYING = "carrying"
     PLACING = "placing"
+    RELAYING = "relaying"
+    """Placing the carried tile on a relay cell, for a robot ahead to take it on."""
+    COLLECTING = "collecting"
+    """Walking to, or waiting on, a tile next to a relay tile, to carry it on to the dropoff."""
 
 
-IN_FLIGHT = (Phase.PICKING, Phase.CARRYING, Phase.PLACING)
+# A relayed tile stays in flight from its first pick to its last place: its dropoff is kept
+# reachable and its robot keeps the urgency of a carrier.
+IN_FLIGHT = (Phase.PICKING, Phase.CARRYING, Phase.PLACING, Phase.RELAYING, Phase.COLLECTING)
 
 
 class SchedulingStatus(enum.Enum):
@@ -60,13 +69,17 @@ class SchedulerSettings:
     only step out of the way); ``swap_targets`` lets a closer free robot take over a task not
     yet picked; ``stall_ticks`` is how long without a pick or a place counts as a stall
     (``None``: ``(4 (n + k) + 40)`` times the longest action); ``search_budget`` caps the
-    states one space-time search may expand.
+    states one space-time search may expand; ``relays`` lets a carrier blocked by a robot
+    that cannot make way hand its tile over to that robot (docs/executor.md, "Relays") after
+    ``relay_patience`` ticks blocked (``None``: ``(k + 4)`` times the longest action).
     """
 
     max_active: int | None = None
     swap_targets: bool = True
     stall_ticks: int | None = None
     search_budget: int = 50_000
+    relays: bool = True
+    relay_patience: int | None = None
 
 
 @dataclass(frozen=True)
@@ -79,6 +92,17 @@ class Scheduling:
     message: str
     fallbacks: int
     """How many times a stall made one robot fewer act on tasks."""
+    relays: int = 0
+    """How many times a carrier put its tile down for another robot to carry on."""
+
+
+@dataclass(frozen=True)
+class _Relay:
+    """A planned hand-over: walk to ``spot``, place the tile on ``cell``, robot ``to`` takes it."""
+
+    spot: int
+    cell: int
+    to: int
 
 
 class _Runner:
@@ -86,10 +110,13 @@ class _Runner:
 
     __slots__ = (
         "action",
+        "blocked",
         "busy_until",
         "carrying",
         "cell",
+        "passed",
         "phase",
+        "relay",
         "robot",
         "stuck_until",
         "task",
@@ -105,6 +132,10 @@ class _Runner:
         self.phase = Phase.IDLE
         self.action: tuple[ActionKind, int] | None = None
         self.busy_until = 0
+        # Consecutive ticks a carrier found its way to the dropoff barred by robots.
+        self.blocked = 0
+        self.relay: _Relay | None = None
+        self.passed: int | None = None  # a task it handed to the robot barring its way
         # After a failed attempt to step aside, when to try again: a robot boxed in now is
         # rarely free a tick later, and each attempt is a full search.
         self.stuck_until = 0
@@ -129,7 +160,8 @@ class Scheduler:
         self.neighbours = self.workspace.neighbours
         self.durations = durations
         self.settings = settings
-        self.tasks: tuple[Task, ...] = tasks_of(tuple(moves))
+        # A relay changes a task's pickup to its relay cell, so the list is not fixed.
+        self.tasks: list[Task] = list(tasks_of(tuple(moves)))
         self.done = [False] * len(self.tasks)
         self.done_count = 0
         self.ground = problem.start.bits
@@ -163,6 +195,14 @@ class Scheduler:
         # Routes robots have asked others to clear, by robot: robots with less urgent work
         # may cross them but not stop on them, or they would be sent off again and again.
         self.claims: dict[int, set[int]] = {}
+        # Relay cells by task, from the relay's decision until the tile there is picked again:
+        # tiles in flight resting on the ground (never walkable, so no pick relies on them).
+        self.resting: dict[int, int] = {}
+        # The robot each relaying robot hands its tile to, by relaying robot.
+        self.handovers: dict[int, int] = {}
+        self.relays = 0
+        self.relayed: set[int] = set()  # tasks relayed at least once
+        self.relay_patience = settings.relay_patience or (count + 4) * durations.longest
         self.ticks: list[tuple[Action, ...]] = []
 
     # The tick loop -------------------------------------------------------------------------
@@ -191,6 +231,7 @@ class Scheduler:
             tuple(self.assignments),
             f"{len(self.tasks)} moves in {len(self.ticks)} ticks",
             self.fallbacks,
+            self.relays,
         )
 
     def _blocked(self) -> Scheduling:
@@ -205,6 +246,7 @@ class Scheduler:
             f"{list(cell(task.pickup))}, dropoff {list(cell(task.dropoff))}): they block each "
             "other on the tiles even with one robot acting; use fewer robots",
             self.fallbacks,
+            self.relays,
         )
 
     def _priority(self, runner: _Runner) -> tuple[int, int, int]:
@@ -222,7 +264,7 @@ class Scheduler:
         upcoming = self._uncommitted(slots)
         candidates = [r for r in self.runners if r.phase in (Phase.IDLE, Phase.FETCHING)]
         # Distances reach across tiles still in flight: they will be there when it matters.
-        landing = sum(1 << self.tasks[r.task].dropoff for r in self.runners if r.phase in IN_FLIGHT)
+        landing = self._landing()
         chosen: dict[int, int] = {}
         for index in upcoming:
             if not candidates:
@@ -236,6 +278,8 @@ class Scheduler:
                 )
 
             def cost(runner: _Runner, index: int = index, around=around) -> tuple[int, int]:
+                if runner.passed == index:
+                    return (1 << 31, runner.robot)
                 keep = runner.task == index
                 if not self.settings.swap_targets:
                     return (0 if keep else 1, around.get(runner.cell, 1 << 30))
@@ -265,7 +309,7 @@ class Scheduler:
     def _decide(self, runner: _Runner, tick: int) -> None:
         if runner.phase is Phase.CARRYING:
             self._decide_place(runner, tick)
-        elif runner.phase is Phase.FETCHING:
+        elif runner.phase in (Phase.FETCHING, Phase.COLLECTING):
             self._decide_pick(runner, tick)
         elif runner.phase is Phase.IDLE and runner.cell in self._upcoming_pickups():
             self._step_aside(runner, tick, {runner.cell}, self._upcoming_pickups())
@@ -275,10 +319,23 @@ class Scheduler:
         dropoff = self.tasks[runner.task].dropoff
         stands = [c for c in self.neighbours[dropoff] if self.mask[c]]
         if runner.cell in stands:
+            runner.blocked = 0
             if not self.ground >> dropoff & 1:  # the tile picked from here has left
                 self._start(runner, tick, ActionKind.PLACE, dropoff, Phase.PLACING)
             return
-        self._route(runner, tick, dict.fromkeys(stands, 0))
+        if runner.relay is not None:
+            self._go_relay(runner, tick)
+            return
+        if self._route(runner, tick, dict.fromkeys(stands, 0)):
+            runner.blocked = 0
+            return
+        runner.blocked += 1
+        if self.settings.relays and runner.blocked >= self.relay_patience:
+            runner.relay = self._relay_plan(runner, dropoff)
+            if runner.relay is not None:
+                self._go_relay(runner, tick)
+            else:
+                self._push(runner, tick, stands)
 
     def _decide_pick(self, runner: _Runner, tick: int) -> None:
         assert runner.task is not None
@@ -290,13 +347,22 @@ class Scheduler:
         if here is None or (best is not None and best < here):
             # Not next to the pickup yet, or another stand makes walk plus carry shorter.
             if not self._crosses_carriers(runner, tick, stands):
-                self._route(runner, tick, costs)
+                routed = self._route(runner, tick, costs)
+                if here is None and runner.phase is Phase.COLLECTING:
+                    runner.blocked = 0 if routed else runner.blocked + 1
+                    if runner.blocked >= self.relay_patience and self._pass_on(
+                        runner, tick, stands
+                    ):
+                        return
             if here is None or runner.track.end >= tick:
                 return  # on its way; a robot kept on its stand by the others picks from there
-        if task.index != self.next_pick and not self._may_jump(task):
-            return
-        if task.waits_for is not None and not self.done[task.waits_for]:
-            return
+        if runner.phase is Phase.FETCHING:
+            if task.index != self.next_pick and not self._may_jump(task):
+                return
+            if task.waits_for is not None and not self.done[task.waits_for]:
+                return
+            if task.dropoff in self.resting.values():
+                return  # a relay tile rests there; it will be carried on soon
         on_tile = [r for r in self.runners if r.cell == task.pickup]
         if on_tile:
             if on_tile[0].free(tick):
@@ -304,9 +370,10 @@ class Scheduler:
                     on_tile[0], tick, {task.pickup}, self._upcoming_pickups() | set(stands)
                 )
             return
-        if self._safe_to_pick(task) and self._carry_is_clear(runner, task, tick):
+        if self._safe_to_pick(task) and self._may_carry(runner, task, tick):
             self._start(runner, tick, ActionKind.PICK, task.pickup, Phase.PICKING)
             self.pending_picks[task.pickup] = task.index
+            self.resting.pop(task.index, None)
             self.walkable &= ~(1 << task.pickup)
             self.mask[task.pickup] = 0
             self.committed[task.index] = True
@@ -399,6 +466,17 @@ class Scheduler:
         self.tables["stands", task.index] = costs
         return costs
 
+    def _flying_dropoffs(self) -> list[int]:
+        """The dropoffs of the tiles in flight (relay tiles resting on the ground included)."""
+        return [self.tasks[r.task].dropoff for r in self.runners if r.phase in IN_FLIGHT]
+
+    def _landing(self) -> int:
+        """The bits of the cells the tiles in flight will land on."""
+        bits = 0
+        for cell in self._flying_dropoffs():
+            bits |= 1 << cell
+        return bits
+
     def _upcoming_pickups(self) -> set[int]:
         return {self.tasks[i].pickup for i in self._uncommitted(len(self.runners) + 1)}
 
@@ -428,8 +506,7 @@ class Scheduler:
         cached = self.reorder_cache.get(key)
         if cached is not None:
             return cached
-        landing = sum(1 << self.tasks[r.task].dropoff for r in self.runners if r.phase in IN_FLIGHT)
-        config = Configuration(self.workspace, self.walkable | landing)
+        config = Configuration(self.workspace, self.walkable | self._landing())
         ok = True
         for index in (task.index, *earlier):
             move = self.moves[index]
@@ -471,11 +548,11 @@ class Scheduler:
         if not cells or not is_connected_bits(self.workspace, rest, cells):
             return False
         neighbours = self.neighbours
-        for cell in (*self.pending_picks, task.pickup):
+        # Relay tiles are tiles being picked later: they too must stay attached.
+        for cell in (*self.pending_picks, *self.resting.values(), task.pickup):
             if not any(rest >> nb & 1 for nb in neighbours[cell]):
                 return False
-        dropoffs = [self.tasks[r.task].dropoff for r in self.runners if r.phase in IN_FLIGHT]
-        for cell in (*dropoffs, task.dropoff):
+        for cell in (*self._flying_dropoffs(), task.dropoff):
             if not any(rest >> nb & 1 for nb in neighbours[cell]):
                 return False
         return True
@@ -487,10 +564,183 @@ class Scheduler:
         runner.phase = phase
         runner.track = Track.hold(tick - 1, runner.cell)
 
+    # Relays --------------------------------------------------------------------------------
+
+    def _relay_plan(self, runner: _Runner, dropoff: int) -> _Relay | None:
+        """Where ``runner``, carrying (or about to carry) a tile to ``dropoff``, hands it over
+        to the robot that bars its way; ``None`` when no relay can help.
+
+        The first robot standing on the way (robots ignored) to the dropoff takes the task
+        over if it carries nothing and has no action under way. ``runner`` walks up the way
+        to a spot before it and places the tile on a free cell next to that spot; the spot
+        and the cell are chosen so that the other robot reaches a tile next to the cell
+        soonest, best without ``runner`` having to step back first. The cell must not be where
+        a tile in flight or resting lands; cells where the next tasks place come last (their
+        picks wait for the relay tile to leave). ``self.mask`` is the walkable tiles after
+        the pick.
+        """
+        barring = self._barring(runner, [c for c in self.neighbours[dropoff] if self.mask[c]])
+        if barring is None:
+            return None
+        route, blocker, ahead = barring
+        mask, neighbours, free = self.mask, self.neighbours, self.workspace.free
+        taken = {*self.resting.values(), *self._flying_dropoffs()}
+        soon = {self.tasks[i].dropoff for i in self._uncommitted(len(self.runners) + 1)}
+        held = frozenset(r.track.final for r in self.runners if r is not runner and r is not ahead)
+        best: tuple[tuple[bool, bool, int, int, int], _Relay] | None = None
+        for step, spot in enumerate(route[:blocker]):
+            for cell in neighbours[spot]:
+                if not free[cell] or self.ground >> cell & 1 or cell in taken:
+                    continue
+                around = [c for c in neighbours[cell] if mask[c]]
+                way = walk(neighbours, mask, ahead.track.final, around, held | {spot})
+                backs = way is None  # only by the spot itself: ``runner`` must step back
+                if backs:
+                    way = walk(neighbours, mask, ahead.track.final, around, held)
+                    if way is None or not any(
+                        mask[c] and c not in way and c not in held for c in neighbours[spot]
+                    ):
+                        continue  # no tile to step back to
+                elif way is None:
+                    continue
+                # The other robot's walk counts most: ``runner`` comes up to meet it.
+                key = (backs, cell in soon, len(way), step, cell)
+                if best is None or key < best[0]:
+                    best = (key, _Relay(spot, cell, ahead.robot))
+        return None if best is None else best[1]
+
+    def _barring(
+        self, runner: _Runner, targets: list[int]
+    ) -> tuple[list[int], int, _Runner] | None:
+        """The way (robots ignored) from ``runner`` to one of ``targets``, the index on it of
+        the first robot that will stand there, and that robot, if it may take a tile over (a
+        robot with a tile of its own moves on, or the stall fallback acts)."""
+        route = walk(self.neighbours, self.mask, runner.cell, targets)
+        if route is None:
+            return None
+        finals = {r.track.final: r for r in self.runners if r is not runner}
+        blocker = next((i for i, c in enumerate(route) if i and c in finals), None)
+        if blocker is None or not self._may_take(finals[route[blocker]]):
+            return None
+        return route, blocker, finals[route[blocker]]
+
+    def _go_relay(self, runner: _Runner, tick: int) -> None:
+        """Walk to the relay spot and place the tile there, or give the relay up when the
+        robot it was meant for took up other work or the cell got taken."""
+        relay = runner.relay
+        assert relay is not None and runner.task is not None
+        taken = {*self.resting.values(), *self._flying_dropoffs()}
+        if (
+            not self._may_take(self.runners[relay.to])
+            or self.ground >> relay.cell & 1
+            or relay.cell in taken
+        ):
+            runner.relay = None
+            return
+        if runner.cell != relay.spot:
+            if self._route(runner, tick, {relay.spot: 0}):
+                runner.blocked = 0
+            else:
+                runner.blocked += 1
+                if runner.blocked >= self.relay_patience:
+                    runner.relay = None  # the way to the spot is barred too: think again
+                    runner.blocked = 0
+            return
+        runner.relay = None
+        self.resting[runner.task] = relay.cell
+        self.handovers[runner.robot] = relay.to
+        self.relayed.add(runner.task)
+        self.relays += 1
+        runner.blocked = 0
+        self._start(runner, tick, ActionKind.PLACE, relay.cell, Phase.RELAYING)
+
+    def _hand_over(self, runner: _Runner, cell: int, tick: int) -> None:
+        """``runner`` has placed its tile on relay ``cell``: the robot it relays to (or, if that
+        one took up a tile meanwhile, the nearest robot free to) will pick it and carry on."""
+        assert runner.task is not None
+        index, runner.task = runner.task, None
+        self.ground |= 1 << cell  # on the ground, but not walkable: the tile is in flight
+        self.version += 1
+        runner.carrying = False
+        runner.phase = Phase.IDLE
+        self.tasks[index] = replace(self.tasks[index], pickup=cell, waits_for=None)
+        wanted = self.runners[self.handovers.pop(runner.robot)]
+        if not self._may_take(wanted):
+            free = [r for r in self.runners if r is not runner and self._may_take(r)]
+            around = tile_distances(self.workspace, self.walkable | 1 << cell, cell)
+            wanted = min(free, key=lambda r: (around.get(r.cell, 1 << 30), r.robot), default=runner)
+        self._collect(wanted, index, tick)
+
+    @staticmethod
+    def _may_take(runner: _Runner) -> bool:
+        """Whether ``runner`` may take a relayed tile over: it has no tile and no action."""
+        return runner.action is None and runner.phase in (Phase.IDLE, Phase.FETCHING)
+
+    def _collect(self, runner: _Runner, index: int, tick: int) -> None:
+        """``runner`` is to pick the relay tile of task ``index`` and carry it on."""
+        self._give(runner, index, Phase.COLLECTING, tick)
+
+    def _give(self, runner: _Runner, index: int, phase: Phase, tick: int) -> None:
+        """``runner`` takes task ``index`` over, to fetch or collect (``phase``) its tile."""
+        cell = self.tasks[index].pickup
+        runner.task = index  # a task it was fetching goes back to the others
+        runner.phase = phase
+        runner.blocked = 0
+        self.reassign = True
+        position = self.workspace.cell
+        dropoff = self.tasks[index].dropoff
+        self.assignments.append(
+            Assignment(tick, runner.robot, index, position(cell), position(dropoff))
+        )
+        if runner.track.end >= tick:
+            self._reset(runner, tick)
+
+    def _pass_on(self, runner: _Runner, tick: int, targets: list[int]) -> bool:
+        """A robot to pick a tile (a plan task's, or a relay tile) whose way to ``targets``
+        (the tiles next to the tile, or next to its dropoff) is barred by a robot that can
+        reach the tile itself hands the task to that robot (no tile changes place)."""
+        assert runner.task is not None
+        task = self.tasks[runner.task]
+        barring = self._barring(runner, targets)
+        if barring is None:
+            return False
+        ahead = barring[2]
+        if ahead.passed == task.index:
+            return False  # it handed this task over itself: no handing to and fro
+        around = [c for c in self.neighbours[task.pickup] if self.mask[c]]
+        held = frozenset(r.track.final for r in self.runners if r is not ahead)
+        if walk(self.neighbours, self.mask, ahead.track.final, around, held) is None:
+            return False
+        runner.task = None
+        runner.phase = Phase.IDLE
+        runner.blocked = 0
+        if task.index in self.resting:
+            self._collect(ahead, task.index, tick)
+        else:
+            runner.passed = task.index  # the assignment must not give it back
+            self._give(ahead, task.index, Phase.FETCHING, tick)
+        return True
+
+    def _push(self, runner: _Runner, tick: int, targets: list[int]) -> None:
+        """Send the first robot on ``runner``'s way to ``targets`` (robots ignored) on along
+        that way, as far as it gets: a robot at the end of a line of tiles leaves room behind
+        it for a relay, where stepping aside found no tile off the way."""
+        barring = self._barring(runner, targets)
+        if barring is None or not barring[2].free(tick):
+            return
+        route, at, ahead = barring
+        step = self.durations.move
+        goals = {c: (len(route) - j) * step for j, c in enumerate(route) if j > at}
+        others = [r for r in self.runners if r is not ahead]
+        track = self._search(ahead, tick, goals, others) if goals else None
+        if track is not None and track.final != ahead.cell:
+            ahead.track = track
+
     # Motion --------------------------------------------------------------------------------
 
-    def _route(self, runner: _Runner, tick: int, goals: dict[int, int]) -> None:
-        """Give ``runner`` a track to the cheapest goal, or make way for it."""
+    def _route(self, runner: _Runner, tick: int, goals: dict[int, int]) -> bool:
+        """Give ``runner`` a track to the cheapest goal, or make way for it; ``False`` when
+        robots standing still bar every way to the goals (timing alone cannot help)."""
         rank = self._priority(runner)
         claimed = [
             cells
@@ -500,18 +750,19 @@ class Scheduler:
         if claimed:
             goals = {c: v for c, v in goals.items() if not any(c in cells for cells in claimed)}
         if not goals:
-            return
+            return False
         others = [r for r in self.runners if r is not runner]
         held = frozenset(r.track.final for r in others)
         # Past every other track the other robots stand still: if the goal cannot be reached
         # around their last cells, no timing helps, and the robots in the way must move.
         if self._walk(runner.cell, sorted(goals), held) is None:
             self._clear_way(runner, tick, goals)
-            return
+            return False
         track = self._search(runner, tick, goals, others, key=tuple(sorted(goals.items())))
         if track is not None:
             runner.track = track
             self.claims.pop(runner.robot, None)
+        return True
 
     def _search(
         self,
@@ -536,31 +787,68 @@ class Scheduler:
             heuristic,
         )
 
+    def _may_carry(self, runner: _Runner, task: Task, tick: int) -> bool:
+        """Whether ``runner`` may pick: the way to the dropoff is clear, or it has been barred
+        for ``relay_patience`` ticks and a relay will get the tile past the robot barring it
+        (planned before the others are asked to make way again, which changes where they
+        will stand)."""
+        if self.settings.relays and runner.blocked >= self.relay_patience:
+            kept = self.mask[task.pickup]  # 0 for a relay tile: never walkable
+            self.mask[task.pickup] = 0
+            stands = [c for c in self.neighbours[task.dropoff] if self.mask[c]]
+            passed = self._pass_on(runner, tick, stands)
+            if not passed:
+                runner.relay = self._relay_plan(runner, task.dropoff)
+                if runner.relay is None:
+                    self._push(runner, tick, stands)
+            self.mask[task.pickup] = kept
+            if passed:
+                return False
+            if runner.relay is not None:
+                return True
+        if self._carry_is_clear(runner, task, tick):
+            runner.blocked = 0
+            return True
+        runner.blocked += 1
+        return False
+
     def _carry_is_clear(self, runner: _Runner, task: Task, tick: int) -> bool:
         """Whether, once the tile is picked, the other robots leave the carrier a way to the
         dropoff; if not, they are asked to clear it first, while the tile still gives them
         room (on a structure that the pick turns into a line they could not pass later)."""
         held = frozenset(r.track.final for r in self.runners if r is not runner)
-        key = ("carry", runner.cell, task.index, held)
+        stuck = self._stuck(runner, tick)
+        key = ("carry", runner.cell, task.index, held, stuck)
         cache = self._cached()
         if key not in cache:
             mask = self.mask
+            kept = mask[task.pickup]  # 0 for a relay tile: never walkable
             mask[task.pickup] = 0
             targets = [c for c in self.neighbours[task.dropoff] if mask[c]]
             clear = walk(self.neighbours, mask, runner.cell, targets, held) is not None
-            cache[key] = (
-                clear,
-                None if clear else walk(self.neighbours, mask, runner.cell, targets),
-            )
-            mask[task.pickup] = 1
+            route = None
+            if not clear:
+                route = walk(self.neighbours, mask, runner.cell, targets, stuck) or walk(
+                    self.neighbours, mask, runner.cell, targets
+                )
+            cache[key] = (clear, route)
+            mask[task.pickup] = kept
         clear, route = cache[key]
         if route is not None:
             self._clear_route(runner, tick, set(route) | {task.pickup})
         return clear
 
+    def _stuck(self, runner: _Runner, tick: int) -> frozenset[int]:
+        """Where the robots stand that just failed to step aside: a way around them, when
+        there is one, is the way to clear (the others in it can make way)."""
+        return frozenset(r.cell for r in self.runners if r is not runner and r.stuck_until > tick)
+
     def _clear_way(self, runner: _Runner, tick: int, goals: dict[int, int]) -> None:
         """Ask the robots standing on the way (ignoring robots) to step aside."""
-        route = self._walk(runner.cell, sorted(goals))
+        targets = sorted(goals)
+        route = self._walk(runner.cell, targets, self._stuck(runner, tick)) or self._walk(
+            runner.cell, targets
+        )
         if route is not None:
             self._clear_route(runner, tick, set(route))
 
@@ -649,7 +937,12 @@ class Scheduler:
             assert runner.action is not None and runner.task is not None
             kind, target = runner.action
             runner.action = None
-            self.last_progress = tick
+            if runner.phase is Phase.RELAYING:
+                # Relays are not progress: a tile handed to and fro ends in a stall fallback.
+                self._hand_over(runner, target, tick)
+                continue
+            if kind is ActionKind.PLACE or runner.task not in self.relayed:
+                self.last_progress = tick
             if kind is ActionKind.PICK:
                 self.ground &= ~(1 << target)
                 del self.pending_picks[target]

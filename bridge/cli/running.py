@@ -110,10 +110,12 @@ def report_lines(result: ExecutionResult, moves: int, schedule_out: str | None) 
         if robots > 1 and speedup is not None
         else ""
     )
+    # Relays change the physical sequence (extra places and picks), so they are said.
+    relays = f"; {result.relays} relay{'s' if result.relays != 1 else ''}" if result.relays else ""
     lines = [
         f"run: {moves} moves, {robots} robot{'s' if robots > 1 else ''}; makespan "
-        f"{metrics.makespan} ticks{single}; utilisation {metrics.utilisation:.0%}; scheduled in "
-        f"{result.seconds:.3f} s"
+        f"{metrics.makespan} ticks{single}{relays}; utilisation {metrics.utilisation:.0%}; "
+        f"scheduled in {result.seconds:.3f} s"
     ]
     how = "chosen" if result.starts_chosen else "given"
     for figures, cell in zip(metrics.robots, result.starts, strict=True):

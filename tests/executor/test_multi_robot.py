@@ -1,5 +1,6 @@
 """Several robots: concurrency where it is safe, waiting in corridors, refusals before any tick,
-and BLOCKED when the structure leaves no room for robots to get past each other."""
+and BLOCKED when the structure leaves no room for robots to get past each other, not even by
+a relay (test_relays.py)."""
 
 from __future__ import annotations
 
@@ -86,7 +87,8 @@ def test_robots_wait_for_each_other_at_a_corridor():
 
 def test_a_line_of_tiles_crossed_end_to_end_blocks_two_robots():
     # The structure is a path; the carried tile goes from one end to the other, and the
-    # second robot has nowhere to step aside: no schedule exists for two robots.
+    # second robot has nowhere to step aside, nor is there a free cell beside the line for a
+    # relay (test_relays.py): no schedule exists for two robots.
     problem = make_problem("sbbbbg")
     plan = moves(problem, ((0, 0), (0, 5)))
     assert execute_ok(problem, plan, 1).schedule.makespan == 5  # pick, 3 steps, place

@@ -11,13 +11,18 @@ in the goal, and finishes within the bound stated here:
   earliest), so ``makespan <= (3 moves + k) (stall + 1)`` with
   ``stall = 4 (n + k) + 40``.
 
-One robot always finishes. With more robots the executor either finishes, refuses before any
-tick (more robots than ``n - 1``), or reports BLOCKED when the robots cannot get past each
-other on the structure (a line of tiles crossed end to end admits no schedule at all, see
-test_multi_robot.py); how often that happens on roomy structures is pinned below.
+One robot always finishes. With more robots the executor finishes (relays get a tile past a
+robot that cannot make way, see test_relays.py), refuses before any tick (more robots than
+``n - 1``), or reports BLOCKED where no relay helps either: a line of tiles walled in by
+obstacles and crossed end to end admits no schedule at all (test_multi_robot.py), and the
+"corridor" and "random" families are full of such cases (one-cell corridors between obstacles,
+a handful of tiles for up to 4 robots). The test runs a fixed set of examples
+(``derandomize``) and pins the share of BLOCKED runs per family (docs/executor.md, "Relays").
 """
 
 from __future__ import annotations
+
+from collections import Counter
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -46,9 +51,20 @@ def bound(moves: int, n: int, robots: int) -> int:
     return (3 * moves + robots) * (stall + 1)
 
 
-@settings(max_examples=200, deadline=None)
+BLOCKED_AT_MOST = {"block": 0.01, "rooms": 0.03, "corridor": 0.45, "random": 0.6}
+"""The largest share of multi-robot runs per family that may end BLOCKED. Measured: block 0,
+rooms 0 to 1%, corridor 31 to 32%, random 48 to 50% (the examples differ a little with the
+test session); a BLOCKED run is one where even relays found no way, and in the walled-in
+families mostly none exists (docs/executor.md, "Relays")."""
+
+
+runs: Counter[str] = Counter()
+blocked: Counter[str] = Counter()
+
+
+@settings(max_examples=200, deadline=None, derandomize=True, database=None)
 @given(family=st.sampled_from(sorted(FAMILIES)), seed=st.integers(0, 10**6))
-def test_every_schedule_is_valid_reaches_the_goal_and_is_bounded(family, seed):
+def check_instance(family, seed):
     problem, plan = FAMILIES[family](seed)
     n, moves = problem.n, len(plan.moves)
     for robots in (1, 2, 3, 4):
@@ -58,13 +74,26 @@ def test_every_schedule_is_valid_reaches_the_goal_and_is_bounded(family, seed):
             continue
         if robots == 1:
             assert result.status is ExecutionStatus.FINISHED
+        else:
+            runs[family] += 1
         if result.status is ExecutionStatus.BLOCKED:
             assert result.schedule is None
             assert result.message.startswith(f"{robots} robots cannot carry out move ")
+            blocked[family] += 1
             continue
         assert result.status is ExecutionStatus.FINISHED, result.message
         assert problems_of(problem, result.schedule) == []
         assert result.schedule.makespan <= bound(moves, n, robots)
+        assert result.metrics.relays == result.relays
+
+
+def test_every_schedule_is_valid_reaches_the_goal_and_is_bounded():
+    runs.clear()
+    blocked.clear()
+    check_instance()
+    assert sum(runs.values()) >= 300  # 200 instances, robots 2 to 4 where they fit
+    for family, most in BLOCKED_AT_MOST.items():
+        assert blocked[family] <= most * runs[family], (family, blocked[family], runs[family])
 
 
 def finished_share(maker, robots: int, seeds: range) -> float:
@@ -76,9 +105,10 @@ def finished_share(maker, robots: int, seeds: range) -> float:
     return done / len(seeds)
 
 
-def test_roomy_structures_rarely_block():
-    # Regression guard on fixed seeds: a full block of tiles, and two full rooms joined by a
-    # one-tile corridor, leave robots room to get past each other most of the time.
-    assert finished_share(block_instance, 2, range(40)) >= 0.9
-    assert finished_share(rooms_instance, 2, range(40)) >= 0.9
-    assert finished_share(block_instance, 4, range(40)) >= 0.7
+def test_roomy_structures_finish():
+    # On fixed seeds: a full block of tiles, and two full rooms joined by a one-tile corridor,
+    # leave room for relays beside the tiles (without relays: 40/40, 37/40, 39/40, 29/40).
+    assert finished_share(block_instance, 2, range(40)) == 1.0
+    assert finished_share(block_instance, 4, range(40)) == 1.0
+    assert finished_share(rooms_instance, 2, range(40)) == 1.0
+    assert finished_share(rooms_instance, 4, range(40)) >= 0.97

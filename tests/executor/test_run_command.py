@@ -4,11 +4,14 @@ every bad input is one line on stderr, a non-zero exit and no schedule file."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
 from bridge.cli import main
 from executor.schedule import read_schedule
+from maps.mapfile import read_map
+from planner.problem import Problem
 from tests.bridge.test_cli import PLAN, ROW_MAP
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
@@ -95,3 +98,17 @@ def test_blocked_robots_exit_1_without_a_schedule(inputs, capsys):
     out = capsys.readouterr().out
     assert out.startswith("tilebots: blocked: 2 robots cannot carry out move 0")
     assert not out_file.exists()
+
+
+def test_two_robots_on_a_paper_map_finish_with_relays(tmp_path, capsys):
+    # GLC builds one-tile-wide bridges on map 4: two robots get past each other by relays.
+    out_file = tmp_path / "sched.json"
+    paper = Path(__file__).resolve().parents[2] / "maps" / "paper" / "map4.map"
+    args = ["run", str(paper), "--planner", "glc", "--robots", "2", "--json"]
+    assert main([*args, "--schedule-out", str(out_file)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["status"] == "finished" and report["relays"] > 0
+    places = sum(robot["places"] for robot in report["robots"])
+    assert places == report["moves"] + report["relays"]
+    problem = Problem.from_map(read_map(paper))
+    assert problems_of(problem, read_schedule(out_file)) == []
