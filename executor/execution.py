@@ -17,7 +17,14 @@ from executor.events import Observer
 from executor.metrics import Metrics, measure
 from executor.schedule import Schedule
 from executor.scheduler import Scheduler, SchedulerSettings, Scheduling, SchedulingStatus
-from executor.simulator import Assignment, ScheduleViolation, World, replay, start_world
+from executor.simulator import (
+    Assignment,
+    RobotFailure,
+    ScheduleViolation,
+    World,
+    replay,
+    start_world,
+)
 from executor.starts import StartError, check_count, check_starts, choose_starts, spread_starts
 from executor.tasks import tasks_of
 from maps.tilemap import Cell
@@ -36,6 +43,9 @@ class ExecutionStatus(enum.Enum):
     """Bad robot count or starts; nothing was scheduled."""
     BLOCKED = "blocked"
     """The robots block each other on this structure; nothing was executed."""
+    ROBOT_FAILED = "robot failed"
+    """A robot port failed mid-run (or disagreed with the schedule); the schedule is kept and
+    the ticks before the failure were carried out (the message names the tick)."""
 
 
 @dataclass(frozen=True)
@@ -252,13 +262,16 @@ def execute(
     schedule = result.schedule
     if ports is None:
         ports = [SimulatedRobot(robot, cell) for robot, cell in enumerate(schedule.starts)]
-    replay(
-        world_of(problem, schedule.starts),
-        schedule,
-        goal_cells(problem),
-        settings.durations,
-        ports,
-        observers,
-        result.assignments,
-    )
+    try:
+        replay(
+            world_of(problem, schedule.starts),
+            schedule,
+            goal_cells(problem),
+            settings.durations,
+            ports,
+            observers,
+            result.assignments,
+        )
+    except RobotFailure as failure:
+        return replace(result, status=ExecutionStatus.ROBOT_FAILED, message=str(failure))
     return result

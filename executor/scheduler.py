@@ -906,11 +906,19 @@ class Scheduler:
         return True
 
     def _reset(self, runner: _Runner, tick: int) -> None:
-        """Stop ``runner`` where it stands; robots whose tracks cross that cell stop too."""
-        runner.track = Track.hold(tick - 1, runner.cell)
-        for other in self.runners:
-            if other is not runner and other.track.uses(runner.cell, tick):
-                self._reset(other, tick)
+        """Stop ``runner`` where it stands; robots whose tracks cross that cell stop too.
+
+        A worklist, each robot stopped once: two robots held on one cell would otherwise
+        stop each other without end."""
+        stopped = {id(runner)}
+        pending = [runner]
+        while pending:
+            current = pending.pop()
+            current.track = Track.hold(tick - 1, current.cell)
+            for other in self.runners:
+                if id(other) not in stopped and other.track.uses(current.cell, tick):
+                    stopped.add(id(other))
+                    pending.append(other)
 
     # Output --------------------------------------------------------------------------------
 

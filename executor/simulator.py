@@ -25,11 +25,21 @@ from executor.events import (
 from executor.schedule import Schedule
 from maps.tilemap import Cell, components, neighbours
 from robots.model import UNIT_DURATIONS, Action, ActionKind, Durations, RobotState, adjacent
-from robots.port import RobotPort
+from robots.port import RobotError, RobotPort
 
 
 class ScheduleViolation(ValueError):
     """A schedule breaks a rule; the message names the tick, the robot and the rule."""
+
+
+class RobotFailure(RuntimeError):
+    """A robot port refused an action, failed, or reports a state the schedule does not
+    expect; the ticks before ``tick`` were carried out."""
+
+    def __init__(self, tick: int, robot: int, reason: str) -> None:
+        super().__init__(f"robot {robot} at tick {tick}: {reason}")
+        self.tick = tick
+        self.robot = robot
 
 
 @dataclass(frozen=True)
@@ -165,6 +175,22 @@ def replay(
         for observer in listeners:
             observer(event)
 
+    def fail(tick: int, robot: int, reason: str) -> RobotFailure:
+        failure = RobotFailure(tick, robot, reason)
+        emit(Finished(tick, "robot failed", str(failure)))
+        return failure
+
+    if ports is not None:
+        for port, expected in zip(ports, world.robots, strict=True):
+            state = port.state()
+            if (state.cell, state.carrying) != (expected.cell, expected.carrying):
+                raise fail(
+                    0,
+                    expected.robot,
+                    f"reports {state}, the schedule starts it on "
+                    f"{list(expected.cell)} carrying nothing",
+                )
+
     by_tick: dict[int, list[Assignment]] = {}
     for assignment in assignments:
         by_tick.setdefault(assignment.tick, []).append(assignment)
@@ -180,7 +206,17 @@ def replay(
         following = step(world, tick, actions)
         for action in actions:
             if ports is not None:
-                ports[action.robot].perform(action, tick)
+                try:
+                    state = ports[action.robot].perform(action, tick)
+                except RobotError as error:
+                    raise fail(tick, action.robot, f"{action.kind.value} failed: {error}") from None
+                expected = following.robots[action.robot]
+                if (state.cell, state.carrying) != (expected.cell, expected.carrying):
+                    raise fail(
+                        tick,
+                        action.robot,
+                        f"reports {state} after {action.kind.value}, expected {expected}",
+                    )
             emit(_event(world, following, tick, action, busy, index, task_of))
         world = following
     if world.tiles != goal or any(r.carrying for r in world.robots):

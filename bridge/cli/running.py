@@ -75,11 +75,17 @@ def run_run(args: argparse.Namespace) -> int:
     if result.status is ExecutionStatus.REFUSED or result.status is ExecutionStatus.INVALID_PLAN:
         raise CommandError(f"run: {result.message}")
     if result.status is ExecutionStatus.BLOCKED:
-        print(f"tilebots: blocked: {result.message}", flush=True)
+        if args.json:
+            print(json.dumps({"status": result.status.value, "message": result.message}))
+        else:
+            print(f"tilebots: blocked: {result.message}", flush=True)
         return 1
     if args.schedule_out:
         assert result.schedule is not None
-        write_schedule(result.schedule, args.schedule_out)
+        write_schedule(result.schedule, args.schedule_out)  # kept even if a robot fails
+    if result.status is ExecutionStatus.ROBOT_FAILED:
+        print(f"tilebots: robot failed: {result.message}", flush=True)
+        return 1
     if args.json:
         print(json.dumps(report_json(result, len(plan.moves))))
     else:

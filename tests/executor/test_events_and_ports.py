@@ -20,6 +20,7 @@ from executor.execution import ExecutionSettings, ExecutionStatus, execute
 from executor.metrics import measure
 from executor.schedule import Schedule
 from robots.model import Action, ActionKind, Durations
+from robots.port import RobotError
 from robots.simulated import SimulatedRobot
 from tests.executor.instances import block_instance
 
@@ -80,3 +81,46 @@ def test_core_packages_import_no_bridge_rerun_or_zenoh():
                     assert top not in ("bridge", "rerun", "zenoh"), f"{path.name}: {name}"
                     if package == "robots":
                         assert top not in ("planner", "executor"), f"{path.name}: {name}"
+
+
+class DyingRobot(SimulatedRobot):
+    """A simulated robot whose hardware gives out at ``tick`` (as a dead bridge would)."""
+
+    def __init__(self, robot: int, cell, tick: int) -> None:
+        super().__init__(robot, cell)
+        self.dies_at = tick
+
+    def perform(self, action, tick):
+        if tick >= self.dies_at:
+            raise RobotError("no acknowledgement")
+        return super().perform(action, tick)
+
+
+def test_a_failing_robot_ends_the_run_cleanly_and_keeps_the_schedule():
+    problem, plan = block_instance(1)
+    settings = ExecutionSettings(robots=2)
+    planned = execute(problem, plan, settings)
+    ports = [SimulatedRobot(0, planned.starts[0]), DyingRobot(1, planned.starts[1], 3)]
+    events: list = []
+    result = execute(problem, plan, settings, [events.append], ports)
+    assert result.status is ExecutionStatus.ROBOT_FAILED
+    third = planned.schedule.ticks[2][1].kind.value
+    assert result.message == f"robot 1 at tick 3: {third} failed: no acknowledgement"
+    assert result.schedule == planned.schedule  # nothing already planned is lost
+    assert [e.tick for e in events if isinstance(e, TickStarted)] == [1, 2, 3]
+    assert isinstance(events[-1], Finished) and events[-1].status == "robot failed"
+    assert ports[0].log and all(tick <= 3 for tick, _ in ports[0].log)
+
+
+def test_a_port_standing_elsewhere_is_refused_before_any_tick():
+    problem, plan = block_instance(1)
+    settings = ExecutionSettings(robots=2)
+    planned = execute(problem, plan, settings)
+    wrong = (planned.starts[0][0] + 50, planned.starts[0][1])
+    ports = [SimulatedRobot(0, wrong), SimulatedRobot(1, planned.starts[1])]
+    events: list = []
+    result = execute(problem, plan, settings, [events.append], ports)
+    assert result.status is ExecutionStatus.ROBOT_FAILED
+    assert result.message.startswith("robot 0 at tick 0: reports ")
+    assert not any(isinstance(e, TickStarted) for e in events)
+    assert ports[0].log == [] and ports[1].log == []

@@ -112,3 +112,44 @@ def test_two_robots_on_a_paper_map_finish_with_relays(tmp_path, capsys):
     assert places == report["moves"] + report["relays"]
     problem = Problem.from_map(read_map(paper))
     assert problems_of(problem, read_schedule(out_file)) == []
+
+
+def test_blocked_with_json_prints_json(inputs, capsys):
+    args = ["run", str(inputs / "line.map"), "--plan", str(inputs / "line.json"), "--robots", "2"]
+    assert main([*args, "--json", "--schedule-out", str(inputs / "s.json")]) == 1
+    verdict = json.loads(capsys.readouterr().out)
+    assert verdict["status"] == "blocked" and verdict["message"].startswith("2 robots cannot")
+    assert not (inputs / "s.json").exists()
+
+
+# Found by an independent review: two robots held on one cell used to stop each other
+# without end (RecursionError) inside the scheduler.
+WALLED = """
+    ..#ggg##....###
+    ....#g##.....#.
+    ..#.#gggg#...#.
+    .##..#.#g....##
+    #.##...........
+    .....#....###..
+    ##........##..#
+    ...##.##.sss#..
+    #.......#sss###
+    .#..##...sss...
+    ........#.#####
+    """
+
+
+def test_four_robots_on_a_walled_in_map_end_cleanly(tmp_path, capsys):
+    path = tmp_path / "walled.map"
+    path.write_text("\n".join(line.strip() for line in WALLED.strip().splitlines()) + "\n")
+    out = tmp_path / "s.json"
+    code = main(
+        ["run", str(path), "--planner", "mwpm", "--robots", "4", "--schedule-out", str(out)]
+    )
+    captured = capsys.readouterr()
+    assert code in (0, 1) and "Traceback" not in captured.err
+    if code == 0:
+        problem = Problem.from_map(read_map(path))
+        assert problems_of(problem, read_schedule(out)) == []
+    else:
+        assert captured.out.startswith("tilebots: blocked: ") and not out.exists()
