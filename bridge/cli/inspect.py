@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from maps.mapfile import read_map, render_map
 from planner.bounds import carry_lower_bound
-from planner.plan import read_plan
+from planner.plan import PlanDocument, read_plan
 from planner.problem import Problem
 from planner.validator import Validation, validate_document
 
@@ -83,10 +84,21 @@ def describe_cost(validation: Validation) -> str:
     )
 
 
+def warn_if_other_map(document: PlanDocument, problem: Problem, source: str) -> None:
+    """A plan names its map; replaying it on another is allowed (the moves decide), but said."""
+    if document.map and document.map != problem.name:
+        print(
+            f"tilebots: warning: {source} is a plan for map {document.map!r}, "
+            f"replayed on {problem.name!r}",
+            file=sys.stderr,
+        )
+
+
 def run_validate(args: argparse.Namespace) -> int:
     tile_map = read_map(args.map)
     document = read_plan(args.plan)
     problem = Problem.from_map(tile_map)
+    warn_if_other_map(document, problem, args.plan)
     validation = validate_document(problem, document)
     if args.json:
         print(json.dumps(verdict_json(validation)))

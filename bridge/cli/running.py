@@ -7,6 +7,7 @@ import argparse
 import json
 
 from bridge.cli.errors import CommandError
+from bridge.cli.inspect import warn_if_other_map
 from bridge.cli.planning import add_planner_arguments, cell_argument, plan_for_command
 from executor.execution import ExecutionResult, ExecutionSettings, ExecutionStatus, execute
 from executor.schedule import write_schedule
@@ -47,6 +48,7 @@ def plan_to_execute(args: argparse.Namespace, problem: Problem) -> Plan | int:
         raise CommandError("run: give exactly one of --plan PLAN and --planner NAME")
     if args.plan is not None:
         document = read_plan(args.plan)
+        warn_if_other_map(document, problem, args.plan)
         validation = validate_document(problem, document)
         if not validation.valid or validation.plan is None:
             raise CommandError(f"{args.plan}: invalid plan: {validation.message}")

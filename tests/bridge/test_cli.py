@@ -100,3 +100,14 @@ def test_console_script_has_no_traceback(tmp_path):
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
     assert done.stderr.strip() == f"tilebots: error: {missing}: no such map file"
+
+
+def test_a_plan_for_another_map_is_replayed_with_a_warning(files, capsys):
+    (files / "plan.json").write_text(json.dumps(dict(PLAN, map="elsewhere")))
+    assert main(["validate", str(files / "row.map"), str(files / "plan.json")]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith("valid: ")
+    assert captured.err == (
+        f"tilebots: warning: {files / 'plan.json'} is a plan for map 'elsewhere', "
+        "replayed on 'row'\n"
+    )
