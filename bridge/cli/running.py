@@ -8,7 +8,7 @@ import json
 
 from bridge.cli.errors import CommandError
 from bridge.cli.inspect import warn_if_other_map
-from bridge.cli.planning import add_planner_arguments, cell_argument, plan_for_command
+from bridge.cli.planning import add_planner_arguments, cell_argument, plan_for_command, summary
 from executor.execution import ExecutionResult, ExecutionSettings, ExecutionStatus, execute
 from executor.schedule import write_schedule
 from maps.atomic import check_writable
@@ -56,8 +56,11 @@ def plan_to_execute(args: argparse.Namespace, problem: Problem) -> Plan | int:
     planned = plan_for_command(args, problem)
     if planned is None:
         return 1
-    assert planned[0].plan is not None
-    return planned[0].plan
+    result, document, elapsed = planned
+    if not args.json:
+        print(summary(args.planner, document, elapsed))
+    assert result.plan is not None
+    return result.plan
 
 
 def run_run(args: argparse.Namespace) -> int:

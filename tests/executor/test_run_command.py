@@ -62,7 +62,9 @@ def test_run_plans_first_with_a_planner(inputs, capsys):
     out_file = inputs / "sched.json"
     args = ["run", str(inputs / "row.map"), "--planner", "glc", "--schedule-out", str(out_file)]
     assert main(args) == 0
-    assert capsys.readouterr().out.startswith("run: ")
+    first, second = capsys.readouterr().out.splitlines()[:2]
+    assert first.startswith("glc: total 8 (pickup 2, carry 6), 2 moves; lower bound 6, gap 2;")
+    assert second.startswith("run: 2 moves, 1 robot")
     assert problems_of(make_problem(ROW_MAP), read_schedule(out_file)) == []
 
 
@@ -152,4 +154,6 @@ def test_four_robots_on_a_walled_in_map_end_cleanly(tmp_path, capsys):
         problem = Problem.from_map(read_map(path))
         assert problems_of(problem, read_schedule(out)) == []
     else:
-        assert captured.out.startswith("tilebots: blocked: ") and not out.exists()
+        summary, verdict = captured.out.splitlines()
+        assert summary.startswith("mwpm: total ")
+        assert verdict.startswith("tilebots: blocked: ") and not out.exists()
