@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import fields
 
 from bridge.cli.errors import CommandError
 from maps.atomic import check_writable
@@ -67,16 +68,9 @@ def add_planner_arguments(parser: argparse.ArgumentParser, required: bool = True
 
 
 def options_from(args: argparse.Namespace) -> PlannerOptions:
+    """The planner options of a command line (the options are named like the fields)."""
     return PlannerOptions(
-        local=args.local,
-        nodes=args.nodes,
-        bias_base=args.bias_base,
-        bias_max=args.bias_max,
-        rad=args.rad,
-        init_solution=args.init_solution,
-        seed=args.seed,
-        time_limit=args.time_limit,
-        max_expanded=args.max_expanded,
+        **{field.name: getattr(args, field.name) for field in fields(PlannerOptions)}
     )
 
 
