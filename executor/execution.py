@@ -152,8 +152,17 @@ def plan_schedule(
     schedule = Schedule(problem.name, cells, scheduling.ticks)
     metrics = measure(schedule, settings.durations, len(plan.moves))
     if settings.compare_single and settings.robots > 1:
-        single = Scheduler(problem, plan.moves, starts[:1], settings.durations).run()
-        metrics = metrics.with_single_robot(len(single.ticks))
+        # The baseline is what `--robots 1` itself gives (its own start choice, its schedule
+        # checked like any other), with robot 0's start when the starts were given.
+        alone = replace(
+            settings,
+            robots=1,
+            starts=None if chosen else (cells[0],),
+            compare_single=False,
+        )
+        single = plan_schedule(problem, plan, alone)
+        if single.schedule is not None:
+            metrics = metrics.with_single_robot(single.schedule.makespan)
     elif settings.compare_single:
         metrics = metrics.with_single_robot(schedule.makespan)
     message = f"{len(plan.moves)} moves by {settings.robots} robots in {schedule.makespan} ticks"

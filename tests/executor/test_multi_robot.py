@@ -149,3 +149,13 @@ def test_a_schedule_that_breaks_a_rule_is_never_handed_out(monkeypatch):
     monkeypatch.setattr(execution, "Scheduler", Faulty)
     result = execute_ok(problem, plan, 2)
     assert max(carrying_ticks(result)) == 1
+
+
+def test_the_speed_up_baseline_is_the_one_robot_run():
+    for seed in range(3):
+        problem, plan = block_instance(seed)
+        several = plan_schedule(problem, plan, ExecutionSettings(robots=3, compare_single=True))
+        alone = plan_schedule(problem, plan, ExecutionSettings(robots=1))
+        assert several.finished and alone.finished
+        assert several.metrics.single_robot_makespan == alone.schedule.makespan
+        assert several.metrics.speedup == alone.schedule.makespan / several.schedule.makespan
