@@ -65,15 +65,16 @@ def plan_to_execute(args: argparse.Namespace, problem: Problem) -> Plan | int:
 
 def run_run(args: argparse.Namespace) -> int:
     problem = Problem.from_map(read_map(args.map), args.robot_start)
+    # Refuse what can be refused now rather than after a long planning run.
     if args.schedule_out:
-        check_writable(args.schedule_out)  # refuse now rather than after planning
-    plan = plan_to_execute(args, problem)
-    if isinstance(plan, int):
-        return plan
+        check_writable(args.schedule_out)
     try:
         durations = Durations(args.move_ticks, args.pick_ticks, args.place_ticks)
     except ValueError as error:
         raise CommandError(str(error)) from None
+    plan = plan_to_execute(args, problem)
+    if isinstance(plan, int):
+        return plan
     starts = tuple(args.start) if args.start else None
     settings = ExecutionSettings(args.robots, starts, durations, compare_single=True)
     result = execute(problem, plan, settings)

@@ -157,3 +157,11 @@ def test_four_robots_on_a_walled_in_map_end_cleanly(tmp_path, capsys):
         summary, verdict = captured.out.splitlines()
         assert summary.startswith("mwpm: total ")
         assert verdict.startswith("tilebots: blocked: ") and not out.exists()
+
+
+def test_bad_durations_are_refused_before_planning(inputs, capsys):
+    args = ["run", str(inputs / "row.map"), "--planner", "glc", "--pick-ticks", "0"]
+    assert main(args) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # no planner summary: nothing was planned
+    assert captured.err.startswith("tilebots: error: durations.pick: expected an integer >= 1")
