@@ -8,7 +8,6 @@ its shape, never its validity against a map: that is the validator's job.
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -136,8 +135,3 @@ def plan_from_json(data: Any, source: str = "<plan>") -> PlanDocument:
             raise error(f"{source}: {key}: expected an object, found {shown(value)}")
         blocks.append(value)
     return PlanDocument(name, robot_cell, tuple(moves), cost, blocks[0], blocks[1])
-
-
-def finite(value: float) -> float | None:
-    """A float fit for JSON (``None`` for inf/nan)."""
-    return value if math.isfinite(value) else None

@@ -160,9 +160,6 @@ class Tree:
             node = self.parents[node]
         return tuple(move for edge in reversed(edges) for move in edge)
 
-    def depth_moves(self, node: int) -> int:
-        return len(self.path(node))
-
     # -- scans ----------------------------------------------------------------------------
 
     def mean_goal_overlap(self) -> float:
