@@ -195,6 +195,3 @@ class Configuration:
 
     def overlap(self, other: Configuration) -> int:
         return (self.bits & other.bits).bit_count()
-
-    def distance_over_tiles(self, source: int, target: int) -> int:
-        return tile_distance(self.workspace, self.bits, source, target)

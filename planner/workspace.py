@@ -46,7 +46,6 @@ class Workspace:
         for r, c in obstacles:
             free[r * width + c] = False
         self.free: tuple[bool, ...] = tuple(free)
-        self.free_bits = mask_of((i for i, ok in enumerate(free) if ok), self.size)
         table: list[tuple[int, ...]] = []
         for i in range(self.size):
             r, c = divmod(i, width)
