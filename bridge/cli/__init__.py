@@ -8,6 +8,7 @@ an invalid plan or a planner that fails exits 1. No traceback, no partial output
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -46,6 +47,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)
+    except BrokenPipeError:
+        # The reader went away (e.g. `| head`): not an error of ours; say nothing more.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
     except USER_ERRORS as error:
         message = str(error) if not isinstance(error, OSError) else _os_message(error)
         print(f"tilebots: error: {message}", file=sys.stderr)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -111,3 +112,30 @@ def test_a_plan_for_another_map_is_replayed_with_a_warning(files, capsys):
         f"tilebots: warning: {files / 'plan.json'} is a plan for map 'elsewhere', "
         "replayed on 'row'\n"
     )
+
+
+class ClosedReader:
+    """Standard output whose reader went away, as with `tilebots ... | head -1`."""
+
+    def __init__(self, fd: int) -> None:
+        self.fd = fd
+
+    def write(self, text: str) -> int:
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self) -> None:
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def fileno(self) -> int:
+        return self.fd
+
+
+def test_a_closed_pipe_is_not_reported_as_an_error(files, monkeypatch, capsys):
+    read_end, write_end = os.pipe()
+    try:
+        monkeypatch.setattr("sys.stdout", ClosedReader(write_end))
+        assert main(["show", str(files / "row.map")]) == 1
+    finally:
+        os.close(read_end)
+        os.close(write_end)
+    assert capsys.readouterr().err == ""
