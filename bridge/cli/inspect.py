@@ -7,7 +7,7 @@ import json
 import sys
 
 from maps.mapfile import read_map, render_map
-from planner.bounds import carry_lower_bound
+from planner.bounds import lower_bounds
 from planner.plan import PlanDocument, read_plan
 from planner.problem import Problem
 from planner.validator import Validation, validate_document
@@ -36,7 +36,7 @@ def run_show(args: argparse.Namespace) -> int:
         "n": tile_map.n,
         "free_cells": tile_map.free_cells,
         "overlap": len(tile_map.start & tile_map.goal),
-        "lower_bound": carry_lower_bound(problem.start, problem.goal),
+        **lower_bounds(problem, problem.robot_start),
     }
     if args.json:
         print(json.dumps(figures))
@@ -46,7 +46,8 @@ def run_show(args: argparse.Namespace) -> int:
     print(
         f"{figures['map']}: {figures['height']}x{figures['width']}, n={figures['n']}, "
         f"free cells {figures['free_cells']}, overlap {figures['overlap']}, "
-        f"lower bound {figures['lower_bound']} (carry, geodesic MWPM)"
+        f"lower bound {figures['lower_bound']} (carry, geodesic MWPM), "
+        f"total bound {figures['total_lower_bound']}"
     )
     return 0
 

@@ -69,7 +69,10 @@ def test_show(files, capsys):
     assert main(["show", str(files / "row.map")]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0] == "ssbgg"
-    assert out[1] == "row: 1x5, n=3, free cells 5, overlap 1, lower bound 6 (carry, geodesic MWPM)"
+    assert out[1] == (
+        "row: 1x5, n=3, free cells 5, overlap 1, lower bound 6 (carry, geodesic MWPM), "
+        "total bound 8"
+    )
 
 
 @pytest.mark.parametrize(
