@@ -33,7 +33,7 @@ from planner.plan import Plan
 from planner.problem import Problem
 from planner.rrt.parameters import RRTParameters
 from planner.rrt.sampling import PolyominoSampler
-from planner.rrt.tree import Tree
+from planner.rrt.tree import NO_ROBOT, Tree
 from planner.termination import Progress, Termination
 
 LOCAL_PLANNERS = {"glc": GrowLargestComponent, "mwpm": MWPMExpand}
@@ -52,7 +52,6 @@ class RRTStar(PlannerBase):
         self.parameters = parameters or RRTParameters()
         self.local = LOCAL_PLANNERS[self.parameters.local]()
         self.tree: Tree | None = None
-        self._robot_start: int | None = None
 
     def settings(self) -> dict[str, Any]:
         return self.parameters.as_dict()
@@ -64,23 +63,32 @@ class RRTStar(PlannerBase):
         node = None if tree is None else tree.best_goal()
         if node is None:
             return None
-        return Plan(tree.path(node), self._robot_start)
+        root_robot = tree.robots[0]
+        return Plan(tree.path(node), None if root_robot == NO_ROBOT else root_robot)
 
     # -- tree growth --------------------------------------------------------------------
 
     def insert(
-        self, tree: Tree, dad: int, config: Configuration, edge: tuple[Move, ...]
+        self,
+        tree: Tree,
+        dad: int,
+        config: Configuration,
+        edge: tuple[Move, ...],
+        edge_cost: int | None = None,
     ) -> tuple[int, bool]:
         """Add the configuration reached from ``dad`` by ``edge`` (or improve its node);
-        returns the node and whether the tree changed."""
+        returns the node and whether the tree changed. ``edge_cost`` when already known."""
         robot = edge[-1].dropoff
-        cost = tree.costs[dad] + tree.edge_cost(dad, edge)
+        if edge_cost is None:
+            edge_cost = tree.edge_cost(dad, edge)
+        cost = tree.costs[dad] + edge_cost
         existing = tree.find(config, robot)
         if existing is not None:
             if cost >= tree.costs[existing]:
                 return existing, False
             tree.reparent(existing, dad, edge, cost)
-            self.rewire(tree, existing, config, robot, (), tree.one_dropoff_away(config))
+            near = tree.one_dropoff_away(config)
+            self.rewire(tree, existing, config, robot, (), tree.costs[existing], near)
             return existing, True
         near = tree.one_dropoff_away(config)
         parent, parent_edge, parent_cost = dad, edge, cost
@@ -96,7 +104,7 @@ class RRTStar(PlannerBase):
             if candidate < parent_cost:
                 parent, parent_edge, parent_cost = other, (move,), candidate
         node = tree.add(config, robot, parent, parent_edge, parent_cost)
-        self.rewire(tree, node, config, robot, (), near)
+        self.rewire(tree, node, config, robot, (), parent_cost, near)
         return node, True
 
     def rewire(
@@ -106,13 +114,13 @@ class RRTStar(PlannerBase):
         config: Configuration,
         robot: int,
         prefix: tuple[Move, ...],
+        base: int,
         near: np.ndarray,
     ) -> bool:
         """Re-parent every node one valid dropoff from ``config`` that is cheaper through it.
 
         ``config`` is reached from node ``parent`` by the moves ``prefix`` (empty when it is
-        the parent's own configuration) with the robot at ``robot``."""
-        base = tree.costs[parent] + (tree.edge_cost(parent, prefix) if prefix else 0)
+        the parent's own configuration) with the robot at ``robot``, at total cost ``base``."""
         changed = False
         configs, robots, costs = tree.configs, tree.robots, tree.costs
         for other in near.tolist():
@@ -132,8 +140,12 @@ class RRTStar(PlannerBase):
     def extend(self, tree: Tree, dad: int, target: Configuration) -> bool:
         """Apply the local planner from node ``dad`` toward ``target`` up to ``rad`` times."""
         config = tree.configs[dad]
+        robot = tree.robots[dad]
         seen = {config.bits}
         moves: list[Move] = []
+        # (configuration after each move, cost of the moves so far from dad)
+        reached: list[tuple[Configuration, int]] = []
+        walked = 0
         for _ in range(self.parameters.rad):
             if config.bits == target.bits:
                 break
@@ -144,18 +156,19 @@ class RRTStar(PlannerBase):
             if following.bits in seen:
                 break
             seen.add(following.bits)
+            walked += tree.edge_cost_from(config, robot, (move,))
             moves.append(move)
-            config = following
+            reached.append((following, walked))
+            config, robot = following, move.dropoff
         if not moves:
             return False
-        _, changed = self.insert(tree, dad, config, tuple(moves))
+        _, changed = self.insert(tree, dad, config, tuple(moves), walked)
         # intermediate configurations of a multi-dropoff edge take part in rewiring too
-        partial = tree.configs[dad]
-        for i, move in enumerate(moves[:-1]):
-            partial = partial.moved(move.pickup, move.dropoff)
-            prefix = tuple(moves[: i + 1])
+        for i, (partial, prefix_cost) in enumerate(reached[:-1]):
             near = tree.one_dropoff_away(partial)
-            changed |= self.rewire(tree, dad, partial, move.dropoff, prefix, near)
+            base = tree.costs[dad] + prefix_cost  # dad may have got cheaper meanwhile
+            prefix = tuple(moves[: i + 1])
+            changed |= self.rewire(tree, dad, partial, moves[i].dropoff, prefix, base, near)
         return changed
 
     def seed(self, tree: Tree, problem: Problem, termination: Termination) -> dict[str, Any]:
@@ -185,7 +198,6 @@ class RRTStar(PlannerBase):
         workspace, goal, n = problem.workspace, problem.goal, len(problem.start)
         tree = Tree(problem.start, problem.robot_start, goal, capacity=params.max_nodes + 64)
         self.tree = tree
-        self._robot_start = problem.robot_start
         label = workspace.component
         region = tuple(
             c
