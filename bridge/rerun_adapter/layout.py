@@ -3,7 +3,10 @@ and the tree, each an entity that can be toggled), the plots and the text log on
 
 Plots are titled with their units. Planning plots run over the ``node`` timeline, execution
 plots over ``tick``; a recording of ``tilebots run --planner rrt*`` holds both, and the time
-panel opens on the timeline of the last phase.
+panel opens on the timeline of the last phase. A view cannot pin its own timeline in rerun
+0.41 (rerun-io/rerun#6828, open), so plots of the other timeline would look empty: with both
+phases the two kinds of plots sit in tabs named after their timeline, the last phase's tab in
+front.
 """
 
 from __future__ import annotations
@@ -26,21 +29,26 @@ def _plot(origin: str, name: str) -> rrb.TimeSeriesView:
 def default_blueprint(planning: bool, execution: bool, height: int, width: int) -> rrb.Blueprint:
     """The layout for a recording with a planning part, an execution part, or both, of a
     ``height`` x ``width`` map (the map view opens framed on it)."""
-    plots: list[rrb.View] = []
-    if planning:
-        plots += [
-            _plot(
-                scene.COST,
-                "Best plan cost vs tree nodes (cost = robot steps; grey: lower bound)",
-            ),
-            _plot(scene.BIAS, "Goal bias, Eq. 2 (probability of sampling G)"),
-        ]
-    if execution:
-        plots += [
-            _plot(scene.BUSY, "Busy ticks per robot (cumulative, ticks)"),
-            _plot(scene.WAITING, "Waiting ticks per robot (cumulative, ticks)"),
-            _plot(scene.PLACED, "Tiles placed so far (count)"),
-        ]
+    planning_plots = [
+        _plot(scene.COST, "Best plan cost vs tree nodes (cost = robot steps; grey: lower bound)"),
+        _plot(scene.BIAS, "Goal bias, Eq. 2 (probability of sampling G)"),
+    ]
+    execution_plots = [
+        _plot(scene.BUSY, "Busy ticks per robot (cumulative, ticks)"),
+        _plot(scene.WAITING, "Waiting ticks per robot (cumulative, ticks)"),
+        _plot(scene.PLACED, "Tiles placed so far (count)"),
+    ]
+    plots: list[rrb.View | rrb.Container] = []
+    if planning and execution:
+        plots.append(
+            rrb.Tabs(
+                rrb.Vertical(*execution_plots, name="Execution plots (tick timeline)"),
+                rrb.Vertical(*planning_plots, name="Planning plots (node timeline)"),
+                active_tab=0,
+            )
+        )
+    else:
+        plots += planning_plots if planning else execution_plots if execution else []
     plots.append(rrb.TextLogView(origin=scene.LOG, name="Events and warnings"))
     legend = ["tiles tan", "obstacles light grey", "start blue", "goal green"]
     if planning:
