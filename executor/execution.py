@@ -37,7 +37,7 @@ from tilebots.executor.tasks import tasks_of
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
-from tilebots.planner.validator import validate_plan
+from tilebots.planner.validator import Validation, validate_plan
 from tilebots.robots.model import Durations
 
 PARKING_TRIES = 6
@@ -143,11 +143,21 @@ class _Search:
     results: dict[tuple[int, tuple[Cell, ...] | None], ExecutionResult] = field(
         default_factory=dict
     )
+    validated: dict[int, tuple[Plan, Validation]] = field(default_factory=dict)
+    """The validation of each plan by its identity (the plan kept, so the id stays its own)."""
 
     @classmethod
     def of(cls, settings: ExecutionSettings) -> _Search:
         budget = settings.time_budget
         return cls(None if budget is None else time.perf_counter() + budget)
+
+    def validation(self, problem: Problem, plan: Plan) -> Validation:
+        """:func:`validate_plan`, once per plan of the search (every robot count asks)."""
+        key = id(plan)
+        known = self.validated.get(key)
+        if known is None or known[0] is not plan:
+            known = self.validated[key] = (plan, validate_plan(problem, plan))
+        return known[1]
 
     def late(self) -> bool:
         """Whether the time budget is spent."""
@@ -175,7 +185,7 @@ def _plan_schedule(
     known = search.results
     if key in known:
         return known[key]
-    validation = validate_plan(problem, plan)
+    validation = search.validation(problem, plan)
     if not validation.valid:
         return ExecutionResult(
             status=ExecutionStatus.INVALID_PLAN, message=f"invalid plan: {validation.message}"

@@ -35,6 +35,9 @@ class Ground:
         """Relay cells by task, from the relay's decision until the tile there is picked
         again: tiles in flight resting on the ground (never walkable, so no pick relies on
         them)."""
+        self.lifted: tuple[int, ...] = ()
+        """Cells taken off the walkable mask for the time of a :meth:`without` block: part of
+        the key of every cached walk and table."""
         self.version = 0  # counts pick decisions, picks and places, to cache what they change
         self._tables: dict[object, Any] = {}
         self._tables_version = 0
@@ -72,11 +75,14 @@ class Ground:
         """The walkable mask without ``cell`` for the time of the block (a carry goes over
         the tiles without the one carried); restored afterwards."""
         kept = self.mask[cell]  # 0 for a relay tile: never walkable
+        lifted = self.lifted
         self.mask[cell] = 0
+        self.lifted = (*lifted, cell)
         try:
             yield
         finally:
             self.mask[cell] = kept
+            self.lifted = lifted
 
     # Questions -----------------------------------------------------------------------------
 
@@ -102,7 +108,7 @@ class Ground:
         self, start: int, targets: Sequence[int], held: frozenset[int] = frozenset()
     ) -> list[int] | None:
         """:func:`walk` over the walkable tiles minus ``held``, cached until they change."""
-        key = ("walk", start, tuple(targets), held)
+        key = ("walk", start, tuple(targets), held, self.lifted)
         cache = self.cached()
         if key not in cache:
             cache[key] = walk(self.neighbours, self.mask, start, targets, held)
@@ -111,6 +117,7 @@ class Ground:
     def table(self, key: object, goals: dict[int, int], step: int) -> dict[int, int]:
         """:func:`distances_to` ``goals`` over the walkable tiles, cached until they change."""
         cache = self.cached()
+        key = ("table", key, self.lifted)
         table = cache.get(key)
         if table is None:
             table = cache[key] = distances_to(self.neighbours, self.mask, goals, step)

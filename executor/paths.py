@@ -98,17 +98,25 @@ def distances_to(
 
     ``walkable`` is a mask over the flat cells (non-zero: a robot may stand there).
     """
+    # Every step costs the same, so a first-in first-out queue holds the cells in order of
+    # cost (Dijkstra without a heap); the goals join it, cheapest first, as their cost comes up.
+    sources = sorted((cost, cell) for cell, cost in goals.items() if walkable[cell])
     found: dict[int, int] = {}
-    heap = [(cost, cell) for cell, cost in goals.items() if walkable[cell]]
-    heapq.heapify(heap)
-    while heap:
-        cost, cell = heapq.heappop(heap)
+    queue: deque[tuple[int, int]] = deque()
+    position, count = 0, len(sources)
+    while position < count or queue:
+        if queue and (position == count or queue[0][0] <= sources[position][0]):
+            cost, cell = queue.popleft()
+        else:
+            cost, cell = sources[position]
+            position += 1
         if cell in found:
             continue
         found[cell] = cost
+        following = cost + step
         for nb in neighbours[cell]:
             if walkable[nb] and nb not in found:
-                heapq.heappush(heap, (cost + step, nb))
+                queue.append((following, nb))
     return found
 
 

@@ -17,7 +17,6 @@ from dataclasses import replace
 
 from tilebots.executor.assignment import FAR, TaskBook
 from tilebots.executor.ground import Ground
-from tilebots.executor.paths import walk
 from tilebots.executor.runners import Phase, Relay, Runner
 from tilebots.executor.traffic import Traffic
 from tilebots.planner.configuration import tile_distances
@@ -78,10 +77,10 @@ class Relays:
                 if not free[cell] or ground.has_tile(cell) or cell in taken:
                     continue
                 around = [c for c in neighbours[cell] if mask[c]]
-                way = walk(neighbours, mask, ahead.track.final, around, held | {spot})
+                way = ground.walk(ahead.track.final, around, held | {spot})
                 backs = way is None  # only by the spot itself: ``runner`` must step back
                 if backs:
-                    way = walk(neighbours, mask, ahead.track.final, around, held)
+                    way = ground.walk(ahead.track.final, around, held)
                     if way is None or not any(
                         mask[c] and c not in way and c not in held for c in neighbours[spot]
                     ):
@@ -100,7 +99,7 @@ class Relays:
         """The way (robots ignored) from ``runner`` to one of ``targets``, the index on it of
         the first robot that will stand there, and that robot, if it may take a tile over (a
         robot with a tile of its own moves on, or the stall fallback acts)."""
-        route = walk(self.ground.neighbours, self.ground.mask, runner.cell, targets)
+        route = self.ground.walk(runner.cell, targets)
         if route is None:
             return None
         finals = {r.track.final: r for r in self.runners if r is not runner}
@@ -174,7 +173,7 @@ class Relays:
         ground = self.ground
         around = ground.stands(task.pickup)
         held = frozenset(r.track.final for r in self.runners if r is not ahead)
-        if walk(ground.neighbours, ground.mask, ahead.track.final, around, held) is None:
+        if ground.walk(ahead.track.final, around, held) is None:
             return False
         runner.task = None
         runner.phase = Phase.IDLE

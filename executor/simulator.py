@@ -27,7 +27,7 @@ from tilebots.executor.events import (
 )
 from tilebots.executor.observers import Observers
 from tilebots.executor.schedule import Schedule
-from tilebots.maps.tilemap import Cell, components, neighbours
+from tilebots.maps.tilemap import Cell, neighbours
 from tilebots.robots.model import (
     UNIT_DURATIONS,
     Action,
@@ -90,47 +90,53 @@ def start_world(
         robots.append(RobotState(robot, tuple(cell)))
     if len({r.cell for r in robots}) != len(robots):
         raise ScheduleViolation("two robots start on the same cell")
-    return World(height, width, obstacles, tiles, tuple(robots))
+    return World(height, width, obstacles, frozenset(tiles), tuple(robots))
 
 
-def step(world: World, tick: int, actions: Sequence[Action]) -> World:
-    """The world after one tick, or :class:`ScheduleViolation` naming the broken rule."""
+def step(world: World, tick: int, actions: Sequence[Action], connected: bool = False) -> World:
+    """The world after one tick, or :class:`ScheduleViolation` naming the broken rule;
+    ``connected``: the tiles of ``world`` are known to be one piece (a pick then needs only
+    a look around the picked tile, see :func:`_pick_keeps_connected`)."""
     by_robot = {a.robot: a for a in actions}
     tiles = world.tiles
     picked: set[Cell] = set()
     placed: set[Cell] = set()
     robots = []
     standing = {r.cell for r in world.robots}
+
+    def where(state: RobotState, kind: ActionKind, cell: Cell) -> str:
+        return f"tick {tick}: robot {state.robot}: {kind.value} {list(cell)}"
+
     for state in world.robots:
-        action = by_robot.get(state.robot, Action.wait(state.robot))
-        kind, cell = action.kind, action.cell
-        where = f"tick {tick}: robot {state.robot}: {kind.value}"
-        if kind is ActionKind.WAIT:
+        action = by_robot.get(state.robot)
+        if action is None or action.kind is ActionKind.WAIT:
             robots.append(state)
             continue
+        kind, cell = action.kind, action.cell
         assert cell is not None
         if not adjacent(state.cell, cell):
-            raise ScheduleViolation(f"{where} {list(cell)}: not edge-adjacent to its cell")
+            raise ScheduleViolation(f"{where(state, kind, cell)}: not edge-adjacent to its cell")
         if kind is ActionKind.MOVE:
             if cell not in tiles:
-                raise ScheduleViolation(f"{where} {list(cell)}: no tile there")
+                raise ScheduleViolation(f"{where(state, kind, cell)}: no tile there")
             robots.append(RobotState(state.robot, cell, state.carrying))
         elif kind is ActionKind.PICK:
             if state.carrying:
-                raise ScheduleViolation(f"{where} {list(cell)}: already carries a tile")
+                raise ScheduleViolation(f"{where(state, kind, cell)}: already carries a tile")
             if cell not in tiles or cell in standing or cell in picked:
-                raise ScheduleViolation(f"{where} {list(cell)}: no free tile to pick")
+                raise ScheduleViolation(f"{where(state, kind, cell)}: no free tile to pick")
             picked.add(cell)
             robots.append(RobotState(state.robot, state.cell, True))
         else:
             if not state.carrying:
-                raise ScheduleViolation(f"{where} {list(cell)}: carries no tile")
+                raise ScheduleViolation(f"{where(state, kind, cell)}: carries no tile")
             if not world.is_free(cell) or cell in placed:
-                raise ScheduleViolation(f"{where} {list(cell)}: the cell is not free")
+                raise ScheduleViolation(f"{where(state, kind, cell)}: the cell is not free")
             placed.add(cell)
             robots.append(RobotState(state.robot, state.cell, False))
-    after_picks = tiles - picked
-    after = after_picks | placed
+    # Most ticks only move robots: no new sets of tiles for them.
+    after_picks = tiles - picked if picked else tiles
+    after = after_picks | placed if placed else after_picks
     cells = [r.cell for r in robots]
     if len(set(cells)) != len(cells):
         raise ScheduleViolation(f"tick {tick}: two robots share a cell")
@@ -144,13 +150,61 @@ def step(world: World, tick: int, actions: Sequence[Action]) -> World:
         if r.cell not in after_picks or r.cell not in after:
             raise ScheduleViolation(f"tick {tick}: robot {r.robot} ends off the tiles")
     # Moves alone cannot change the tiles, so only ticks that pick or place need the check.
-    if picked and len(components(after_picks)) > 1:
+    if picked and not (connected and _pick_keeps_connected(after_picks, picked)) and not (
+        _connected(after_picks)
+    ):
         raise ScheduleViolation(f"tick {tick}: the tiles come apart after the picks")
     # A connected ground stays connected when every placed tile touches it.
     attached = all(any(nb in after_picks for nb in neighbours(cell)) for cell in placed)
-    if placed and not attached and len(components(after)) > 1:
+    if placed and not attached and not _connected(after):
         raise ScheduleViolation(f"tick {tick}: the tiles come apart at the end of the tick")
-    return World(world.height, world.width, world.obstacles, frozenset(after), tuple(robots))
+    return World(world.height, world.width, world.obstacles, after, tuple(robots))
+
+
+def _connected(cells: frozenset[Cell]) -> bool:
+    """Whether ``cells`` are one 4-connected piece (a search from one cell reaches all)."""
+    if not cells:
+        return True
+    start = next(iter(cells))
+    seen = {start}
+    stack = [start]
+    while stack:
+        r, c = stack.pop()
+        for nb in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+            if nb in cells and nb not in seen:
+                seen.add(nb)
+                stack.append(nb)
+    return len(seen) == len(cells)
+
+
+# The eight cells around a cell, in order round it: consecutive ones share an edge.
+_RING = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+
+
+def _pick_keeps_connected(after: frozenset[Cell], picked: set[Cell]) -> bool:
+    """A sufficient local test that taking one tile from a connected set of tiles leaves
+    ``after`` connected: its remaining edge neighbours are joined by tiles around it (one run
+    round the ring of its eight surrounding cells holds them all). ``False`` means "do not
+    know": the caller searches the whole set."""
+    if len(picked) != 1:
+        return False
+    r, c = next(iter(picked))
+    present = [(r + dr, c + dc) in after for dr, dc in _RING]
+    edge = [present[i] for i in range(0, 8, 2)]
+    if sum(edge) <= 1:
+        return True
+    # Runs of present cells round the ring; the edge neighbours must all lie in one run.
+    runs_with_edge = 0
+    for i in range(8):
+        if present[i] and not present[i - 1]:  # a run starts at i
+            j, has_edge = i, False
+            while present[j % 8] and j < i + 8:
+                has_edge = has_edge or j % 2 == 0
+                j += 1
+            runs_with_edge += has_edge
+    if all(present):
+        return True
+    return runs_with_edge == 1
 
 
 def busy_ticks(actions: Sequence[Action], durations: Durations) -> list[bool]:
@@ -224,6 +278,14 @@ def replay(
                     + ("carrying a tile" if expected.carrying else "carrying nothing"),
                 )
 
+    if fleet is None and not audience:
+        # A check alone (no robots, nobody listening): only the rules, no events to build.
+        # The tiles stay one piece from tick to tick once they are (every tick checks it).
+        connected = _connected(world.tiles)
+        for index in range(first_tick - 1, schedule.makespan):
+            world = step(world, index + 1, schedule.ticks[index], connected)
+        _check_goal(world, schedule, goal)
+        return world
     by_tick: dict[int, list[Assignment]] = {}
     for assignment in assignments:
         by_tick.setdefault(assignment.tick, []).append(assignment)
@@ -267,14 +329,19 @@ def replay(
             message = f"interrupted after tick {last_done}"
             emit(Finished(last_done, RunStatus.INTERRUPTED, message))
         raise
+    _check_goal(world, schedule, goal)
+    emit(Finished(schedule.makespan, RunStatus.FINISHED, "the goal configuration is reached"))
+    return world
+
+
+def _check_goal(world: World, schedule: Schedule, goal: frozenset[Cell]) -> None:
+    """The last tick leaves exactly ``goal`` with no robot carrying."""
     if world.tiles != goal or any(r.carrying for r in world.robots):
         missing = len(goal - world.tiles)
         raise ScheduleViolation(
             f"after tick {schedule.makespan}: {missing} goal cells are empty"
             + (", a robot still carries a tile" if any(r.carrying for r in world.robots) else "")
         )
-    emit(Finished(schedule.makespan, RunStatus.FINISHED, "the goal configuration is reached"))
-    return world
 
 
 class _Tasks:

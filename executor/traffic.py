@@ -191,17 +191,21 @@ class Traffic:
         if runner.stuck_until > tick:
             return False
         ground = self.ground
-        penalty = 2 * ground.bits.bit_count() * self.durations.move
-        # Dead ends and passages trap robots (and dead ends are the leaves picked next):
-        # a few steps more to wait where the tiles are wide are worth it.
-        narrow = 6 * self.durations.move
-        goals = {}
-        for c in ground.walkable_cells():
-            if c in avoid:
-                continue
-            goals[c] = (penalty if c in rather else 0) + narrow * max(3 - ground.degree(c), 0)
+        key = ("aside", frozenset(avoid), frozenset(rather))
+        cache = ground.cached()
+        goals = cache.get(key)
+        if goals is None:
+            penalty = 2 * ground.bits.bit_count() * self.durations.move
+            # Dead ends and passages trap robots (and dead ends are the leaves picked next):
+            # a few steps more to wait where the tiles are wide are worth it.
+            narrow = 6 * self.durations.move
+            goals = cache[key] = {
+                c: (penalty if c in rather else 0) + narrow * max(3 - ground.degree(c), 0)
+                for c in ground.walkable_cells()
+                if c not in avoid
+            }
         others = [r for r in self.runners if r is not runner]
-        track = self.search(runner, tick, goals, others)
+        track = self.search(runner, tick, goals, others, key=key)
         if track is None:
             runner.stuck_until = tick + 2
             return False
