@@ -155,21 +155,22 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
 
     folder, map_path = world
     schedule = folder / "s.json"
-    args = [str(map_path), "--planner", "glc", "--robots", "2", "--run-id", "embedded",
+    run = f"embedded-{os.getpid()}"  # unique: another suite may run at the same time
+    args = [str(map_path), "--planner", "glc", "--robots", "2", "--run-id", run,
             "--schedule-out", str(schedule), "--bridge-log", str(folder / "b")]  # fmt: skip
     assert main(["run", *args, "--zenoh"]) == 0
     out = capsys.readouterr().out
-    assert "run id: embedded" in out and f"journal -> {folder / 's.journal'}" in out
+    assert f"run id: {run}" in out and f"journal -> {folder / 's.journal'}" in out
     zenoh_schedule = json.loads(schedule.read_text())
     ids = executed_ids(folder / "b0.jsonl", folder / "b1.jsonl")
     assert len(ids) == len(set(ids)) == 2 * zenoh_schedule["makespan"]
     schedule.unlink()
     assert main(["run", *args]) == 0  # the same schedule with simulated robots
     assert json.loads(schedule.read_text()) == zenoh_schedule
-    assert not _bridge_processes()
+    assert not _bridge_processes(run)
 
 
-def _bridge_processes() -> list[str]:
+def _bridge_processes(run: str) -> list[str]:
     found = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
@@ -177,6 +178,6 @@ def _bridge_processes() -> list[str]:
                 command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
             except OSError:
                 continue
-            if "tilebots.bridge.cli bridge --run embedded" in command:
+            if f"tilebots.bridge.cli bridge --run {run} " in command:
                 found.append(command)
     return found
