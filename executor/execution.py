@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 from tilebots.executor.bounds import makespan_bound
 from tilebots.executor.metrics import Metrics, measure
 from tilebots.executor.parking import Parked, parking_candidates, with_parked
-from tilebots.executor.reorder import spread_order
+from tilebots.executor.reorder import scheduled_order
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler, SchedulerSettings, Scheduling, SchedulingStatus
 from tilebots.executor.simulator import (
@@ -75,8 +75,8 @@ class ExecutionSettings:
     portfolio: bool = True
     eager_relay_moves: int = 500
     reorder_moves: int = 500
-    """Plans of at most this many moves are also scheduled in a spread-out order (reorder.py)
-    when several robots act, and the faster order is kept."""
+    """Plans of at most this many moves are also scheduled in an order found by list
+    scheduling (reorder.py) when several robots act, and the faster order is kept."""
     fewer_robots_moves: int = 500
     """Plans of at most this many moves are scheduled for every smaller robot count too, to
     park the surplus robots (never slower than fewer robots); longer ones for one robot only
@@ -280,7 +280,8 @@ def _own_scheduling(
 ) -> tuple[Scheduling, tuple[int, ...], int, Plan]:
     """The best schedule with every robot free to act (fewer acting at once included), the
     starts it uses, how many schedules were built, and the order of the moves it used: the
-    plan's, or with several robots a spread-out one (reorder.py) when that is faster."""
+    plan's, or with several robots one found by list scheduling (reorder.py) when that is
+    faster."""
     scheduling, used, attempts = _in_order(problem, plan, starts, settings, search)
     if (
         settings.robots > 1
@@ -288,17 +289,17 @@ def _own_scheduling(
         and len(plan.moves) <= settings.reorder_moves
         and not search.late()
     ):
-        window = 2 * settings.robots + 2
-        order = spread_order(problem.start, plan.moves, settings.robots, window)
+        window = 4 * settings.robots + 4
+        order = scheduled_order(problem.start, plan.moves, starts, settings.durations, window)
         if order != tuple(range(len(plan.moves))):
-            spread = Plan(tuple(plan.moves[i] for i in order))
-            other, other_starts, more = _in_order(problem, spread, starts, settings, search)
+            moved = Plan(tuple(plan.moves[i] for i in order))
+            other, other_starts, more = _in_order(problem, moved, starts, settings, search)
             attempts += more
             if other.status is SchedulingStatus.FINISHED and (
                 scheduling.status is SchedulingStatus.BLOCKED
                 or len(other.ticks) < len(scheduling.ticks)
             ):
-                return other, other_starts, attempts, spread
+                return other, other_starts, attempts, moved
     return scheduling, used, attempts, plan
 
 
