@@ -189,9 +189,9 @@ class RemainingCostBound:
 
 def total_lower_bound(problem: Problem, robot: int | None = None) -> int:
     """:meth:`RemainingCostBound.total` from ``S0`` with the robot at ``robot``, computed in
-    one vectorised pass (:class:`StartBound`): the same figure, without the per-state
-    memoisation the exact solver needs, so a 200x200 map with n = 1,000 takes a second."""
-    return StartBound(problem).total(robot)
+    one vectorised pass (:class:`StartBound`, once per problem: ``Problem.start_bound``): the
+    same figure, without the per-state memoisation the exact solver needs."""
+    return problem.start_bound.total(robot)
 
 
 class StartBound:
@@ -224,9 +224,15 @@ class StartBound:
         else:
             self.carry = 0
         self.tree = _spanning_tree(self.distances)
+        self._totals: dict[int | None, int] = {}
 
     def total(self, robot: int | None) -> int:
-        return max(self.carry + self.pickup(robot), self.walk(robot))
+        """The total bound with the robot at ``robot`` (memoised: the cut bound is a pass
+        over every level function)."""
+        found = self._totals.get(robot)
+        if found is None:
+            found = self._totals[robot] = max(self.carry + self.pickup(robot), self.walk(robot))
+        return found
 
     def _robot_distances(self, robot: int) -> np.ndarray:
         row = self.workspace.geodesic_row(robot)
@@ -296,6 +302,6 @@ def _spanning_tree(distances: np.ndarray) -> int:
 def lower_bounds(problem: Problem, robot: int | None = None) -> dict[str, int]:
     """The bounds every plan reports: ``lower_bound`` (carry, the plan format's) and
     ``total_lower_bound`` (on ``total``, never below the carry bound); one
-    :class:`StartBound` computes both."""
-    bound = StartBound(problem)
+    :class:`StartBound` (the problem's, computed once) gives both."""
+    bound = problem.start_bound
     return {"lower_bound": bound.carry, "total_lower_bound": bound.total(robot)}

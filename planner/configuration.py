@@ -91,29 +91,201 @@ def articulation_points(workspace: Workspace, bits: int, cells: tuple[int, ...])
     return cut
 
 
+# The eight cells around a cell, clockwise from north: each is edge-adjacent to the next.
+RING = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+
+
+def ring_gaps(pattern: int) -> tuple[int, ...]:
+    """For a ring whose tiles are the set bits of ``pattern`` (bit ``k``: ``RING[k]``), one
+    ring position in each gap between the runs of tiles that hold an edge neighbour; ``()``
+    when there is at most one such gap (the edge neighbours are joined round the ring).
+
+    From an empty cell on, the ring splits into alternating runs of empty cells and of
+    tiles. A run of tiles holding an edge neighbour parts two gaps; a run of a corner tile
+    alone parts nothing (the empty cells on either side of it touch at a corner). The first
+    empty cell after each parting run is one cell of each gap.
+    """
+    ring = [bool(pattern >> k & 1) for k in range(8)]
+    if all(ring):
+        return ()
+    first = ring.index(False)
+    runs: list[tuple[bool, list[int]]] = []
+    for step in range(8):
+        k = (first + step) % 8
+        if runs and runs[-1][0] == ring[k]:
+            runs[-1][1].append(k)
+        else:
+            runs.append((ring[k], [k]))
+    gaps = tuple(
+        runs[(i + 1) % len(runs)][1][0]
+        for i, (tile, ks) in enumerate(runs)
+        if tile and any(k % 2 == 0 for k in ks)
+    )
+    return gaps if len(gaps) > 1 else ()
+
+
+# ring_gaps of every pattern, as rows of 4 ring positions (-1: none); at most 4 gaps.
+RING_GAPS = np.array([(ring_gaps(p) + (-1,) * 4)[:4] for p in range(256)], dtype=np.intp)
+RING_ROWS = np.array([dr for dr, _ in RING], dtype=np.intp)
+RING_COLS = np.array([dc for _, dc in RING], dtype=np.intp)
+
+
+class LeafTest:
+    """Whether tiles of one connected structure are leaves (``S - {P}`` connected), asked
+    tile by tile: an answer costs a look at the tile's ring of eight cells, and at most once
+    per structure a labelling of the empty space (:meth:`_gap_labels`), never a pass over
+    every tile as :func:`articulation_points` makes.
+
+    Consecutive ring cells are edge-adjacent, so the edge neighbours on one run of ring tiles
+    are joined, and a single gap between such runs settles it (:func:`ring_gaps`).
+    Otherwise the runs are cut apart exactly when the empty space (the cells without a tile,
+    8-connected, the outside of the grid included) joins two of the gaps between them: a
+    closed curve through ``P`` and empty cells then separates them, and tiles joined by
+    edges cannot cross a curve of empty cells joined at corners (the planar duality of 4-
+    and 8-connectivity).
+    """
+
+    # The labelling of the last structure asked about: a walk asks its move's rule 1 of the
+    # structure the local planner has just asked about.
+    _last: tuple[Workspace, int, tuple[int, int, np.ndarray]] | None = None
+
+    def __init__(self, workspace: Workspace, bits: int) -> None:
+        self.workspace = workspace
+        self.bits = bits
+        # Bytes, not bit tests: on a large workspace every test of a bit of a big int costs a
+        # pass over the whole int.
+        self.tiles = bits.to_bytes((workspace.size + 7) // 8, "little")
+        self._labels: tuple[int, int, np.ndarray] | None = None
+
+    def __call__(self, cell: int) -> bool:
+        workspace, tiles = self.workspace, self.tiles
+        height, width = workspace.height, workspace.width
+        row, col = divmod(cell, width)
+        pattern = 0
+        for k, (dr, dc) in enumerate(RING):
+            r, c = row + dr, col + dc
+            index = r * width + c
+            if 0 <= r < height and 0 <= c < width and tiles[index >> 3] >> (index & 7) & 1:
+                pattern |= 1 << k
+        gaps = [int(k) for k in RING_GAPS[pattern] if k >= 0]
+        if not gaps:
+            return True
+        top, left, labels = self._gap_labels()
+        found = {int(labels[row - top + RING[k][0], col - left + RING[k][1]]) for k in gaps}
+        return len(found) == len(gaps)
+
+    def first(self, cells: list[int]) -> int | None:
+        """The first of the tiles ``cells`` that is a leaf (``None``: none is), all asked at
+        once with numpy; the empty space is labelled only if a tile before the first leaf
+        the rings settle needs it."""
+        if not cells:
+            return None
+        workspace = self.workspace
+        width = workspace.width
+        at = np.asarray(cells, dtype=np.intp)
+        rows, cols = at // width, at % width
+        grid = self._grid()  # framed: row r, column c at [r + 1, c + 1]
+        pattern = np.zeros(len(at), dtype=np.intp)
+        for k, (dr, dc) in enumerate(RING):
+            pattern |= grid[rows + 1 + dr, cols + 1 + dc].astype(np.intp) << k
+        gaps = RING_GAPS[pattern]
+        leaf = gaps[:, 0] < 0
+        settled = int(np.argmax(leaf)) if leaf.any() else len(at)
+        unsettled = np.flatnonzero(~leaf[:settled])
+        if len(unsettled):
+            top, left, labels = self._gap_labels()
+            ask = gaps[unsettled]
+            missing = ask < 0
+            found = labels[
+                rows[unsettled, None] - top + RING_ROWS[ask],
+                cols[unsettled, None] - left + RING_COLS[ask],
+            ]
+            # A missing gap gets its own negative label, never equal to another.
+            found = np.where(missing, -1 - np.arange(4), found)
+            alone = np.ones(len(unsettled), dtype=bool)
+            for i in range(4):
+                for j in range(i + 1, 4):
+                    alone &= found[:, i] != found[:, j]
+            leaf[unsettled] = alone
+        hits = np.flatnonzero(leaf[: settled + 1])
+        return cells[int(hits[0])] if len(hits) else None
+
+    def _grid(self) -> np.ndarray:
+        """The tiles as a boolean grid with a frame of one empty cell round it."""
+        workspace = self.workspace
+        raw = np.frombuffer(self.tiles, np.uint8)
+        tiles = np.unpackbits(raw, bitorder="little")[: workspace.size]
+        grid = np.zeros((workspace.height + 2, workspace.width + 2), dtype=bool)
+        grid[1:-1, 1:-1] = tiles.reshape(workspace.height, workspace.width)
+        return grid
+
+    def _gap_labels(self) -> tuple[int, int, np.ndarray]:
+        """``(top, left, labels)``: the 8-connected pieces of the empty cells, labelled over
+        the tiles' bounding box and a frame of one cell round it (``labels[r - top, c - left]``
+        is cell ``(r, c)``'s). Everything beyond the box is empty and of one piece with the
+        frame, so the box is all that needs labelling."""
+        if self._labels is None:
+            last = LeafTest._last
+            if last is not None and last[0] is self.workspace and last[1] == self.bits:
+                self._labels = last[2]
+                return self._labels
+            from scipy.ndimage import label  # imported when first needed (start-up time)
+
+            workspace = self.workspace
+            raw = np.frombuffer(self.tiles, np.uint8)
+            tiles = np.unpackbits(raw, bitorder="little")[: workspace.size]
+            tiles = tiles.reshape(workspace.height, workspace.width).astype(bool)
+            rows = np.flatnonzero(tiles.any(axis=1))
+            cols = np.flatnonzero(tiles.any(axis=0))
+            top, left = int(rows[0]), int(cols[0])
+            box = tiles[top : rows[-1] + 1, left : cols[-1] + 1]
+            empty = np.ones((box.shape[0] + 2, box.shape[1] + 2), dtype=bool)
+            empty[1:-1, 1:-1] = ~box
+            labels, _ = label(empty, structure=np.ones((3, 3), dtype=bool))
+            # Shifted by the frame once here, so that a lookup is labels[r - top, c - left].
+            self._labels = (top - 1, left - 1, labels)
+            LeafTest._last = (workspace, self.bits, self._labels)
+        return self._labels
+
+
+def neighbours_stay_joined(workspace: Workspace, bits: int, cell: int) -> bool:
+    """Whether the tiles edge-adjacent to ``cell`` stay connected to one another over the
+    tiles of ``bits`` without ``cell``: for a connected structure, exactly whether the tile
+    at ``cell`` is a leaf (:class:`LeafTest`)."""
+    return LeafTest(workspace, bits)(cell)
+
+
 def tile_distance(workspace: Workspace, bits: int, source: int, target: int) -> int:
-    """Shortest walk from ``source`` to ``target`` over the tiles of ``bits``; -1 if none."""
+    """Shortest walk from ``source`` to ``target`` over the tiles of ``bits``; -1 if none.
+
+    A BFS on bit masks: each level is a few shifts of the frontier's big ``int`` (one bit a
+    cell), twice as fast as walking the cells one by one on a 1,000-tile structure. The
+    masks start at the row of the lowest tile (or of ``source``), so rows below cost nothing.
+    """
     if source == target:
         return 0
-    neighbours = workspace.neighbours
-    # Bytes and a bytearray, not bit tests: on a large workspace every test of a bit of a big
-    # int costs a pass over the whole int.
-    tiles = bits.to_bytes((workspace.size + 7) // 8, "little")
-    seen = bytearray(workspace.size)
-    seen[source] = 1
-    frontier = [source]
-    distance = 0
+    if not workspace.free[source]:
+        return -1  # no step leaves an obstacle
+    width = workspace.width
+    lowest = min(source, (bits & -bits).bit_length() - 1)
+    base = lowest - lowest % width  # a whole row, so the column masks still line up
+    not_first, not_last = workspace.column_masks
+    frontier = 1 << (source - base)
+    unseen = (bits >> base) & ~frontier
+    goal = 1 << (target - base)
+    level = 0
     while frontier:
-        distance += 1
-        following = []
-        for cell in frontier:
-            for nb in neighbours[cell]:
-                if tiles[nb >> 3] >> (nb & 7) & 1 and not seen[nb]:
-                    if nb == target:
-                        return distance
-                    seen[nb] = 1
-                    following.append(nb)
-        frontier = following
+        level += 1
+        # Left and right steps must not wrap round to the next row; the tiles bound the rest.
+        frontier = (
+            ((frontier << 1) & not_first)
+            | ((frontier >> 1) & not_last)
+            | (frontier << width)
+            | (frontier >> width)
+        ) & unseen
+        if frontier & goal:
+            return level
+        unseen ^= frontier
     return -1
 
 
@@ -179,6 +351,21 @@ class Configuration:
             cut = articulation_points(self.workspace, self.bits, self.cells)
             self._leaves = tuple(c for c in self.cells if c not in cut)
         return self._leaves
+
+    def is_leaf(self, cell: int) -> bool:
+        """Whether the tile at ``cell`` is a leaf, asked of that tile alone (no pass over all
+        tiles as :meth:`leaves` makes). Like :meth:`leaves` it holds for a connected
+        configuration, as every one reached by valid moves from a connected start is."""
+        leaves = self._leaves
+        if leaves is not None:
+            at = bisect_left(leaves, cell)
+            return at < len(leaves) and leaves[at] == cell
+        return neighbours_stay_joined(self.workspace, self.bits, cell)
+
+    def first_leaf(self, cells: Iterable[int]) -> int | None:
+        """The first of the tiles ``cells`` that is a leaf (``None``: none is), each asked
+        alone as :meth:`is_leaf` does, with one :class:`LeafTest` for them all."""
+        return LeafTest(self.workspace, self.bits).first(list(cells))
 
     def boundary(self) -> tuple[int, ...]:
         """Free cells outside ``S`` edge-adjacent to it, ascending."""

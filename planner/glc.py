@@ -11,16 +11,19 @@ smallest cell.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
 from tilebots.planner.configuration import Configuration, cells_of
 from tilebots.planner.move import Move
-from tilebots.planner.workspace import mask_of
+from tilebots.planner.workspace import Workspace
 
 
-def components_of(config: Configuration, bits: int) -> list[int]:
-    """The 4-connected components of the cells of ``bits``, as masks, in the order of their
-    smallest cells. Walked over a set (a bit test on a big int costs a pass over it)."""
-    workspace = config.workspace
-    neighbours = workspace.neighbours
+def components_of(config: Configuration, bits: int) -> list[list[int]]:
+    """The 4-connected components of the cells of ``bits``, as cell lists, in the order of
+    their smallest cells. Walked over a set (a bit test on a big int costs a pass over it)."""
+    neighbours = config.workspace.neighbours
     unseen = set(cells_of(bits))
     found = []
     for seed in sorted(unseen):
@@ -35,26 +38,14 @@ def components_of(config: Configuration, bits: int) -> list[int]:
                     unseen.discard(nb)
                     component.append(nb)
                     stack.append(nb)
-        found.append(mask_of(component, workspace.size))
+        found.append(component)
     return found
 
 
-def largest_component(config: Configuration, bits: int) -> int:
-    """The largest component of ``bits``; the first found (smallest cell) wins a tie."""
-    best = 0
-    best_size = 0
-    for component in components_of(config, bits):
-        size = component.bit_count()
-        if size > best_size:
-            best, best_size = component, size
-    return best
-
-
-def neighbourhood(config: Configuration, bits: int) -> int:
-    """Free cells edge-adjacent to the cells of ``bits`` (the cells themselves included)."""
-    neighbours = config.workspace.neighbours
-    around = {nb for cell in cells_of(bits) for nb in neighbours[cell]}
-    return mask_of(around, config.workspace.size) if around else 0
+def largest_component_cells(config: Configuration, bits: int) -> list[int]:
+    """The cells of the largest component of ``bits``; the first found (smallest cell) wins
+    a tie (``max`` keeps the first of equally large ones)."""
+    return max(components_of(config, bits), key=len, default=[])
 
 
 def closest_valid_leaf(config: Configuration, dropoff: int) -> int | None:
@@ -72,10 +63,28 @@ def closest_valid_leaf(config: Configuration, dropoff: int) -> int | None:
     return best
 
 
+@dataclass(frozen=True)
+class _Grown:
+    """``M`` and ``N`` of the configuration a GLC move leads to (toward ``target``), worked
+    out from the previous step's: the walk asks for its next move right away."""
+
+    after: int
+    target: int
+    component: frozenset[int]
+    candidates: frozenset[int]
+
+
 class GrowLargestComponent:
-    """GLC as a local planner: ``step(S, G)`` returns the next move ``(P, D)``."""
+    """GLC as a local planner: ``step(S, G)`` returns the next move ``(P, D)``.
+
+    It remembers ``M`` and ``N`` of the configuration its last move leads to, so a walk's
+    next step extends them by the dropoff instead of finding the components of ``S & G``
+    again; any other question is answered from scratch, with the same result."""
 
     name = "glc"
+
+    def __init__(self) -> None:
+        self._next: _Grown | None = None
 
     def step(self, current: Configuration, target: Configuration) -> Move | None:
         if current.bits == target.bits or len(current) < 2:
@@ -103,12 +112,64 @@ class GrowLargestComponent:
 
     def _grow(self, current: Configuration, target: Configuration, overlap: int) -> Move | None:
         workspace = current.workspace
-        grown = largest_component(current, overlap)  # M
-        # N: the cells of G - M adjacent to M (never in S: such a tile would belong to M)
-        candidates = cells_of(neighbourhood(current, grown) & target.bits & ~grown)
-        # L: the leaves of S outside M
-        leaves = tuple(c for c in current.leaves() if not grown >> c & 1)
-        if not candidates or not leaves:
+        known = self._next
+        self._next = None
+        if known is not None and known.after == current.bits and known.target == target.bits:
+            grown, candidates = known.component, known.candidates
+        else:
+            # M, and N: the cells of G - M adjacent to M (never in S: such a tile would
+            # belong to M)
+            grown = frozenset(largest_component_cells(current, overlap))
+            candidates = frozenset(_around(workspace, grown, target.bits) - grown)
+        # L: the leaves of S outside M. The closest pair (leaf, candidate) is the pair of the
+        # tile outside M closest to N that is a leaf: tiles are tried in the order of their
+        # distance to N (the smaller cell first), each asked whether it is a leaf, so the
+        # leaves of the whole structure are never computed.
+        outside = [c for c in current.cells if c not in grown]
+        if not candidates or not outside:
             return None
-        pickup, dropoff, _ = workspace.closest_pair(leaves, candidates)
-        return Move(pickup, dropoff)
+        ordered = sorted(candidates)
+        block = workspace.geodesic_block(outside, ordered)
+        order = np.argsort(block.min(axis=1), kind="stable").tolist()
+        found = current.first_leaf(np.asarray(outside)[order].tolist())
+        if found is None:
+            return None
+        move = Move(found, ordered[int(np.argmin(block[outside.index(found)]))])
+        self._next = _follow(current, target, move, grown, candidates)
+        return move
+
+
+def _around(workspace: Workspace, cells: Iterable[int], goal_bits: int) -> set[int]:
+    """The goal cells edge-adjacent to ``cells``."""
+    neighbours = workspace.neighbours
+    goal = goal_bits.to_bytes((workspace.size + 7) // 8, "little")
+    return {nb for cell in cells for nb in neighbours[cell] if goal[nb >> 3] >> (nb & 7) & 1}
+
+
+def _follow(
+    current: Configuration,
+    target: Configuration,
+    move: Move,
+    grown: frozenset[int],
+    candidates: frozenset[int],
+) -> _Grown:
+    """``M`` and ``N`` after ``move`` (a leaf outside ``M`` dropped on ``N``). The dropoff
+    joins ``M`` with the components of ``S & G`` it touches; every other component only
+    lost tiles, so the joined one is the largest, and nothing else is."""
+    workspace = current.workspace
+    after = (current.bits & ~(1 << move.pickup)) | (1 << move.dropoff)
+    both = (after & target.bits).to_bytes((workspace.size + 7) // 8, "little")
+    neighbours = workspace.neighbours
+    added = [move.dropoff]
+    seen = set(grown)
+    seen.add(move.dropoff)
+    stack = [move.dropoff]
+    while stack:
+        for nb in neighbours[stack.pop()]:
+            if nb not in seen and both[nb >> 3] >> (nb & 7) & 1:
+                seen.add(nb)
+                added.append(nb)
+                stack.append(nb)
+    component = frozenset(seen)
+    around = (candidates | _around(workspace, added, target.bits)) - component
+    return _Grown(after, target.bits, component, frozenset(around))

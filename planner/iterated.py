@@ -52,6 +52,9 @@ def walk(
     config = start
     moves: list[Move] = []
     seen = {config.bits}
+    # Valid moves keep a connected structure connected: rule 1 is then asked of the pickup's
+    # neighbourhood only (check_move's ``connected``).
+    connected = start.is_connected()
     while config.bits != target.bits:
         if len(moves) >= max_steps:
             return Walk(
@@ -72,7 +75,7 @@ def walk(
             return Walk(
                 PlannerStatus.STUCK, tuple(moves), config, f"no valid move after {len(moves)} moves"
             )
-        rule = check_move(config, move)
+        rule = check_move(config, move, connected)
         if rule is not None:  # a planner bug, never a user error
             raise AssertionError(f"{local.name} proposed an invalid move: {rule.value}")
         config = config.moved(move.pickup, move.dropoff)
@@ -104,6 +107,10 @@ class IteratedPlanner(PlannerBase):
     ) -> PlannerResult:
         began = time.perf_counter()
         cap = self.max_steps or default_step_cap(problem)
+        # The bounds are due once the plan is found (its optimality check, the plan file);
+        # computed first, their distances among S0 ^ G answer most of the local planner's
+        # geodesic questions without a BFS (Workspace.geodesic_block).
+        problem.start_bound  # noqa: B018 (computed for its side effect, then kept)
         outcome = walk(self.local, problem.start, problem.goal, cap, termination)
         elapsed = time.perf_counter() - began
         stats = {"steps": len(outcome.moves), "seconds": round(elapsed, 6)}

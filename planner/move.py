@@ -30,8 +30,12 @@ class MoveRule(enum.Enum):
     )
 
 
-def check_move(config: Configuration, move: Move) -> MoveRule | None:
-    """The first rule ``move`` breaks in ``config``, or ``None`` when it is valid."""
+def check_move(config: Configuration, move: Move, connected: bool = False) -> MoveRule | None:
+    """The first rule ``move`` breaks in ``config``, or ``None`` when it is valid.
+
+    ``connected``: the caller knows ``config`` is connected (it was reached by valid moves
+    from a connected start), so rule 1 asks only whether the pickup's neighbours stay joined
+    (:meth:`Configuration.is_leaf`) instead of walking every tile."""
     workspace = config.workspace
     pickup, dropoff = move.pickup, move.dropoff
     bits = config.bits
@@ -39,8 +43,8 @@ def check_move(config: Configuration, move: Move) -> MoveRule | None:
         return MoveRule.PICKUP_NOT_A_TILE
     remaining = bits & ~(1 << pickup)
     leaves = config._leaves
-    if leaves is not None:
-        if pickup not in leaves:
+    if leaves is not None or connected:
+        if not config.is_leaf(pickup):
             return MoveRule.PICKUP_DISCONNECTS
     else:
         rest = tuple(c for c in config.cells if c != pickup)

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING
 
 from tilebots.maps.tilemap import Cell, TileMap
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.workspace import Workspace
+
+if TYPE_CHECKING:
+    from tilebots.planner.bounds import StartBound
 
 
 class ProblemError(ValueError):
@@ -42,8 +47,20 @@ class Problem:
     def n(self) -> int:
         return len(self.start)
 
+    @cached_property
+    def start_bound(self) -> StartBound:
+        """The lower bounds from ``S0`` (planner/bounds.py), computed once per problem: the
+        planner's optimality check, the self-check of its plan and the plan file all read
+        them, and on a 200x200 map with n = 1,000 they take seconds."""
+        from tilebots.planner.bounds import StartBound
+
+        return StartBound(self)
+
     def with_robot_start(self, robot_start: int | None) -> Problem:
-        return Problem(self.name, self.workspace, self.start, self.goal, robot_start)
+        moved = Problem(self.name, self.workspace, self.start, self.goal, robot_start)
+        if "start_bound" in self.__dict__:  # it does not depend on the robot: keep it
+            moved.__dict__["start_bound"] = self.__dict__["start_bound"]
+        return moved
 
 
 def infeasibility(problem: Problem) -> str | None:

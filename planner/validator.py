@@ -81,8 +81,11 @@ def _replay(problem: Problem, plan: Plan, claimed) -> Validation:
     config = problem.start
     robot = plan.robot_start
     pickup_sum = carry_sum = 0
+    # Valid moves keep a connected start connected, so rule 1 needs only the pickup's
+    # neighbourhood (check_move's ``connected``); maps guarantee it, this makes sure.
+    connected = config.is_connected()
     for i, move in enumerate(plan.moves):
-        rule = check_move(config, move)
+        rule = check_move(config, move, connected)
         if rule is not None:
             return _invalid(i, rule, workspace.cell(move.pickup), workspace.cell(move.dropoff))
         d_p, d_d = step_cost(config, robot, move)

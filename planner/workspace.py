@@ -75,6 +75,16 @@ class Workspace:
         return self.inside(cell) and self.free[self.index(cell)]
 
     @cached_property
+    def column_masks(self) -> tuple[int, int]:
+        """Bit masks (over flat indices) of the cells outside the first column and outside
+        the last: a mask shifted one cell left or right is ANDed with them so that no step
+        wraps round to another row."""
+        columns = np.arange(self.size) % self.width
+        return mask_of(np.flatnonzero(columns != 0), self.size), mask_of(
+            np.flatnonzero(columns != self.width - 1), self.size
+        )
+
+    @cached_property
     def _graph(self) -> csr_matrix:
         rows, cols = [], []
         for i, around in enumerate(self.neighbours):
@@ -98,6 +108,9 @@ class Workspace:
     @cached_property
     def _rows(self) -> OrderedDict[int, np.ndarray]:
         return OrderedDict()
+
+    # The matrix of the last geodesic_among and each cell's row in it (-1: not among them).
+    _among: tuple[np.ndarray, np.ndarray] | None = None
 
     def geodesic_row(self, source: int) -> np.ndarray:
         """Geodesic (free-space BFS) distances from ``source`` to every cell, as int32.
@@ -123,15 +136,48 @@ class Workspace:
         return int(self.geodesic_row(a)[b])
 
     def geodesic_block(self, sources: tuple[int, ...], targets: tuple[int, ...]) -> np.ndarray:
-        """The ``len(sources) x len(targets)`` matrix of geodesic distances."""
+        """The ``len(sources) x len(targets)`` matrix of geodesic distances.
+
+        Small workspaces read the full matrix. Larger ones read the distances among the points
+        of the last :meth:`geodesic_among` (a plan's ``S0 ^ G``, computed for its bounds: most
+        of what GLC asks) and BFS rows for the other cells, from the side that needs fewer of
+        them (the distances are symmetric).
+        """
+        source_index = np.asarray(sources, dtype=np.intp)
         target_index = np.asarray(targets, dtype=np.intp)
-        return np.stack([self.geodesic_row(s)[target_index] for s in sources])
+        full = self._full
+        if full is not None:
+            return full[np.ix_(source_index, target_index)]
+        if len(targets) < len(sources):
+            return np.ascontiguousarray(self._block(target_index, source_index).T)
+        return self._block(source_index, target_index)
+
+    def _block(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        out = np.empty((len(sources), len(targets)), dtype=np.int32)
+        if self._among is None:
+            known_sources = np.zeros(len(sources), dtype=bool)
+        else:
+            position, among = self._among
+            at_sources, at_targets = position[sources], position[targets]
+            known_sources, known_targets = at_sources >= 0, at_targets >= 0
+            if known_sources.any() and known_targets.any():
+                out[np.ix_(known_sources, known_targets)] = among[
+                    np.ix_(at_sources[known_sources], at_targets[known_targets])
+                ]
+        for i in np.flatnonzero(~known_sources).tolist():
+            out[i] = self.geodesic_row(int(sources[i]))[targets]
+        if known_sources.any():
+            rest = sources[known_sources]
+            for j in np.flatnonzero(~known_targets).tolist():
+                out[known_sources, j] = self.geodesic_row(int(targets[j]))[rest]
+        return out
 
     def geodesic_among(self, points: tuple[int, ...], words: int = 16) -> np.ndarray:
         """The ``len(points) x len(points)`` geodesic distances between ``points``, by a
         bit-parallel BFS: one bit per source, ``64 * words`` sources per pass, each BFS level
         a few shifts of the grid of bit words (the per-source BFS of scipy is a heap-based
-        Dijkstra, 30x slower for this). A pass stops once every point is reached."""
+        Dijkstra, 30x slower for this). A pass stops once every point is reached. The matrix
+        (read-only) is kept: :meth:`geodesic_block` answers from it for these points."""
         count = len(points)
         out = np.full((count, count), UNREACHABLE, dtype=np.int32)
         if not count:
@@ -182,6 +228,10 @@ class Workspace:
                 which, bit = np.nonzero(bits)
                 out[first + cols[which] * 64 + bit, rows[which]] = level
                 missing -= len(which)
+        out.setflags(write=False)
+        position = np.full(self.size, -1, dtype=np.intp)
+        position[targets] = np.arange(count)
+        self._among = (position, out)
         return out
 
     def closest_pair(

@@ -125,7 +125,8 @@ class RRTStar(PlannerBase):
             if dropoff != robots[other]:
                 continue
             move = Move(single_bit(config.bits & ~other_config.bits), dropoff)
-            if check_move(config, move) is not None:
+            # Tree configurations are reached by valid moves from S0: connected.
+            if check_move(config, move, connected=True) is not None:
                 continue
             candidate = base + tree.edge_cost_from(config, robot, (move,))
             if candidate < costs[other]:

@@ -7,7 +7,12 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from tilebots.maps.generator import random_polyomino
-from tilebots.planner.configuration import Configuration, tile_distance, tile_distances
+from tilebots.planner.configuration import (
+    Configuration,
+    LeafTest,
+    tile_distance,
+    tile_distances,
+)
 from tilebots.planner.workspace import Workspace
 
 
@@ -56,6 +61,12 @@ def test_connectivity_and_leaves_match_networkx(case):
     if nx.is_connected(g):
         expected = set(config.cells) - set(nx.articulation_points(g))
         assert set(config.leaves()) == expected
+        # One tile at a time (its ring, the empty space's labels), and the first of an order.
+        alone = Configuration(ws, config.bits)
+        assert {c for c in config.cells if alone.is_leaf(c)} == expected
+        order = [int(c) for c in rng.permutation(config.cells)]
+        first = next(c for c in order if c in expected)
+        assert LeafTest(ws, config.bits).first(order) == first
         source = config.cells[0]
         lengths = nx.single_source_shortest_path_length(g, source)
         assert tile_distances(ws, config.bits, source) == lengths
@@ -100,3 +111,20 @@ def test_large_workspace_rows_match_networkx_and_the_cache_is_bounded(monkeypatc
             expected = lengths.get(target, module.UNREACHABLE)
             assert row[target] == expected
     assert len(ws._rows) == 64
+
+
+def test_geodesic_block_reads_the_distances_among_points_as_bfs_rows_give():
+    # Above FULL_MATRIX_LIMIT a block comes from the last geodesic_among and BFS rows.
+    rng = np.random.default_rng(3)
+    blocked = rng.random((60, 60)) < 0.25
+    ws = Workspace(60, 60, {(int(r), int(c)) for r, c in zip(*np.nonzero(blocked), strict=True)})
+    free = [i for i in range(ws.size) if ws.free[i]]
+    points = tuple(sorted(int(c) for c in rng.choice(free, 40, replace=False)))
+    among = ws.geodesic_among(points)
+    others = tuple(int(c) for c in rng.choice(free, 7, replace=False))
+    sources = points[:25] + others[:3]
+    targets = points[10:] + others[3:]
+    expected = np.stack([ws.geodesic_row(s)[list(targets)] for s in sources])
+    assert (ws.geodesic_block(sources, targets) == expected).all()
+    assert (ws.geodesic_block(targets, sources) == expected.T).all()
+    assert (among == np.stack([ws.geodesic_row(p)[list(points)] for p in points])).all()

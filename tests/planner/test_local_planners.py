@@ -129,3 +129,17 @@ def test_mwpm_stuck_detection_never_loops():
         assert result.message
     else:
         assert validate_plan(problem, result.plan).valid
+
+
+def test_glc_remembering_its_last_step_moves_as_a_fresh_glc():
+    # GLC carries M and N over from one step to the next; from scratch it must agree.
+    kept = GrowLargestComponent()
+    for problem in random_instances(40, seed=7):
+        config = problem.start
+        for _ in range(4 * len(problem.start) + problem.workspace.size):
+            move = kept.step(config, problem.goal)
+            assert move == GrowLargestComponent().step(config, problem.goal), problem.name
+            if move is None:
+                break
+            config = config.moved(move.pickup, move.dropoff)
+        assert config == problem.goal, problem.name
