@@ -145,6 +145,8 @@ class _Search:
     )
     validated: dict[int, tuple[Plan, Validation]] = field(default_factory=dict)
     """The validation of each plan by its identity (the plan kept, so the id stays its own)."""
+    floors: dict[tuple[int, int, Durations], tuple[Plan, int]] = field(default_factory=dict)
+    """The lower bound on the makespan by plan (its identity), robot count and durations."""
 
     @classmethod
     def of(cls, settings: ExecutionSettings) -> _Search:
@@ -162,6 +164,27 @@ class _Search:
     def late(self) -> bool:
         """Whether the time budget is spent."""
         return self.deadline is not None and time.perf_counter() > self.deadline
+
+    def floor(self, problem: Problem, plan: Plan, settings: ExecutionSettings) -> int:
+        """The lower bound on the makespan (bounds.py) of ``plan`` for ``settings.robots``."""
+        key = (id(plan), settings.robots, settings.durations)
+        known = self.floors.get(key)
+        if known is None or known[0] is not plan:
+            robots, durations = settings.robots, settings.durations
+            bound = makespan_bound(problem.workspace, plan.moves, robots, durations)
+            known = self.floors[key] = (plan, bound.value)
+        return known[1]
+
+    def goes_on(
+        self, problem: Problem, plan: Plan, settings: ExecutionSettings, best: Scheduling
+    ) -> bool:
+        """Whether another attempt may beat ``best``: the time budget lasts and ``best`` (if
+        it finished) is longer than the lower bound on the makespan, which none beats."""
+        if self.late():
+            return False
+        if best.status is not SchedulingStatus.FINISHED:
+            return True
+        return len(best.ticks) > self.floor(problem, plan, settings)
 
 
 def plan_schedules(
@@ -207,15 +230,15 @@ def _plan_schedule(
     scheduling, starts, attempts, used = _own_scheduling(problem, plan, starts, settings, search)
     executed = Plan(tuple(used.moves[i] for i in scheduling.order))
     parked: tuple[int, ...] = ()
-    fewer = _with_fewer_acting(problem, plan, settings, starts, search)
+    # A schedule with robots parked is as long as the one for fewer robots it is built on,
+    # so only a shorter one is worth the parking.
+    bar = None if scheduling.status is SchedulingStatus.BLOCKED else len(scheduling.ticks)
+    more, fewer = _with_fewer_acting(problem, plan, settings, starts, search, bar)
+    attempts += more
     if fewer is not None:
-        more, embedded, fewer_executed = fewer
-        attempts += more
-        better = scheduling.status is SchedulingStatus.BLOCKED or len(
-            embedded.scheduling.ticks
-        ) < len(scheduling.ticks)
+        embedded, fewer_executed = fewer
         # The parked robots' waits are new ticks of the schedule: checked like any other.
-        if better and _accepted(problem, embedded.starts, settings, embedded.scheduling):
+        if _accepted(problem, embedded.starts, settings, embedded.scheduling):
             scheduling, starts, parked = embedded.scheduling, embedded.starts, embedded.parked
             executed = fewer_executed
     cells = tuple(workspace.cell(c) for c in starts)
@@ -287,7 +310,7 @@ def _own_scheduling(
         settings.robots > 1
         and settings.portfolio
         and len(plan.moves) <= settings.reorder_moves
-        and not search.late()
+        and search.goes_on(problem, plan, settings, scheduling)
     ):
         window = 4 * settings.robots + 4
         order = scheduled_order(problem.start, plan.moves, starts, settings.durations, window)
@@ -317,7 +340,7 @@ def _in_order(
         and (scheduling.relays or scheduling.fallbacks)
         and settings.portfolio
         and len(plan.moves) <= settings.eager_relay_moves
-        and not search.late()
+        and search.goes_on(problem, plan, settings, scheduling)
     ):
         # The robots got in each other's way: on a narrow structure eager relays often beat
         # waiting for the way to clear; a short plan can afford to try both.
@@ -341,15 +364,18 @@ def _with_fewer_acting(
     settings: ExecutionSettings,
     starts: tuple[int, ...],
     search: _Search,
-) -> tuple[int, Parked, Plan] | None:
-    """The fastest of the best schedules for fewer robots (each the best with at most that
-    many acting) in which the other robots can be parked out of the way (parking.py), so that
-    more robots are never slower than fewer where the surplus can be parked; with how many
-    schedules were built for it and the order of the moves it used. ``None`` when there is
-    none."""
+    shorter_than: int | None,
+) -> tuple[int, tuple[Parked, Plan] | None]:
+    """How many schedules were built for fewer robots, and the fastest of the best schedules
+    for fewer robots (each the best with at most that many acting) in which the other robots
+    can be parked out of the way (parking.py), so that more robots are never slower than
+    fewer where the surplus can be parked, with the order of the moves it used: ``None`` when
+    there is none shorter than ``shorter_than`` ticks (``None``: any length)."""
     robots = settings.robots
     if robots == 1 or not settings.portfolio:
-        return None
+        return 0, None
+    if shorter_than is not None and shorter_than <= search.floor(problem, plan, settings):
+        return 0, None  # nothing beats a schedule at the lower bound
     workspace = problem.workspace
     fewer: list[ExecutionResult] = []
     for count in range(robots - 1, 0, -1):
@@ -364,6 +390,8 @@ def _with_fewer_acting(
     attempts = sum(r.attempts for r in fewer)
     for result in sorted(fewer, key=lambda r: (r.schedule.makespan, -len(r.starts))):  # type: ignore[union-attr]
         assert result.schedule is not None
+        if shorter_than is not None and result.schedule.makespan >= shorter_than:
+            break
         count = len(result.starts)
         sub_starts = tuple(workspace.index(c) for c in result.starts)
         sub = Scheduling(
@@ -383,8 +411,8 @@ def _with_fewer_acting(
         if embedded is not None:
             parked = tuple(sorted({*embedded.parked, *result.parked}))
             assert result.executed is not None
-            return attempts, replace(embedded, parked=parked), result.executed
-    return None
+            return attempts, (replace(embedded, parked=parked), result.executed)
+    return attempts, None
 
 
 def _eager(settings: ExecutionSettings) -> ExecutionSettings:
@@ -446,7 +474,8 @@ def _best_scheduling(
         shortest = min((len(f.ticks) for f in finished), default=None)
         finished.append(attempt)
         helps = shortest is None or len(attempt.ticks) < shortest
-        if searching and settings.portfolio and helps and not search.late():
+        goes_on = search.goes_on(problem, plan, settings, attempt)
+        if searching and settings.portfolio and helps and goes_on:
             continue  # fewer acting robots may help further
         # Checking is as dear as scheduling: check only the best, when it is time to stop.
         for candidate in sorted(finished, key=lambda f: len(f.ticks)):

@@ -12,8 +12,11 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from tilebots.executor.paths import distances_to, walk
+from tilebots.executor.paths import changed_distances, distances_to, walk
 from tilebots.planner.configuration import Configuration, cells_of
+
+LASTING_TABLES = 16
+"""How many distance tables the ground keeps up to date across changes of the walkable tiles."""
 
 
 class Ground:
@@ -39,8 +42,15 @@ class Ground:
         """Cells taken off the walkable mask for the time of a :meth:`without` block: part of
         the key of every cached walk and table."""
         self.version = 0  # counts pick decisions, picks and places, to cache what they change
+        self.mask_version = 0  # counts the changes of the walkable tiles alone
         self._tables: dict[object, Any] = {}
         self._tables_version = 0
+        self._walks: dict[object, Any] = {}
+        self._walks_version = 0
+        # Distance tables whose key names their goals, kept up to date as single tiles stop
+        # or start being walkable (most changes leave them as they are, or nearly): goals,
+        # step and table by key, the most recently used last.
+        self._lasting: dict[object, tuple[dict[int, int], int, dict[int, int]]] = {}
 
     # Changes -------------------------------------------------------------------------------
 
@@ -51,6 +61,8 @@ class Ground:
         self.walkable &= ~(1 << cell)
         self.mask[cell] = 0
         self.version += 1
+        self.mask_version += 1
+        self._carry_over(cell)
 
     def end_pick(self, cell: int) -> None:
         """The pick of ``cell`` took effect: the tile has left the ground."""
@@ -64,6 +76,8 @@ class Ground:
         self.walkable |= 1 << cell
         self.mask[cell] = 1
         self.version += 1
+        self.mask_version += 1
+        self._carry_over(cell)
 
     def rest(self, cell: int) -> None:
         """A relay tile lands on ``cell``: on the ground, but not walkable (it is in flight)."""
@@ -104,28 +118,62 @@ class Ground:
             self._tables_version = self.version
         return self._tables
 
+    def cached_walks(self) -> dict[object, Any]:
+        """The tables computed over the walkable tiles alone (walks, distances) since those
+        last changed: they outlive the end of a pick and a relay tile put down."""
+        if self._walks_version != self.mask_version:
+            self._walks.clear()
+            self._walks_version = self.mask_version
+        return self._walks
+
     def walk(
         self, start: int, targets: Sequence[int], held: frozenset[int] = frozenset()
     ) -> list[int] | None:
         """:func:`walk` over the walkable tiles minus ``held``, cached until they change."""
         key = ("walk", start, tuple(targets), held, self.lifted)
-        cache = self.cached()
+        cache = self.cached_walks()
         if key not in cache:
             cache[key] = walk(self.neighbours, self.mask, start, targets, held)
         return cache[key]
 
-    def table(self, key: object, goals: dict[int, int], step: int) -> dict[int, int]:
-        """:func:`distances_to` ``goals`` over the walkable tiles, cached until they change."""
-        cache = self.cached()
+    def table(
+        self, key: object, goals: dict[int, int], step: int, lasting: bool = False
+    ) -> dict[int, int]:
+        """:func:`distances_to` ``goals`` over the walkable tiles, cached until they change;
+        ``lasting``: ``key`` names the goals themselves (they do not depend on the walkable
+        tiles), so the table is carried over to the next walkable tiles."""
+        if lasting and not self.lifted:
+            lasting_key = (key, step)
+            entry = self._lasting.pop(lasting_key, None)
+            if entry is None:
+                entry = (goals, step, distances_to(self.neighbours, self.mask, goals, step))
+            self._lasting[lasting_key] = entry  # the most recently used last
+            if len(self._lasting) > LASTING_TABLES:
+                del self._lasting[next(iter(self._lasting))]
+            return entry[2]
+        cache = self.cached_walks()
         key = ("table", key, self.lifted)
         table = cache.get(key)
         if table is None:
             table = cache[key] = distances_to(self.neighbours, self.mask, goals, step)
         return table
 
+    def _carry_over(self, cell: int) -> None:
+        """The lasting tables after ``cell`` stopped or started being walkable: updated where
+        that is a local change, dropped (computed afresh when asked) where it is not."""
+        if self.lifted:
+            self._lasting.clear()
+            return
+        kept = {}
+        for key, (goals, step, table) in self._lasting.items():
+            updated = changed_distances(self.neighbours, self.mask, goals, step, table, cell)
+            if updated is not None:
+                kept[key] = (goals, step, updated)
+        self._lasting = kept
+
     def walkable_cells(self) -> tuple[int, ...]:
         """The walkable tiles, cached until they change."""
-        cache = self.cached()
+        cache = self.cached_walks()
         if "cells" not in cache:
             cache["cells"] = cells_of(self.walkable)
         return cache["cells"]
@@ -135,13 +183,16 @@ class Ground:
     ) -> dict[int, int]:
         """Each stand's cost for task ``task``: the ticks of the carry from there (over the
         tiles without the one carried) to a tile next to ``dropoff``; cached."""
-        cache = self.cached()
-        cached = cache.get(("stands", task))
+        cache = self.cached_walks()
+        # A relay moves a task's pickup: the cells are part of the key.
+        key = ("stands", task, pickup, dropoff, tuple(stands), self.lifted)
+        cached = cache.get(key)
         if cached is not None:
             return cached
         with self.without(pickup):
             targets = self.stands(dropoff)
-            ahead = distances_to(self.neighbours, self.mask, dict.fromkeys(targets, 0), step)
+            goals = dict.fromkeys(targets, 0)
+            ahead = distances_to(self.neighbours, self.mask, goals, step, stands)
         costs = {s: ahead[s] for s in stands if s in ahead} or dict.fromkeys(stands, 0)
-        cache["stands", task] = costs
+        cache[key] = costs
         return costs

@@ -93,10 +93,13 @@ def distances_to(
     walkable: Sequence[int],
     goals: Mapping[int, int],
     step: int,
+    wanted: Collection[int] = (),
 ) -> dict[int, int]:
     """Ticks from every walkable cell to the cheapest goal (goal cost + ``step`` per move).
 
-    ``walkable`` is a mask over the flat cells (non-zero: a robot may stand there).
+    ``walkable`` is a mask over the flat cells (non-zero: a robot may stand there). With
+    ``wanted`` cells the search may stop once it has their distances (the others may then
+    be missing).
     """
     # Every step costs the same, so a first-in first-out queue holds the cells in order of
     # cost (Dijkstra without a heap); the goals join it, cheapest first, as their cost comes up.
@@ -104,6 +107,7 @@ def distances_to(
     found: dict[int, int] = {}
     queue: deque[tuple[int, int]] = deque()
     position, count = 0, len(sources)
+    missing = set(wanted)
     while position < count or queue:
         if queue and (position == count or queue[0][0] <= sources[position][0]):
             cost, cell = queue.popleft()
@@ -113,11 +117,60 @@ def distances_to(
         if cell in found:
             continue
         found[cell] = cost
+        if cell in missing:
+            missing.discard(cell)
+            if not missing:
+                break
         following = cost + step
         for nb in neighbours[cell]:
             if walkable[nb] and nb not in found:
                 queue.append((following, nb))
     return found
+
+
+def changed_distances(
+    neighbours: Sequence[tuple[int, ...]],
+    walkable: Sequence[int],
+    goals: Mapping[int, int],
+    step: int,
+    table: dict[int, int],
+    cell: int,
+) -> dict[int, int] | None:
+    """:func:`distances_to` after ``cell`` alone changed in the ``walkable`` mask, from
+    ``table``, its distances before, when the change is local: a cell no longer walkable
+    whose removal leaves every other distance as it was, or a new walkable cell that only
+    adds its own distance. ``None`` when the change reaches further (compute afresh).
+
+    A cell's distance stands when a goal costs that much there or a walkable neighbour is
+    one step closer (its *support*); each support leads down to a goal by strictly smaller
+    distances, so only cells one step farther than the removed cell may lose theirs.
+    """
+    if not walkable[cell]:
+        removed = table.get(cell)
+        if removed is None:
+            return table  # it was out of reach: no distance went through it
+        farther = removed + step
+        for nb in neighbours[cell]:
+            if table.get(nb) != farther or goals.get(nb) == farther:
+                continue
+            if not any(o != cell and table.get(o) == removed for o in neighbours[nb]):
+                return None  # its distances went through the cell
+        updated = dict(table)
+        del updated[cell]
+        return updated
+    known = [table[nb] + step for nb in neighbours[cell] if nb in table]
+    if cell in goals:
+        known.append(goals[cell])
+    if not known:
+        # Out of reach, and so is every walkable cell next to it (none has a distance).
+        return table
+    value = min(known)
+    for nb in neighbours[cell]:
+        if (walkable[nb] and table.get(nb, -1) == -1) or table.get(nb, 0) > value + step:
+            return None  # it brings cells into reach, or closer
+    updated = dict(table)
+    updated[cell] = value
+    return updated
 
 
 def walk(

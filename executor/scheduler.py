@@ -211,7 +211,8 @@ class Scheduler:
         step = self.durations.move
         costs = ground.carry_costs(task.index, task.pickup, task.dropoff, stands, step)
         here = costs.get(runner.cell)
-        best = ground.table(tuple(sorted(costs.items())), costs, step).get(runner.cell, here)
+        table = ground.table(tuple(sorted(costs.items())), costs, step, lasting=True)
+        best = table.get(runner.cell, here)
         if here is None or (best is not None and best < here):
             # Not next to the pickup yet, or another stand makes walk plus carry shorter.
             if not traffic.crosses_carriers(runner, tick, stands):

@@ -16,6 +16,7 @@ Cells are the workspace's flat indices.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from collections.abc import Set as AbstractSet
 
 from tilebots.executor.assignment import TaskBook
 from tilebots.executor.ground import Ground
@@ -48,12 +49,19 @@ class Traffic:
     def priority(self, runner: Runner) -> tuple[int, int, int]:
         return priority(runner, len(self.book))
 
-    def kept_clear(self) -> set[int]:
+    def kept_clear(self) -> frozenset[int]:
         """Where robots with nothing to do had better not stand: the pickups soon due, and
         the only tile beside a pickup or dropoff soon due or in flight (a robot parked there
-        would bar that pick or place)."""
-        book, runners = self.book, self.runners
-        return book.upcoming_pickups(len(runners)) | book.sole_stands(self.ground, runners)
+        would bar that pick or place); cached until a tile is picked or placed (which is
+        when the tasks soon due change)."""
+        cache = self.ground.cached()
+        found = cache.get("kept clear")
+        if found is None:
+            book, runners = self.book, self.runners
+            found = cache["kept clear"] = frozenset(
+                book.upcoming_pickups(len(runners)) | book.sole_stands(self.ground, runners)
+            )
+        return found
 
     def stop(self, runner: Runner, tick: int) -> None:
         """Stop ``runner`` where it stands (and the robots whose tracks then meet it)."""
@@ -87,7 +95,7 @@ class Traffic:
         if self.ground.walk(runner.cell, sorted(goals), held) is None:
             self.clear_way(runner, tick, goals)
             return False
-        track = self.search(runner, tick, goals, others, key=tuple(sorted(goals.items())))
+        track = self.search(runner, tick, goals, others, tuple(sorted(goals.items())), True)
         if track is not None:
             runner.track = track
             self.claims.pop(runner.robot, None)
@@ -100,11 +108,13 @@ class Traffic:
         goals: dict[int, int],
         others: list[Runner],
         key: object = None,
+        lasting: bool = False,
     ) -> Track | None:
-        """A space-time search; ``key`` names ``goals`` to reuse their distance table."""
+        """A space-time search; ``key`` names ``goals`` to reuse their distance table
+        (``lasting``: it is made of the goals themselves, see :meth:`Ground.table`)."""
         reservations = Reservations([r.track for r in others], tick - 1)
         step = self.durations.move
-        heuristic = None if key is None else self.ground.table(key, goals, step)
+        heuristic = None if key is None else self.ground.table(key, goals, step, lasting)
         return plan_path(
             self.ground.neighbours,
             self.ground.mask,
@@ -123,9 +133,9 @@ class Traffic:
         room (on a structure that the pick turns into a line they could not pass later)."""
         held = frozenset(r.track.final for r in self.runners if r is not runner)
         stuck = self.stuck(runner, tick)
-        key = ("carry", runner.cell, task.index, held, stuck)
         ground = self.ground
-        cache = ground.cached()
+        key = ("carry", runner.cell, task.pickup, task.dropoff, held, stuck, ground.lifted)
+        cache = ground.cached_walks()
         if key not in cache:
             neighbours, mask = ground.neighbours, ground.mask
             with ground.without(task.pickup):
@@ -185,17 +195,19 @@ class Traffic:
             blocked.stuck_until = 0
             self.step_aside(blocked, tick, avoid, self.kept_clear())
 
-    def step_aside(self, runner: Runner, tick: int, avoid: set[int], rather: set[int]) -> bool:
+    def step_aside(
+        self, runner: Runner, tick: int, avoid: set[int], rather: AbstractSet[int]
+    ) -> bool:
         """Move ``runner`` to the nearest tile outside ``avoid``, preferring tiles outside
         ``rather`` (pickups soon due: standing there would only mean stepping aside again)."""
         if runner.stuck_until > tick:
             return False
         ground = self.ground
-        key = ("aside", frozenset(avoid), frozenset(rather))
-        cache = ground.cached()
+        penalty = 2 * ground.bits.bit_count() * self.durations.move
+        key = ("aside", frozenset(avoid), frozenset(rather), penalty, ground.lifted)
+        cache = ground.cached_walks()
         goals = cache.get(key)
         if goals is None:
-            penalty = 2 * ground.bits.bit_count() * self.durations.move
             # Dead ends and passages trap robots (and dead ends are the leaves picked next):
             # a few steps more to wait where the tiles are wide are worth it.
             narrow = 6 * self.durations.move
@@ -223,8 +235,8 @@ class Traffic:
         if not carriers:
             return False
         ground = self.ground
-        key = ("narrow", runner.cell, tuple(stands))
-        cache = ground.cached()
+        key = ("narrow", runner.cell, tuple(stands), ground.lifted)
+        cache = ground.cached_walks()
         narrow = cache.get(key)
         if narrow is None:
             route = ground.walk(runner.cell, stands) or []
