@@ -14,6 +14,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
 from tilebots.executor.bounds import makespan_bound
+from tilebots.executor.joint import jointly
 from tilebots.executor.metrics import Metrics, measure
 from tilebots.executor.parking import Parked, parking_candidates, with_parked
 from tilebots.executor.reorder import scheduled_order
@@ -81,6 +82,9 @@ class ExecutionSettings:
     """Plans of at most this many moves are scheduled for every smaller robot count too, to
     park the surplus robots (never slower than fewer robots); longer ones for one robot only
     (never slower than one robot)."""
+    joint_budget: int = 20_000
+    """States a joint search may reach when every attempt ends BLOCKED (docs/executor.md,
+    "Joint search"; 0: none)."""
     time_budget: float | None = None
     """Seconds the portfolio may spend (``None``: no limit): past it no further attempt is
     started once a schedule has finished; the first attempt of each kind always runs."""
@@ -241,6 +245,16 @@ def _plan_schedule(
         if _accepted(problem, embedded.starts, settings, embedded.scheduling):
             scheduling, starts, parked = embedded.scheduling, embedded.starts, embedded.parked
             executed = fewer_executed
+    if scheduling.status is SchedulingStatus.BLOCKED and settings.joint_budget:
+        # The scheduler's verdict is no proof: search the robots' joint states (joint.py).
+        budget, durations = settings.joint_budget, settings.durations
+        joint, found = jointly(problem, plan.moves, starts, durations, budget, scheduling, chosen)
+        attempts += 1
+        found_starts = found.starts or starts
+        if joint.status is SchedulingStatus.BLOCKED or _accepted(
+            problem, found_starts, settings, joint
+        ):
+            scheduling, starts, parked, executed = joint, found_starts, (), plan
     cells = tuple(workspace.cell(c) for c in starts)
     # What the result says of the scheduling, whichever way it ended.
     work = {

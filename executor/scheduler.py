@@ -87,6 +87,21 @@ class Scheduling:
     order: tuple[int, ...] = ()
     """The plan's moves in the order their tiles were first picked: a valid plan with the
     same goal (docs/executor.md, "The concurrency rule")."""
+    stalled: int | None = None
+    """BLOCKED: the move that could not be carried out."""
+
+
+ONE_ACTING = "they block each other on the tiles even with one robot acting"
+"""Why the scheduler reports BLOCKED (a joint search may say more, joint.py)."""
+
+
+def blocked_message(problem: Problem, robots: int, move: Move, index: int, why: str) -> str:
+    """The message of a BLOCKED attempt: which move, and ``why``."""
+    cell = problem.workspace.cell
+    return (
+        f"{robots} robots cannot carry out move {index} (pickup {list(cell(move.pickup))}, "
+        f"dropoff {list(cell(move.dropoff))}): {why}; use fewer robots"
+    )
 
 
 class Scheduler:
@@ -100,6 +115,7 @@ class Scheduler:
         durations: Durations = UNIT_DURATIONS,
         settings: SchedulerSettings = SchedulerSettings(),
     ) -> None:
+        self.problem = problem
         self.workspace = problem.workspace
         self.durations = durations
         self.settings = settings
@@ -158,16 +174,16 @@ class Scheduler:
     def _blocked(self) -> Scheduling:
         index = self.book.done.index(False)
         task = self.book.tasks[index]
-        cell = self.workspace.cell
         return Scheduling(
             SchedulingStatus.BLOCKED,
             (),
             tuple(self.book.assignments),
-            f"{len(self.runners)} robots cannot carry out move {index} (pickup "
-            f"{list(cell(task.pickup))}, dropoff {list(cell(task.dropoff))}): they block each "
-            "other on the tiles even with one robot acting; use fewer robots",
+            blocked_message(
+                self.problem, len(self.runners), Move(task.pickup, task.dropoff), index, ONE_ACTING
+            ),
             self.fallbacks,
             self.relays.count,
+            stalled=index,
         )
 
     # Decisions -----------------------------------------------------------------------------

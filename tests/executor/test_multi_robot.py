@@ -95,8 +95,9 @@ def test_a_line_of_tiles_crossed_end_to_end_blocks_two_robots():
     blocked = plan_schedule(problem, plan, ExecutionSettings(robots=2))
     assert blocked.status is ExecutionStatus.BLOCKED and blocked.schedule is None
     assert blocked.message == (
-        "2 robots cannot carry out move 0 (pickup [0, 0], dropoff [0, 5]): they block each "
-        "other on the tiles even with one robot acting; use fewer robots"
+        "2 robots cannot carry out move 0 (pickup [0, 0], dropoff [0, 5]): no schedule exists "
+        "for this plan with 2 robots: the joint search explored every state (26); use fewer "
+        "robots"
     )
 
 

@@ -12,12 +12,14 @@ in the goal, and finishes within the bound stated here:
   ``stall = 4 (n + k) + 40``.
 
 One robot always finishes. With more robots the executor finishes (relays get a tile past a
-robot that cannot make way, see test_relays.py), refuses before any tick (more robots than
-``n - 1``), or reports BLOCKED where no relay helps either: a line of tiles walled in by
-obstacles and crossed end to end admits no schedule at all (test_multi_robot.py), and the
-"corridor" and "random" families are full of such cases (one-cell corridors between obstacles,
-a handful of tiles for up to 4 robots). The test runs a fixed set of examples
-(``derandomize``) and pins the share of BLOCKED runs per family (docs/executor.md, "Relays").
+robot that cannot make way, see test_relays.py; the joint search finds schedules where the
+scheduler gives up, test_joint.py), refuses before any tick (more robots than ``n - 1``), or
+reports BLOCKED where the joint search proves that no schedule exists (or its budget runs
+out): a line of tiles walled in by obstacles and crossed end to end admits no schedule at all
+(test_multi_robot.py), and the "corridor" and "random" families are full of such cases
+(one-cell corridors between obstacles, a handful of tiles for up to 4 robots). The test runs
+a fixed set of examples (``derandomize``) and pins the share of BLOCKED runs per family
+(docs/executor.md, "Fallbacks").
 
 It is the suite's slowest test (marked ``slow``), sized to :data:`EXAMPLES` instances so the
 whole suite stays near a minute; it stays in the default run. At 200 instances it took about
@@ -65,12 +67,12 @@ def bound(moves: int, n: int, robots: int) -> int:
 EXAMPLES = int(os.environ.get("TILEBOTS_PROPERTY_EXAMPLES", "20"))
 """Instances per run: 20 by default (about 57 multi-robot runs); more by the variable."""
 
-BLOCKED_AT_MOST = {"block": 0.01, "rooms": 0.03, "corridor": 0.45, "random": 0.6}
+BLOCKED_AT_MOST = {"block": 0.0, "rooms": 0.01, "corridor": 0.4, "random": 0.55}
 """The largest share of multi-robot runs per family that may end BLOCKED. Measured at 200
-instances: block 0, rooms 0 to 1%, corridor 31 to 32%, random 48 to 50% (the examples differ
-a little with the test session); at the default 20: block 0, rooms 0, corridor 26%, random
-42%. A BLOCKED run is one where even relays found no way, and in the walled-in families
-mostly none exists (docs/executor.md, "Relays")."""
+instances: block 0, rooms 1 of 135, corridor 48 of 135 (36%), random 48 of 123 (39%); at the
+default 20: block 0, rooms 0, corridor 0 of 3, random 8 of 16. A BLOCKED run is one where
+neither the scheduler (relays included) nor the joint search found a schedule, and in these
+families the joint search proves that none exists (docs/executor.md, "Joint search")."""
 
 
 runs: Counter[str] = Counter()
@@ -95,6 +97,7 @@ def check_instance(family, seed):
         if result.status is ExecutionStatus.BLOCKED:
             assert result.schedule is None
             assert result.message.startswith(f"{robots} robots cannot carry out move ")
+            assert "the joint search" in result.message  # a proof, or the budget said
             blocked[family] += 1
             continue
         assert result.status is ExecutionStatus.FINISHED, result.message
@@ -129,4 +132,4 @@ def test_roomy_structures_finish():
     assert finished_share(block_instance, 2, range(40)) == 1.0
     assert finished_share(block_instance, 4, range(40)) == 1.0
     assert finished_share(rooms_instance, 2, range(40)) == 1.0
-    assert finished_share(rooms_instance, 4, range(40)) >= 0.97
+    assert finished_share(rooms_instance, 4, range(40)) == 1.0

@@ -1,0 +1,567 @@
+"""The joint search: an exact, budgeted search over the joint states of several robots, for
+the cases where the scheduler's one-robot-at-a-time planning stalls (docs/executor.md,
+"Joint search").
+
+A joint state holds every robot's cell, whether it carries a tile and how many ticks it has
+waited in a row (an action of ``d`` ticks needs ``d - 1`` waits before it, the schedule
+format's convention), the tiles on the ground, how many of the remaining moves have been
+started, the dropoffs of the tiles in flight, and the tiles in flight resting on the ground
+(relay tiles). Each tick every robot that is not frozen waits, moves to a neighbouring tile,
+picks or places, under the rules the simulator checks (docs/formats.md, "Schedule"):
+
+- the moves start in the given order: a pick of a new tile is one at the pickup of the next
+  moves not yet started (several in one tick in order);
+- a carrier places on the dropoff of any tile in flight (tiles are identical, so which robot
+  carries which one does not matter), or, as a relay, on any free cell that is no dropoff of
+  a move not yet started; any robot may pick a relay tile again and carry it on;
+- after the picks the tiles are connected, at the end of the tick too, robots stand on tiles,
+  no two share a cell and none swap.
+
+The search is A* on the ticks (the heuristic: the work left shared among the robots), with
+states that differ only in which robot is where counted once. It either finds a schedule, or
+explores every state reachable under these rules (then no schedule exists that starts the
+moves in this order), or stops at its budget of states. Every schedule it finds goes through
+the simulator's rule check like any other (execution.py).
+"""
+
+from __future__ import annotations
+
+import enum
+import heapq
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from itertools import combinations, count
+from math import comb
+
+from tilebots.executor.scheduler import (
+    ONE_ACTING,
+    Scheduling,
+    SchedulingStatus,
+    blocked_message,
+)
+from tilebots.executor.simulator import Assignment
+from tilebots.planner.move import Move
+from tilebots.planner.problem import Problem
+from tilebots.planner.workspace import Workspace
+from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
+
+
+class JointStatus(enum.Enum):
+    FOUND = "found"
+    NONE = "none"
+    """Every state reachable under the search's rules was explored: no schedule exists."""
+    BUDGET = "budget"
+    """The budget of states was spent before a schedule was found."""
+
+
+@dataclass(frozen=True)
+class Situation:
+    """Where a joint search starts (flat cells).
+
+    ``cells``, ``carrying`` and ``waited`` are per robot (``waited``: waits in a row just
+    before); ``tiles`` is the mask of the tiles on the ground; ``moves`` are the moves still
+    to start, in the order they must start; ``dropoffs`` the mask of the dropoffs of the tiles
+    in flight (carried or resting); ``resting`` the mask of the relay tiles on the ground.
+    """
+
+    cells: tuple[int, ...]
+    carrying: tuple[bool, ...]
+    waited: tuple[int, ...]
+    tiles: int
+    moves: tuple[Move, ...]
+    dropoffs: int = 0
+    resting: int = 0
+
+
+@dataclass(frozen=True)
+class JointResult:
+    """What a joint search found: ``ticks`` (actions with ``(row, col)`` cells) only when
+    FOUND; ``states`` is how many distinct states it reached; ``started`` how many of the
+    situation's moves the found ticks start."""
+
+    status: JointStatus
+    ticks: tuple[tuple[Action, ...], ...]
+    states: int
+    started: int = 0
+    starts: tuple[int, ...] = ()
+    """The robots' cells before the found ticks (flat): the situation's, or those chosen."""
+
+
+def start_situation(tiles: int, starts: Sequence[int], moves: Sequence[Move]) -> Situation:
+    """Robots on ``starts`` carrying nothing, before the first tick; every move to do."""
+    robots = len(starts)
+    return Situation(tuple(starts), (False,) * robots, (0,) * robots, tiles, tuple(moves))
+
+
+def situation_after(
+    workspace: Workspace,
+    tiles: int,
+    starts: Sequence[int],
+    moves: Sequence[Move],
+    ticks: Sequence[Sequence[Action]],
+) -> tuple[Situation, tuple[int, ...]]:
+    """The situation after ``ticks`` of a schedule of ``moves`` from ``tiles`` (a valid one:
+    the scheduler's), with the indices of the moves started, in the order they started.
+
+    A pick on a resting relay tile takes it up again; any other pick starts the first move not
+    yet started whose pickup it is; a place on the dropoff of a tile in flight lands it, any
+    other place is a relay.
+    """
+    index = workspace.index
+    cells = list(starts)
+    carrying = [False] * len(cells)
+    waited = [0] * len(cells)
+    waiting = list(range(len(moves)))
+    started: list[int] = []
+    dropoffs = resting = 0
+    for tick in ticks:
+        fresh = 0  # the tiles of new moves picked this tick: they start in plan order
+        for action in tick:
+            robot = action.robot
+            if action.kind is ActionKind.WAIT:
+                waited[robot] += 1
+                continue
+            waited[robot] = 0
+            assert action.cell is not None
+            cell = index(action.cell)
+            bit = 1 << cell
+            if action.kind is ActionKind.MOVE:
+                cells[robot] = cell
+            elif action.kind is ActionKind.PICK:
+                carrying[robot] = True
+                tiles &= ~bit
+                if resting & bit:
+                    resting &= ~bit
+                else:
+                    fresh |= bit
+            else:
+                carrying[robot] = False
+                tiles |= bit
+                if dropoffs & bit:
+                    dropoffs &= ~bit
+                else:
+                    resting |= bit
+        for move in list(waiting):
+            bit = 1 << moves[move].pickup
+            if fresh & bit:
+                fresh &= ~bit
+                waiting.remove(move)
+                started.append(move)
+                dropoffs |= 1 << moves[move].dropoff
+    situation = Situation(
+        tuple(cells),
+        tuple(carrying),
+        tuple(waited),
+        tiles,
+        tuple(moves[m] for m in waiting),
+        dropoffs,
+        resting,
+    )
+    return situation, tuple(started)
+
+
+class _Grid:
+    """Bit-parallel connectivity over the workspace's flat cells."""
+
+    def __init__(self, workspace: Workspace) -> None:
+        self.width = workspace.width
+        size = workspace.size
+        left = sum(1 << i for i in range(0, size, self.width))
+        right = sum(1 << i for i in range(self.width - 1, size, self.width))
+        self.not_left = ((1 << size) - 1) & ~left
+        self.not_right = ((1 << size) - 1) & ~right
+
+    def connected(self, bits: int) -> bool:
+        if not bits:
+            return True
+        grown = bits & -bits
+        width, not_left, not_right = self.width, self.not_left, self.not_right
+        while True:
+            wider = (
+                grown
+                | ((grown << 1) & not_left)
+                | ((grown >> 1) & not_right)
+                | (grown << width)
+                | (grown >> width)
+            ) & bits
+            if wider == grown:
+                return grown == bits
+            grown = wider
+
+
+WEIGHT = 4
+"""How much the estimate of the ticks left counts against the ticks so far: above 1 the
+search finds a schedule sooner, not always the shortest (it is compared with the scheduler's
+anyway, and where the scheduler found none any schedule is a gain)."""
+
+
+ROOTS_SHARE = 4
+"""Robots whose starts were chosen may start anywhere in the joint search when the sets of
+start tiles are at most a quarter of its budget."""
+
+
+# Options of one robot in one tick: (kind, target cell, offset of the new move it starts or
+# -1); kinds as small ints for speed.
+_WAIT, _MOVE, _PICK_NEW, _PICK_RELAY, _PLACE, _RELAY = range(6)
+
+
+def joint_search(
+    workspace: Workspace,
+    situation: Situation,
+    durations: Durations = UNIT_DURATIONS,
+    budget: int = 20_000,
+    frozen: frozenset[int] = frozenset(),
+    until: int | None = None,
+    starts: Sequence[int] | None = None,
+) -> JointResult:
+    """A schedule from ``situation`` until ``until`` of its moves (``None``: all) have started
+    and every tile in flight is placed, with the robots of ``frozen`` only waiting; at most
+    ``budget`` distinct states. With ``starts`` (tiles, carrying nothing) the robots may start
+    on any of those instead of the situation's cells."""
+    moves = situation.moves
+    goal_started = len(moves) if until is None else until
+    robots = len(situation.cells)
+    neighbours = workspace.neighbours
+    free = workspace.free
+    grid = _Grid(workspace)
+    wait_cap = durations.longest - 1
+    need_move, need_pick, need_place = durations.move - 1, durations.pick - 1, durations.place - 1
+    # Dropoffs of the moves from the i-th on: no relay tile may rest there.
+    later_dropoffs = [0] * (len(moves) + 1)
+    for i in range(len(moves) - 1, -1, -1):
+        later_dropoffs[i] = later_dropoffs[i + 1] | 1 << moves[i].dropoff
+    width = workspace.width
+
+    def distance(a: int, b: int) -> int:
+        return abs(a // width - b // width) + abs(a % width - b % width)
+
+    unit = (durations.pick + durations.place, durations.move)
+    move_work = [unit[0] + unit[1] * max(distance(m.pickup, m.dropoff) - 2, 0) for m in moves]
+    work_from = [0] * (len(moves) + 1)
+    for i in range(len(moves) - 1, -1, -1):
+        work_from[i] = work_from[i + 1] + move_work[i]
+    acting = [r for r in range(robots) if r not in frozen] or [0]
+
+    def estimate(cells, carrying, started, dropoffs, resting) -> int:
+        """A lower bound of the ticks left if the acting robots shared the work evenly."""
+        targets = _cells(dropoffs)
+        work = work_from[started] - work_from[goal_started] if started < goal_started else 0
+        longest = 0
+        for cell, carries in zip(cells, carrying, strict=True):
+            if carries:
+                near = min(distance(cell, t) for t in targets) if targets else 1
+                own = durations.place + durations.move * max(near - 1, 0)
+                work += own
+                longest = max(longest, own)
+        for cell in _cells(resting):
+            near = min(distance(cell, t) for t in targets) if targets else 2
+            work += unit[0] + unit[1] * max(near - 2, 0)
+        return max(-(-work // len(acting)), longest)
+
+    start = (
+        situation.cells,
+        situation.carrying,
+        tuple(min(w, wait_cap) for w in situation.waited),
+        situation.tiles,
+        0,
+        situation.dropoffs,
+        situation.resting,
+    )
+
+    def key(cells, carrying, waited, rest) -> tuple:
+        # Robots are alike: which one stands where does not matter (frozen ones never move,
+        # so their cells tell them apart), hence cell masks.
+        ends = carried = 0
+        for cell, carries in zip(cells, carrying, strict=True):
+            ends |= 1 << cell
+            if carries:
+                carried |= 1 << cell
+        timing = tuple(sorted(zip(cells, waited, strict=True))) if wait_cap else ()
+        return (ends, carried, timing, *rest)
+
+    # Several roots when the starts are free to choose: robots are alike, so every set of
+    # distinct start tiles (the robots on them in ascending order) is one root.
+    roots = [start[0]] if starts is None else list(combinations(sorted(starts), robots))
+    seen: set[tuple] = set()
+    states: list[tuple] = []
+    parents: list[int] = []
+    actions: list[tuple[tuple[int, int], ...]] = []
+    tie = count()
+    heap = []
+    for cells in roots:
+        root = (cells, *start[1:])
+        identity = key(cells, start[1], start[2], start[3:])
+        if identity in seen:
+            continue
+        seen.add(identity)
+        states.append(root)
+        parents.append(-1)
+        actions.append(())
+        heapq.heappush(heap, (estimate(*_summary(root)), 0, next(tie), len(states) - 1))
+
+    while heap:
+        _, negative_g, _, node = heapq.heappop(heap)
+        state = states[node]
+        cells, carrying, waited, tiles, started, dropoffs, resting = state
+        if started >= goal_started and not dropoffs:
+            first = node
+            while parents[first] >= 0:
+                first = parents[first]
+            return JointResult(
+                JointStatus.FOUND,
+                _ticks(workspace, node, parents, actions),
+                len(seen),
+                started,
+                states[first][0],
+            )
+        standing = loaded = 0
+        for cell, carries in zip(cells, carrying, strict=True):
+            standing |= 1 << cell
+            if carries:
+                loaded |= 1 << cell
+        who = {cell: r for r, cell in enumerate(cells)}
+        # Partial joint choices, robot by robot: the masks of the cells the robots so far end
+        # on, pick, place (on a dropoff / as a relay), take up again (relay tiles), the new
+        # moves they start, the dropoffs those add, the cells of carriers at the end, and
+        # the choice itself.
+        partial = [(0, 0, 0, 0, 0, 0, 0, 0, ())]
+        for r in range(robots):
+            here = cells[r]
+            here_bit = 1 << here
+            carries = carrying[r]
+            own: list[tuple] = [(_WAIT, here, here_bit, 0, 0, 0, 0, 0, 0, carries)]
+            if r not in frozen:
+                ready = waited[r]
+                for nb in neighbours[here]:
+                    bit = 1 << nb
+                    if tiles & bit:
+                        if ready >= need_move:
+                            own.append((_MOVE, nb, bit, 0, 0, 0, 0, 0, 0, carries))
+                        if carries or standing & bit or ready < need_pick:
+                            continue
+                        if resting & bit:
+                            own.append((_PICK_RELAY, nb, here_bit, bit, 0, 0, bit, 0, 0, True))
+                            continue
+                        for offset in range(min(robots, goal_started - started)):
+                            move = moves[started + offset]
+                            if move.pickup == nb:
+                                new = 1 << move.dropoff
+                                option = (_PICK_NEW, nb, here_bit, bit, 0, 0, 0, 1 << offset, new)
+                                own.append((*option, True))
+                                break
+                    elif carries and free[nb] and ready >= need_place:
+                        if dropoffs & bit:
+                            own.append((_PLACE, nb, here_bit, 0, bit, bit, 0, 0, 0, False))
+                        elif not later_dropoffs[started] & bit:
+                            own.append((_RELAY, nb, here_bit, 0, bit, 0, 0, 0, 0, False))
+            grown = []
+            for ends, picks, places, lands, taken, offsets, adds, carried, choice in partial:
+                for kind, target, end, pick, place, land, take, offset, add, after in own:
+                    if ends & end or picks & pick or places & place or offsets & offset:
+                        continue
+                    if kind == _MOVE:
+                        other = who.get(target)
+                        if other is not None and other < r and choice[other] == (_MOVE, here):
+                            continue  # the two would swap cells
+                    grown.append(
+                        (
+                            ends | end,
+                            picks | pick,
+                            places | place,
+                            lands | land,
+                            taken | take,
+                            offsets | offset,
+                            adds | add,
+                            carried | (end if after else 0),
+                            (*choice, (kind, target)),
+                        )
+                    )
+            partial = grown
+        g = -negative_g + 1
+        for ends, picks, places, lands, taken, offsets, adds, carried, choice in partial:
+            if offsets & (offsets + 1):
+                continue  # the new moves must be the next ones, none left out
+            if ends & picks:
+                continue  # a robot walks onto a tile being picked
+            if not (picks or places or wait_cap) and ends == standing and carried == loaded:
+                continue  # the same state (robots are alike)
+            after_picks = tiles & ~picks
+            after = after_picks | places
+            rest = (
+                after,
+                started + offsets.bit_length(),
+                (dropoffs & ~lands) | adds,
+                (resting & ~taken) | (places & ~lands),
+            )
+            new_cells = tuple(
+                target if kind == _MOVE else cells[r] for r, (kind, target) in enumerate(choice)
+            )
+            if wait_cap:
+                new_waited = tuple(
+                    min(waited[r] + 1, wait_cap) if kind == _WAIT else 0
+                    for r, (kind, _) in enumerate(choice)
+                )
+                timing = tuple(sorted(zip(new_cells, new_waited, strict=True)))
+            else:
+                new_waited, timing = waited, ()
+            identity = (ends, carried, timing, *rest)
+            if identity in seen:
+                continue
+            if picks and not grid.connected(after_picks):
+                continue
+            if places and not grid.connected(after):
+                continue
+            if len(seen) >= budget:
+                return JointResult(JointStatus.BUDGET, (), len(seen))
+            seen.add(identity)
+            new_carrying = tuple(bool(carried >> cell & 1) for cell in new_cells)
+            successor = (new_cells, new_carrying, new_waited, *rest)
+            states.append(successor)
+            parents.append(node)
+            actions.append(choice)
+            f = g + WEIGHT * estimate(*_summary(successor))
+            heapq.heappush(heap, (f, -g, next(tie), len(states) - 1))
+    return JointResult(JointStatus.NONE, (), len(seen))
+
+
+def _summary(state: tuple) -> tuple:
+    cells, carrying, _, _, started, dropoffs, resting = state
+    return cells, carrying, started, dropoffs, resting
+
+
+def _cells(bits: int) -> list[int]:
+    found = []
+    while bits:
+        low = bits & -bits
+        found.append(low.bit_length() - 1)
+        bits ^= low
+    return found
+
+
+def _ticks(workspace: Workspace, node: int, parents: list[int], actions: list) -> tuple:
+    """The ticks from the start to ``node``, as actions on ``(row, col)`` cells."""
+    kinds = {
+        _MOVE: ActionKind.MOVE,
+        _PICK_NEW: ActionKind.PICK,
+        _PICK_RELAY: ActionKind.PICK,
+        _PLACE: ActionKind.PLACE,
+        _RELAY: ActionKind.PLACE,
+    }
+    ticks = []
+    while parents[node] >= 0:
+        tick = []
+        for robot, (kind, target) in enumerate(actions[node]):
+            if kind == _WAIT:
+                tick.append(Action.wait(robot))
+            else:
+                tick.append(Action(robot, kinds[kind], workspace.cell(target)))
+        ticks.append(tuple(tick))
+        node = parents[node]
+    return tuple(reversed(ticks))
+
+
+def labelled(
+    workspace: Workspace,
+    moves: Sequence[Move],
+    indices: Sequence[int],
+    ticks: Sequence[Sequence[Action]],
+    first_tick: int,
+) -> tuple[tuple[Assignment, ...], int]:
+    """The assignments of joint ticks (numbered from ``first_tick``) that start the moves
+    ``indices`` of ``moves`` in order, and how many relay places they make.
+
+    The search carries tiles anonymously; here each carried or resting tile gets the task it
+    lands for: a robot takes a task when it picks, and a carrier that places on the dropoff of
+    another tile in flight swaps tasks with whoever holds that one (tiles are identical).
+    """
+    index, cell = workspace.index, workspace.cell
+    held: dict[int, int] = {}  # robot -> task
+    resting: dict[int, int] = {}  # relay cell -> task
+    waiting = list(indices)
+    assignments: list[Assignment] = []
+    relays = 0
+
+    def assign(tick: int, robot: int, task: int) -> None:
+        held[robot] = task
+        move = moves[task]
+        assignments.append(Assignment(tick, robot, task, cell(move.pickup), cell(move.dropoff)))
+
+    for number, tick_actions in enumerate(ticks, start=first_tick):
+        for action in tick_actions:
+            if action.kind is ActionKind.PICK:
+                assert action.cell is not None
+                at = index(action.cell)
+                if at in resting:
+                    assign(number, action.robot, resting.pop(at))
+                else:
+                    assign(number, action.robot, waiting.pop(0))
+            elif action.kind is ActionKind.PLACE:
+                assert action.cell is not None
+                at = index(action.cell)
+                task = held.pop(action.robot)
+                target = next(
+                    (
+                        t
+                        for t in (*held.values(), *resting.values(), task)
+                        if moves[t].dropoff == at
+                    ),
+                    None,
+                )
+                if target is None:
+                    resting[at] = task
+                    relays += 1
+                    continue
+                if target != task:
+                    owner = next((r for r, t in held.items() if t == target), None)
+                    if owner is not None:
+                        assign(number, owner, task)
+                    else:
+                        spot = next(c for c, t in resting.items() if t == target)
+                        resting[spot] = task
+                    assign(number, action.robot, target)
+                    held.pop(action.robot)
+    return tuple(assignments), relays
+
+
+def jointly(
+    problem: Problem,
+    moves: Sequence[Move],
+    starts: Sequence[int],
+    durations: Durations,
+    budget: int,
+    blocked: Scheduling,
+    chosen: bool,
+) -> tuple[Scheduling, JointResult]:
+    """After every attempt of the scheduler ended ``blocked``: a joint search over the whole
+    plan with every robot from ``starts``, or from any start tiles when the starts were
+    ``chosen`` (and there are not too many ways to choose them). A FINISHED scheduling (its
+    starts are the result's) when it finds a schedule, else ``blocked`` with a message saying
+    what the search proved, or that its budget of states ran out."""
+    situation = start_situation(problem.start.bits, starts, moves)
+    robots = len(starts)
+    anywhere = chosen and comb(len(problem.start), robots) <= budget // ROOTS_SHARE
+    tiles = problem.start.cells if anywhere else None
+    found = joint_search(problem.workspace, situation, durations, budget, starts=tiles)
+    if found.status is JointStatus.FOUND:
+        assignments, relays = labelled(problem.workspace, moves, range(len(moves)), found.ticks, 1)
+        scheduling = Scheduling(
+            SchedulingStatus.FINISHED,
+            found.ticks,
+            assignments,
+            f"{len(moves)} moves in {len(found.ticks)} ticks (joint search)",
+            blocked.fallbacks,
+            relays,
+            tuple(range(len(moves))),
+        )
+        return scheduling, found
+    index = blocked.stalled if blocked.stalled is not None else 0
+    if found.status is JointStatus.NONE:
+        why = (
+            f"no schedule exists for this plan with {robots} robots"
+            + ("" if anywhere else " from these starts")
+            + f": the joint search explored every state ({found.states})"
+        )
+    else:
+        why = f"{ONE_ACTING}, and the joint search budget of {budget} states was exhausted"
+    message = blocked_message(problem, robots, moves[index], index, why)
+    return replace(blocked, message=message), found

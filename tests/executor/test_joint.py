@@ -1,0 +1,156 @@
+"""The joint search (executor/joint.py): schedules where the scheduler alone blocks, proofs
+that none exists, its budget, determinism, longer actions; every schedule passes the
+independent checker."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.joint import (
+    JointStatus,
+    joint_search,
+    situation_after,
+    start_situation,
+)
+from tilebots.executor.schedule import Schedule
+from tilebots.robots.model import ActionKind, Durations
+
+from tests.conftest import make_problem
+from tests.executor.checker import problems_of
+from tests.executor.test_multi_robot import moves
+
+# A one-tile-wide line over a wall: the carriers cross it end to end with three robots on
+# it, and the only free cells beside it are at its ends (the "corridor" family, seed 1).
+LINE = """
+sbbbbbbg
+sb####.g
+"""
+LINE_MOVES = (
+    ((0, 0), (1, 6)),
+    ((1, 6), (0, 7)),
+    ((0, 7), (0, 0)),
+    ((1, 0), (0, 7)),
+    ((0, 0), (1, 6)),
+    ((1, 6), (1, 7)),
+)
+
+# Five tiles for three robots: the idle ones must stand exactly where no pickup or dropoff
+# needs them (the "random" family, seed 14; no relay needed).
+CRAMPED = """
+ssb.....
+bgg#....
+b.#....#
+"""
+CRAMPED_MOVES = (
+    ((0, 2), (1, 1)),
+    ((2, 0), (2, 1)),
+    ((2, 1), (2, 0)),
+    ((2, 0), (1, 2)),
+    ((0, 1), (0, 2)),
+    ((0, 0), (2, 0)),
+)
+
+NO_JOINT = ExecutionSettings(joint_budget=0)
+
+
+def finished_jointly(text, pairs, robots):
+    problem = make_problem(text)
+    plan = moves(problem, *pairs)
+    alone = plan_schedule(problem, plan, replace(NO_JOINT, robots=robots))
+    assert alone.status is ExecutionStatus.BLOCKED  # the scheduler by itself gives up
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
+    assert result.status is ExecutionStatus.FINISHED, result.message
+    assert problems_of(problem, result.schedule) == []
+    assert result.executed == plan
+    return result
+
+
+def test_a_line_crossed_by_carriers_with_three_robots_on_it_finishes():
+    result = finished_jointly(LINE, LINE_MOVES, 3)
+    assert result.schedule.makespan <= 30
+
+
+def test_idle_robots_stand_clear_of_the_only_tiles_beside_pickups_and_dropoffs():
+    result = finished_jointly(CRAMPED, CRAMPED_MOVES, 3)
+    assert result.relays == 0
+    assert result.schedule.makespan <= 20
+
+
+def test_a_line_walled_in_is_proven_to_have_no_schedule_for_two_robots():
+    problem = make_problem("sbbbbg")
+    plan = moves(problem, ((0, 0), (0, 5)))
+    situation = start_situation(problem.start.bits, (1, 2), plan.moves)
+    found = joint_search(problem.workspace, situation)
+    assert found.status is JointStatus.NONE and found.ticks == ()
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=2))
+    assert result.status is ExecutionStatus.BLOCKED
+    assert "no schedule exists for this plan with 2 robots: the joint search explored" in (
+        result.message
+    )
+
+
+def test_given_starts_are_kept_and_said_so():
+    problem = make_problem("sbbbbg")
+    plan = moves(problem, ((0, 0), (0, 5)))
+    given = ExecutionSettings(robots=2, starts=((0, 1), (0, 2)))
+    result = plan_schedule(problem, plan, given)
+    assert result.status is ExecutionStatus.BLOCKED
+    assert "with 2 robots from these starts: the joint search explored every state" in (
+        result.message
+    )
+
+
+def test_a_spent_budget_is_reported_as_such():
+    problem = make_problem(LINE)
+    plan = moves(problem, *LINE_MOVES)
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=3, joint_budget=50))
+    assert result.status is ExecutionStatus.BLOCKED and result.schedule is None
+    assert result.message.startswith("3 robots cannot carry out move ")
+    assert "the joint search budget of 50 states was exhausted" in result.message
+
+
+def test_the_search_is_deterministic():
+    problem = make_problem(CRAMPED)
+    plan = moves(problem, *CRAMPED_MOVES)
+    situation = start_situation(problem.start.bits, (0, 1, 8), plan.moves)
+    first = joint_search(problem.workspace, situation)
+    again = joint_search(problem.workspace, situation)
+    assert first.status is JointStatus.FOUND
+    assert first == again
+
+
+def test_longer_actions_get_their_waits_before_them():
+    problem = make_problem(CRAMPED)
+    plan = moves(problem, *CRAMPED_MOVES)
+    durations = Durations(move=1, pick=2, place=3)
+    situation = start_situation(problem.start.bits, (0, 1, 8), plan.moves)
+    found = joint_search(problem.workspace, situation, durations, budget=60_000)
+    assert found.status is JointStatus.FOUND
+    cells = tuple(problem.workspace.cell(c) for c in found.starts)
+    assert problems_of(problem, Schedule(problem.name, cells, found.ticks)) == []
+    for robot in range(3):
+        column = [tick[robot].kind for tick in found.ticks]
+        for t, kind in enumerate(column):
+            need = durations.of(kind) - 1 if kind is not ActionKind.WAIT else 0
+            assert t >= need and all(k is ActionKind.WAIT for k in column[t - need : t])
+
+
+def test_a_situation_midway_continues_to_the_goal():
+    # Cut a found schedule after some ticks: the search from there finishes it again.
+    problem = make_problem(LINE)
+    plan = moves(problem, *LINE_MOVES)
+    situation = start_situation(problem.start.bits, (0, 8, 9), plan.moves)
+    whole = joint_search(problem.workspace, situation)
+    assert whole.status is JointStatus.FOUND
+    cut = len(whole.ticks) // 2
+    ws = problem.workspace
+    middle, started = situation_after(
+        ws, problem.start.bits, (0, 8, 9), plan.moves, whole.ticks[:cut]
+    )
+    assert started == tuple(range(len(started)))  # the moves start in plan order
+    rest = joint_search(ws, middle)
+    assert rest.status is JointStatus.FOUND
+    cells = tuple(ws.cell(c) for c in (0, 8, 9))
+    schedule = Schedule(problem.name, cells, whole.ticks[:cut] + rest.ticks)
+    assert problems_of(problem, schedule) == []
