@@ -8,7 +8,8 @@ when the planner calls :meth:`Termination.started`. :class:`Cancel` fires once i
 A planner that runs another planner inside it (RRT* seeding with GLC) hands it
 :meth:`Termination.time_part` only: the nested planner counts its own iterations and nodes,
 which mean something else than the outer planner's, but it must honour the outer clock and a
-cancel.
+cancel. A nested planner that must finish for the outer one to have any plan at all (RRT*'s
+first seed) gets :meth:`Termination.cancel_part`: a cancel only, no clock.
 """
 
 from __future__ import annotations
@@ -65,6 +66,10 @@ class Termination:
 
     def time_part(self) -> Termination:
         """What a nested planner must honour: the clock and a cancel, nothing else."""
+        return Never()
+
+    def cancel_part(self) -> Termination:
+        """What a nested planner must honour even past the clock: a cancel, nothing else."""
         return Never()
 
     def __or__(self, other: Termination) -> Termination:
@@ -182,6 +187,9 @@ class Cancel(Termination):
     def time_part(self) -> Termination:
         return self
 
+    def cancel_part(self) -> Termination:
+        return self
+
     def describe(self) -> dict:
         return {"cancel": self.token.cancelled}
 
@@ -208,6 +216,10 @@ class AnyOf(Termination):
         parts = _compact(tuple(p.time_part() for p in self.parts))
         return parts[0] if len(parts) == 1 else AnyOf(parts) if parts else Never()
 
+    def cancel_part(self) -> Termination:
+        parts = _compact(tuple(p.cancel_part() for p in self.parts))
+        return parts[0] if len(parts) == 1 else AnyOf(parts) if parts else Never()
+
     def describe(self) -> dict:
         return {"any_of": [p.describe() for p in self.parts]}
 
@@ -231,6 +243,10 @@ class AllOf(Termination):
         # A nested planner sees only the timed parts: the others (nodes, iterations) would
         # never fire for it, and keeping them would make the clock unreachable.
         parts = _compact(tuple(p.time_part() for p in self.parts))
+        return parts[0] if len(parts) == 1 else AllOf(parts) if parts else Never()
+
+    def cancel_part(self) -> Termination:
+        parts = _compact(tuple(p.cancel_part() for p in self.parts))
         return parts[0] if len(parts) == 1 else AllOf(parts) if parts else Never()
 
     def describe(self) -> dict:

@@ -171,23 +171,30 @@ class RRTStar(PlannerBase):
     def seed(self, tree: Tree, problem: Problem, termination: Termination) -> dict[str, Any]:
         """Insert the better of the GLC and MWPMexpand global plans (paper Sec. VI-B).
 
-        The global planners get only the clock and the cancel of ``termination``: they count
-        moves as iterations, so an RRT* budget (``MaxIterations(50)``) must not cut them short."""
+        The global planners do not get RRT*'s budgets: they count moves as iterations, so an
+        RRT* budget (``MaxIterations(50)``) must not cut them short. While there is no seed
+        plan yet, a seed planner gets only the cancel of ``termination`` and runs to its end
+        even past the clock, so that a seeded RRT* under a time limit always returns at least
+        its seed (``seed_past_clock`` in the statistics says when the clock ran out first);
+        once one plan is in hand the next seed planner gets the clock too."""
         found = []
         for name in ("glc", "mwpm"):
             local = make_local_planner(name)
-            result = IteratedPlanner(local).solve(problem, termination.time_part())
+            nested = termination.time_part() if found else termination.cancel_part()
+            result = IteratedPlanner(local).solve(problem, nested)
             if result.status.solved:
                 found.append((result.cost.total, local.name, result.plan.moves))
+        past_clock = termination.time_part().reason(Progress()) is StopReason.TIME
         if not found:
-            return {"seed": None}
+            return {"seed": None} | ({"seed_past_clock": True} if past_clock else {})
         cost, name, moves = min(found, key=lambda item: item[0])
         node = 0
         config = problem.start
         for move in moves:
             config = config.moved(move.pickup, move.dropoff)
             node, _ = self.insert(tree, node, config, (move,))
-        return {"seed": name, "seed_cost": cost}
+        stats: dict[str, Any] = {"seed": name, "seed_cost": cost}
+        return stats | ({"seed_past_clock": True} if past_clock else {})
 
     # -- the loop -----------------------------------------------------------------------
 

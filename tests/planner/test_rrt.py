@@ -12,7 +12,14 @@ from tilebots.planner.iterated import glc_planner, mwpm_planner
 from tilebots.planner.problem import Problem
 from tilebots.planner.rrt import RRTParameters, RRTStar
 from tilebots.planner.rrt.tree import NO_ROBOT
-from tilebots.planner.termination import MaxIterations, StopReason, TargetCost
+from tilebots.planner.termination import (
+    Cancel,
+    CancelToken,
+    MaxIterations,
+    StopReason,
+    TargetCost,
+    TimeLimit,
+)
 from tilebots.planner.validator import validate_plan
 
 from tests.conftest import make_problem
@@ -117,6 +124,24 @@ def test_initial_solution_is_never_worsened(seed):
     assert result.cost.total <= min(seeds)
     assert validate_plan(problem, result.plan).valid
     assert_tree_consistent(planner, problem)
+
+
+def test_a_time_limited_seeded_rrt_returns_at_least_its_seed():
+    # The clock runs out long before GLC finishes: the first seed still runs to its end
+    # (docs/planners.md), RRT* stops on the clock at once and returns the seed.
+    problem = generated(seed=3)
+    planner = RRTStar(RRTParameters(init_solution=True, seed=0))
+    result = planner.solve(problem, TimeLimit(1e-9))
+    assert result.status.solved and result.stop is StopReason.TIME
+    assert result.stats["seed_past_clock"] is True and result.stats["iterations"] == 0
+    assert result.cost.total == result.stats["seed_cost"]
+    assert validate_plan(problem, result.plan).cost == result.cost
+    # A cancel still stops the seed: no plan, said as such.
+    token = CancelToken()
+    token.cancel()
+    cancelled = RRTStar(RRTParameters(init_solution=True, seed=0)).solve(problem, Cancel(token))
+    assert cancelled.status is PlannerStatus.TIMEOUT and cancelled.stop is StopReason.CANCELLED
+    assert cancelled.stats["seed"] is None
 
 
 def test_seeding_gets_only_the_clock_of_the_termination():

@@ -64,3 +64,11 @@ def test_a_cancel_from_another_thread_fires():
     worker.start()
     worker.join()
     assert token.cancelled and condition.reason(Progress()) is StopReason.CANCELLED
+
+
+def test_the_cancel_part_keeps_only_cancels():
+    cancel = Cancel(CancelToken())
+    clock = TimeLimit(5.0)
+    assert (MaxIterations(50) | clock | cancel).cancel_part() is cancel
+    assert (clock | MaxNodes(10)).cancel_part() == Never()
+    assert (clock & cancel).cancel_part() is cancel
