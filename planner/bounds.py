@@ -265,6 +265,8 @@ class StartBound:
     def _cuts(self, levels: np.ndarray, at: np.ndarray | None) -> int:
         """The best cut bound over the level functions ``levels`` (one row each, read at the
         points) with the robot at level ``at[i]`` of row ``i`` (``None``: no robot)."""
+        if levels.size and levels.max() < 2**15:
+            levels = levels.astype(np.int16)  # a stable sort of 16-bit ints is a radix sort
         order = np.argsort(levels, axis=1, kind="stable")
         ordered = np.take_along_axis(levels, order, axis=1).astype(np.int64)
         balance = np.cumsum(self.signs[order], axis=1)[:, :-1]

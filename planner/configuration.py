@@ -256,23 +256,53 @@ def neighbours_stay_joined(workspace: Workspace, bits: int, cell: int) -> bool:
 
 
 def tile_distance(workspace: Workspace, bits: int, source: int, target: int) -> int:
-    """Shortest walk from ``source`` to ``target`` over the tiles of ``bits``; -1 if none.
-
-    A BFS on bit masks: each level is a few shifts of the frontier's big ``int`` (one bit a
-    cell), twice as fast as walking the cells one by one on a 1,000-tile structure. The
-    masks start at the row of the lowest tile (or of ``source``), so rows below cost nothing.
-    """
+    """Shortest walk from ``source`` to ``target`` over the tiles of ``bits``; -1 if none."""
     if source == target:
         return 0
+    return _levels_reached(workspace, bits, source, [1 << target])[0]
+
+
+def move_distances(
+    workspace: Workspace, bits: int, robot: int | None, pickup: int, dropoff: int
+) -> tuple[int, int]:
+    """``(d_P, d_D)`` of a move of the tile at ``pickup`` to ``dropoff`` in the structure
+    ``bits`` with the robot at ``robot`` (docs/formats.md, "Model"; -1 where there is no
+    walk; ``d_P`` is 0 without a robot), both from one BFS over ``S`` from the pickup.
+
+    ``d_P`` is the walk from the robot to the pickup over ``S``. ``d_D`` is the walk from the
+    pickup to the dropoff over ``S + {D}``; a shortest one enters ``D`` only at its end, so
+    it is one step more than the walk over ``S`` to the nearest tile beside ``D``.
+    """
+    around = 0
+    for nb in workspace.neighbours[dropoff]:
+        around |= 1 << nb
+    if robot is None or robot == pickup:
+        (beside,) = _levels_reached(workspace, bits, pickup, [around])
+        return 0, -1 if beside < 0 else beside + 1
+    to_robot, beside = _levels_reached(workspace, bits, pickup, [1 << robot, around])
+    return to_robot, -1 if beside < 0 else beside + 1
+
+
+def _levels_reached(workspace: Workspace, bits: int, source: int, goals: list[int]) -> list[int]:
+    """For each mask of ``goals``, the first BFS level from ``source`` over the tiles of
+    ``bits`` that reaches one of its cells (0: ``source`` is one; -1: never).
+
+    A BFS on bit masks: each level is a few shifts of the frontier's big ``int`` (one bit a
+    cell), twice as fast as walking the cells one by one on a 1,000-tile structure. The masks
+    start at the row of the lowest tile (or of ``source``), so rows below cost nothing.
+    """
+    found = [0 if goal >> source & 1 else -1 for goal in goals]
+    if min(found) >= 0:
+        return found
     if not workspace.free[source]:
-        return -1  # no step leaves an obstacle
+        return found  # no step leaves an obstacle
     width = workspace.width
     lowest = min(source, (bits & -bits).bit_length() - 1)
     base = lowest - lowest % width  # a whole row, so the column masks still line up
     not_first, not_last = workspace.column_masks
     frontier = 1 << (source - base)
     unseen = (bits >> base) & ~frontier
-    goal = 1 << (target - base)
+    pending = [(i, goal >> base) for i, goal in enumerate(goals) if found[i] < 0]
     level = 0
     while frontier:
         level += 1
@@ -283,10 +313,14 @@ def tile_distance(workspace: Workspace, bits: int, source: int, target: int) -> 
             | (frontier << width)
             | (frontier >> width)
         ) & unseen
-        if frontier & goal:
-            return level
+        for i, goal in pending:
+            if frontier & goal:
+                found[i] = level
+        pending = [(i, goal) for i, goal in pending if found[i] < 0]
+        if not pending:
+            break
         unseen ^= frontier
-    return -1
+    return found
 
 
 def tile_distances(workspace: Workspace, bits: int, source: int) -> dict[int, int]:

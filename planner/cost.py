@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from tilebots.planner.configuration import Configuration, tile_distance
+from tilebots.planner.configuration import Configuration, move_distances
 from tilebots.planner.move import Move
 
 
@@ -39,10 +39,7 @@ class Cost:
 
 def step_cost(config: Configuration, robot: int | None, move: Move) -> tuple[int, int]:
     """``(d_P, d_D)`` of a valid move from ``config`` with the robot at ``robot``."""
-    workspace, bits = config.workspace, config.bits
-    pickup = 0 if robot is None else tile_distance(workspace, bits, robot, move.pickup)
-    carry = tile_distance(workspace, bits | (1 << move.dropoff), move.pickup, move.dropoff)
-    return pickup, carry
+    return move_distances(config.workspace, config.bits, robot, move.pickup, move.dropoff)
 
 
 def sequence_cost(start: Configuration, robot: int | None, moves: Iterable[Move]) -> Cost:

@@ -10,6 +10,7 @@ from tilebots.maps.generator import random_polyomino
 from tilebots.planner.configuration import (
     Configuration,
     LeafTest,
+    move_distances,
     tile_distance,
     tile_distances,
 )
@@ -72,6 +73,15 @@ def test_connectivity_and_leaves_match_networkx(case):
         assert tile_distances(ws, config.bits, source) == lengths
         target = config.cells[-1]
         assert tile_distance(ws, config.bits, source, target) == lengths[target]
+        # A move's two walks from one BFS: robot -> P over S, P -> D over S + {D}.
+        dropoffs = config.boundary()
+        if dropoffs:
+            dropoff = dropoffs[int(rng.integers(len(dropoffs)))]
+            g.add_edges_from((dropoff, nb) for nb in ws.neighbours[dropoff] if nb in config)
+            carry = nx.shortest_path_length(g, target, dropoff)
+            found = move_distances(ws, config.bits, source, target, dropoff)
+            assert found == (lengths[target], carry)
+            assert move_distances(ws, config.bits, None, target, dropoff) == (0, carry)
 
 
 def test_boundary_and_moved():
