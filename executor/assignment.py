@@ -15,11 +15,12 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from tilebots.executor.ground import Ground
+from tilebots.executor.paths import distances_to
 from tilebots.executor.pick_rules import valid_in_order
 from tilebots.executor.runners import Phase, Runner
 from tilebots.executor.simulator import Assignment
 from tilebots.executor.tasks import Task, tasks_of
-from tilebots.planner.configuration import Configuration, tile_distances
+from tilebots.planner.configuration import Configuration
 from tilebots.planner.move import Move
 
 FAR = 1 << 30
@@ -166,18 +167,26 @@ class TaskBook:
         upcoming = self.uncommitted(slots)
         candidates = [r for r in runners if r.phase in (Phase.IDLE, Phase.FETCHING)]
         # Distances reach across tiles still in flight: they will be there when it matters.
-        landing = self.landing(runners)
+        landing = self.flying_dropoffs(runners)
         chosen: dict[int, int] = {}
         for index in upcoming:
             if not candidates:
                 break
-            pickup = self.tasks[index].pickup
-            cache = ground.cached()
-            around = cache.get(("around", pickup))
-            if around is None:
-                bits = ground.walkable | landing | 1 << pickup
-                around = cache["around", pickup] = tile_distances(ground.workspace, bits, pickup)
-            best = min(candidates, key=self._cost(index, around))
+            if len(candidates) == 1:
+                best = candidates[0]  # no distances needed to choose
+            else:
+                pickup = self.tasks[index].pickup
+                cells = tuple(r.cell for r in candidates)
+                cache = ground.cached()
+                around = cache.get(("around", pickup, cells))
+                if around is None:
+                    walkable = bytearray(ground.mask)
+                    for cell in (*landing, pickup):
+                        walkable[cell] = 1
+                    # Tile distances (one per step) from the pickup, as far as the robots.
+                    around = distances_to(ground.neighbours, walkable, {pickup: 0}, 1, cells)
+                    cache["around", pickup, cells] = around
+                best = min(candidates, key=self._cost(index, around))
             candidates.remove(best)
             chosen[best.robot] = index
         for runner in runners:

@@ -13,7 +13,7 @@ from contextlib import contextmanager
 from typing import Any
 
 from tilebots.executor.paths import changed_distances, distances_to, walk
-from tilebots.planner.configuration import Configuration, cells_of
+from tilebots.planner.configuration import Configuration, cells_of, is_connected_bits
 
 LASTING_TABLES = 16
 """How many distance tables the ground keeps up to date across changes of the walkable tiles."""
@@ -32,6 +32,9 @@ class Ground:
         self.mask = bytearray(self.workspace.size)
         for cell in start.cells:
             self.mask[cell] = 1
+        self.connected = is_connected_bits(self.workspace, start.bits, start.cells)
+        """Whether the walkable tiles are one piece: if the start is, they stay so, since
+        a pick must leave them connected and a place lands next to them (pick_rules.py)."""
         self.pending_picks: dict[int, int] = {}
         """Task index by pickup cell, for the picks under way."""
         self.resting: dict[int, int] = {}

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Collection, Iterable, Sequence
 
+from tilebots.executor.simulator import RING, ring_joins_edges
 from tilebots.executor.tasks import Task
 from tilebots.planner.configuration import Configuration, cells_of, is_connected_bits
 from tilebots.planner.move import Move, check_move
@@ -29,6 +30,7 @@ def safe_to_pick(
     dropoff: int,
     attached: Iterable[int],
     dropoffs: Iterable[int],
+    connected: bool = False,
 ) -> bool:
     """Whether picking ``pickup`` (for ``dropoff``) keeps the executor able to finish.
 
@@ -37,16 +39,34 @@ def safe_to_pick(
     must touch them (so the ground is connected at every tick whatever the order of the picks'
     last ticks), and every dropoff of ``dropoffs`` (the tiles in flight) and ``dropoff`` must
     have a walkable tile next to it (so every tile in flight can always be placed). Places
-    only add tiles, so the rule holds until the next pick.
+    only add tiles, so the rule holds until the next pick. ``connected``: the walkable tiles
+    are known to be one piece (then a look round the pickup often settles it).
     """
     rest = walkable & ~(1 << pickup)
-    cells = cells_of(rest)
-    if not cells or not is_connected_bits(workspace, rest, cells):
+    if not rest:
         return False
+    if not (connected and _round_keeps_connected(workspace, rest, pickup)):
+        cells = cells_of(rest)
+        if not is_connected_bits(workspace, rest, cells):
+            return False
     neighbours = workspace.neighbours
     # The tiles being picked must stay attached and the dropoffs reachable: the same test.
     must_touch = (*attached, pickup, *dropoffs, dropoff)
     return all(any(rest >> nb & 1 for nb in neighbours[cell]) for cell in must_touch)
+
+def _round_keeps_connected(workspace: Workspace, rest: int, cell: int) -> bool:
+    """Whether the tiles round ``cell`` join its tile neighbours in ``rest`` (a sufficient
+    test that taking ``cell`` from connected tiles leaves ``rest`` connected)."""
+    row, col = divmod(cell, workspace.width)
+    height, width = workspace.height, workspace.width
+    present = [
+        0 <= row + dr < height
+        and 0 <= col + dc < width
+        and bool(rest >> (cell + dr * width + dc) & 1)
+        for dr, dc in RING
+    ]
+    return ring_joins_edges(present)
+
 
 def valid_in_order(config: Configuration, moves: Sequence[Move]) -> bool:
     """Whether ``moves`` are valid one after the other from ``config``."""

@@ -139,6 +139,7 @@ class Scheduler:
         self.completed_since_fallback = 0
         self.fallbacks = 0
         self.ticks: list[tuple[Action, ...]] = []
+        self.waits = [Action.wait(r.robot) for r in self.runners]  # values: one per robot
 
     # The tick loop -------------------------------------------------------------------------
 
@@ -157,9 +158,10 @@ class Scheduler:
                 book.reassign = True
             if book.reassign:
                 book.assign(tick, self.runners, self.active, self.ground, self.traffic.stop)
-            for runner in sorted(self.runners, key=self.traffic.priority):
-                if runner.free(tick):
-                    self._decide(runner, tick)
+            if self._has_decisions(tick):
+                for runner in sorted(self.runners, key=self.traffic.priority):
+                    if runner.free(tick):
+                        self._decide(runner, tick)
             self._emit(tick)
         return Scheduling(
             SchedulingStatus.FINISHED,
@@ -187,6 +189,23 @@ class Scheduler:
         )
 
     # Decisions -----------------------------------------------------------------------------
+
+    def _has_decisions(self, tick: int) -> bool:
+        """Whether some robot may decide something on ``tick``: one free to act that has a
+        task, or that idles on a cell to keep clear. Most ticks the robots only walk their
+        tracks or wait idle, and a robot that decides nothing changes nothing, so such a
+        tick only plays the tracks out (this saves the decisions, nothing else)."""
+        kept = None
+        for runner in self.runners:
+            if not runner.free(tick):
+                continue
+            if runner.phase is not Phase.IDLE:
+                return True
+            if kept is None:
+                kept = self.traffic.kept_clear()
+            if runner.cell in kept:
+                return True
+        return False
 
     def _decide(self, runner: Runner, tick: int) -> None:
         if runner.phase is Phase.CARRYING:
@@ -271,7 +290,13 @@ class Scheduler:
             attached = (*ground.pending_picks, *ground.resting.values())
             dropoffs = self.book.flying_dropoffs(self.runners)
             cache[key] = safe_to_pick(
-                self.workspace, ground.walkable, task.pickup, task.dropoff, attached, dropoffs
+                self.workspace,
+                ground.walkable,
+                task.pickup,
+                task.dropoff,
+                attached,
+                dropoffs,
+                ground.connected,
             )
         return cache[key]
 
@@ -303,6 +328,7 @@ class Scheduler:
 
     def _emit(self, tick: int) -> None:
         cell = self.workspace.cell
+        waits = self.waits
         actions = []
         finished: list[Runner] = []
         for runner in self.runners:
@@ -312,14 +338,14 @@ class Scheduler:
                     actions.append(Action(runner.robot, kind, cell(target)))
                     finished.append(runner)
                 else:
-                    actions.append(Action.wait(runner.robot))
+                    actions.append(waits[runner.robot])
                 continue
             here = runner.track.at(tick)
             if here != runner.cell:
                 actions.append(Action(runner.robot, ActionKind.MOVE, cell(here)))
                 runner.cell = here
             else:
-                actions.append(Action.wait(runner.robot))
+                actions.append(waits[runner.robot])
         for runner in finished:
             self._finish_action(runner, tick)
         self.ticks.append(tuple(actions))

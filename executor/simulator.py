@@ -177,8 +177,9 @@ def _connected(cells: frozenset[Cell]) -> bool:
     return len(seen) == len(cells)
 
 
-# The eight cells around a cell, in order round it: consecutive ones share an edge.
-_RING = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+RING = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+"""The eight cells round a cell, in order (edge neighbours at even places): consecutive ones
+share an edge."""
 
 
 def _pick_keeps_connected(after: frozenset[Cell], picked: set[Cell]) -> bool:
@@ -189,9 +190,15 @@ def _pick_keeps_connected(after: frozenset[Cell], picked: set[Cell]) -> bool:
     if len(picked) != 1:
         return False
     r, c = next(iter(picked))
-    present = [(r + dr, c + dc) in after for dr, dc in _RING]
-    edge = [present[i] for i in range(0, 8, 2)]
-    if sum(edge) <= 1:
+    return ring_joins_edges([(r + dr, c + dc) in after for dr, dc in RING])
+
+
+def ring_joins_edges(present: Sequence[bool]) -> bool:
+    """Whether the tiles among the eight cells round a cell (``present``, in the order of
+    :data:`RING`) join its edge neighbours without it: at most one of those, or one run of
+    tiles round the ring holds them all. Then a connected set of tiles stays connected
+    without that cell."""
+    if sum(present[i] for i in range(0, 8, 2)) <= 1:
         return True
     # Runs of present cells round the ring; the edge neighbours must all lie in one run.
     runs_with_edge = 0
