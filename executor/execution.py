@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import enum
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 from tilebots.executor.bounds import makespan_bound
 from tilebots.executor.joint import jointly
 from tilebots.executor.metrics import Metrics, measure
 from tilebots.executor.parking import Parked, parking_candidates, with_parked
-from tilebots.executor.reorder import scheduled_order
+from tilebots.executor.reorder import scheduled_order, spread_order
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler, SchedulerSettings, Scheduling, SchedulingStatus
 from tilebots.executor.simulator import (
@@ -76,8 +76,8 @@ class ExecutionSettings:
     portfolio: bool = True
     eager_relay_moves: int = 500
     reorder_moves: int = 500
-    """Plans of at most this many moves are also scheduled in an order found by list
-    scheduling (reorder.py) when several robots act, and the faster order is kept."""
+    """Plans of at most this many moves are also scheduled in other valid orders (reorder.py:
+    by list scheduling, spread out) when several robots act, and the fastest order is kept."""
     fewer_robots_moves: int = 500
     """Plans of at most this many moves are scheduled for every smaller robot count too, to
     park the surplus robots (never slower than fewer robots); longer ones for one robot only
@@ -317,27 +317,37 @@ def _own_scheduling(
 ) -> tuple[Scheduling, tuple[int, ...], int, Plan]:
     """The best schedule with every robot free to act (fewer acting at once included), the
     starts it uses, how many schedules were built, and the order of the moves it used: the
-    plan's, or with several robots one found by list scheduling (reorder.py) when that is
-    faster."""
+    plan's, or with several robots another valid order (reorder.py) when that is faster."""
     scheduling, used, attempts = _in_order(problem, plan, starts, settings, search)
-    if (
-        settings.robots > 1
-        and settings.portfolio
-        and len(plan.moves) <= settings.reorder_moves
-        and search.goes_on(problem, plan, settings, scheduling)
-    ):
-        window = 4 * settings.robots + 4
-        order = scheduled_order(problem.start, plan.moves, starts, settings.durations, window)
-        if order != tuple(range(len(plan.moves))):
+    if settings.robots > 1 and settings.portfolio and len(plan.moves) <= settings.reorder_moves:
+        best: tuple[Scheduling, tuple[int, ...], Plan] = (scheduling, used, plan)
+        tried = {tuple(range(len(plan.moves)))}
+        for order in _reorders(problem, plan, starts, settings):
+            if not search.goes_on(problem, plan, settings, best[0]):
+                break
+            if order in tried:
+                continue
+            tried.add(order)
             moved = Plan(tuple(plan.moves[i] for i in order))
             other, other_starts, more = _in_order(problem, moved, starts, settings, search)
             attempts += more
             if other.status is SchedulingStatus.FINISHED and (
-                scheduling.status is SchedulingStatus.BLOCKED
-                or len(other.ticks) < len(scheduling.ticks)
+                best[0].status is SchedulingStatus.BLOCKED or len(other.ticks) < len(best[0].ticks)
             ):
-                return other, other_starts, attempts, moved
+                best = (other, other_starts, moved)
+        scheduling, used, plan = best
     return scheduling, used, attempts, plan
+
+
+def _reorders(
+    problem: Problem, plan: Plan, starts: tuple[int, ...], settings: ExecutionSettings
+) -> Iterator[tuple[int, ...]]:
+    """The valid orders of the plan's moves tried for several robots (reorder.py): by list
+    scheduling on estimated times, then spread out. Neither is better on every map, and
+    robots that get in each other's way make the outcome hard to foresee: the faster wins."""
+    robots = settings.robots
+    yield scheduled_order(problem.start, plan.moves, starts, settings.durations, 4 * robots + 4)
+    yield spread_order(problem.start, plan.moves, robots, 2 * robots + 2)
 
 
 def _in_order(

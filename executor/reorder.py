@@ -9,8 +9,10 @@ scheduler's invariant (docs/executor.md, "The concurrency rule"): the moves chos
 followed by the others in plan order, form a valid sequence. A move may be taken ahead of the
 earlier moves not yet taken only if it and then those are valid from the configuration so far;
 the tiles afterwards are the same as in plan order, so the rest stays valid and the goal is the
-same. Which move goes next is decided by list scheduling on estimated times
-(:func:`scheduled_order`).
+same. Which move goes next is decided either by list scheduling on estimated times
+(:func:`scheduled_order`) or by spreading consecutive moves apart (:func:`spread_order`): among
+the next ``window`` moves the one farthest from the last ``k - 1`` taken goes next, when it is
+clearly farther than the first.
 
 Cells are the workspace's flat indices.
 """
@@ -25,6 +27,45 @@ from tilebots.maps.tilemap import Cell
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.move import Move
 from tilebots.robots.model import Durations
+
+MARGIN = 4
+"""How many cells farther a later move must be to be taken ahead of the first."""
+
+
+def spread_order(
+    start: Configuration, moves: Sequence[Move], robots: int, window: int
+) -> tuple[int, ...]:
+    """The indices of ``moves`` in a valid order that spreads consecutive moves apart."""
+    cell = start.workspace.cell
+    spots = [(cell(m.pickup), cell(m.dropoff)) for m in moves]
+
+    def apart(i: int, j: int) -> int:
+        return min(abs(a[0] - b[0]) + abs(a[1] - b[1]) for a in spots[i] for b in spots[j])
+
+    pending = list(range(len(moves)))
+    order: list[int] = []
+    config = start
+    while pending:
+        recent = order[-(robots - 1) :] if robots > 1 else []
+
+        def spread(i: int, recent: list[int] = recent) -> int:
+            return min((apart(i, r) for r in recent), default=0)
+
+        first = spread(pending[0])
+        ranked = sorted(range(1, min(window, len(pending))), key=lambda p: -spread(pending[p]))
+        chosen = 0
+        for position in ranked:
+            if spread(pending[position]) < first + MARGIN:
+                break
+            ahead = [moves[pending[position]], *(moves[i] for i in pending[:position])]
+            if valid_in_order(config, ahead):
+                chosen = position
+                break
+        index = pending.pop(chosen)
+        order.append(index)
+        config = config.moved(moves[index].pickup, moves[index].dropoff)
+    return tuple(order)
+
 
 NEAR = 8
 """Moves under way at once whose pickups and dropoffs come closer than this many cells (in

@@ -1,5 +1,5 @@
-"""Reordering: a list-scheduled order of the plan's moves is a valid plan with the same goal,
-and what the robots executed is recorded as a valid plan too."""
+"""Reordering: a list-scheduled and a spread-out order of the plan's moves are valid plans with
+the same goal, and what the robots executed is recorded as a valid plan too."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 from tilebots.executor.execution import ExecutionSettings, plan_schedule
-from tilebots.executor.reorder import scheduled_order
+from tilebots.executor.reorder import scheduled_order, spread_order
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.planner.validator import validate_plan
@@ -18,6 +18,17 @@ from tests.conftest import make_problem
 from tests.executor.instances import block_instance
 from tests.executor.test_multi_robot import WIDE
 from tests.executor.test_schedule_identity import plan_of, problem_of
+
+
+def test_moves_far_apart_are_interleaved():
+    problem = make_problem(WIDE)
+    at = problem.workspace.index
+    moves = (
+        Move(at((0, 1)), at((0, 0))),
+        Move(at((0, 2)), at((0, 1))),
+        Move(at((0, 10)), at((0, 11))),
+    )
+    assert spread_order(problem.start, moves, robots=2, window=4) == (0, 2, 1)
 
 
 def test_each_robot_is_given_the_moves_near_it_first():
@@ -48,10 +59,12 @@ def test_reordered_moves_are_a_valid_plan_with_the_same_goal(seed):
     problem, plan = block_instance(seed, moves=8)
     starts = sorted(problem.start.cells)
     for robots in (2, 3, 4):
-        window = 4 * robots + 4
-        order = scheduled_order(problem.start, plan.moves, starts[:robots], Durations(), window)
-        assert sorted(order) == list(range(len(plan.moves)))
-        assert validate_plan(problem, Plan(tuple(plan.moves[i] for i in order))).valid
+        for order in (
+            scheduled_order(problem.start, plan.moves, starts[:robots], Durations(), 4 * robots),
+            spread_order(problem.start, plan.moves, robots, 2 * robots + 2),
+        ):
+            assert sorted(order) == list(range(len(plan.moves)))
+            assert validate_plan(problem, Plan(tuple(plan.moves[i] for i in order))).valid
 
 
 def test_the_executed_order_is_recorded_and_passes_the_validator():
