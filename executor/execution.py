@@ -245,14 +245,21 @@ def _plan_schedule(
         if _accepted(problem, embedded.starts, settings, embedded.scheduling):
             scheduling, starts, parked = embedded.scheduling, embedded.starts, embedded.parked
             executed = fewer_executed
-    if scheduling.status is SchedulingStatus.BLOCKED and settings.joint_budget:
-        # The scheduler's verdict is no proof: search the robots' joint states (joint.py).
+    if settings.joint_budget and (
+        scheduling.status is SchedulingStatus.BLOCKED or scheduling.rescues
+    ):
+        # The scheduler's verdict is no proof, and where it needed the joint search at a
+        # stall a search over the whole plan may do better (joint.py).
         budget, durations = settings.joint_budget, settings.durations
         joint, found = jointly(problem, plan.moves, starts, durations, budget, scheduling, chosen)
         attempts += 1
         found_starts = found.starts or starts
-        if joint.status is SchedulingStatus.BLOCKED or _accepted(
-            problem, found_starts, settings, joint
+        better = joint.status is SchedulingStatus.FINISHED and (
+            scheduling.status is SchedulingStatus.BLOCKED
+            or len(joint.ticks) < len(scheduling.ticks)
+        )
+        if (better and _accepted(problem, found_starts, settings, joint)) or (
+            joint.status is SchedulingStatus.BLOCKED and scheduling.status is joint.status
         ):
             scheduling, starts, parked, executed = joint, found_starts, (), plan
     cells = tuple(workspace.cell(c) for c in starts)

@@ -35,11 +35,13 @@ from math import comb
 
 from tilebots.executor.scheduler import (
     ONE_ACTING,
+    Scheduler,
     Scheduling,
     SchedulingStatus,
     blocked_message,
 )
 from tilebots.executor.simulator import Assignment
+from tilebots.planner.configuration import Configuration
 from tilebots.planner.move import Move
 from tilebots.planner.problem import Problem
 from tilebots.planner.workspace import Workspace
@@ -85,6 +87,10 @@ class JointResult:
     started: int = 0
     starts: tuple[int, ...] = ()
     """The robots' cells before the found ticks (flat): the situation's, or those chosen."""
+    cells: tuple[int, ...] = ()
+    """The robots' cells after the found ticks (flat)."""
+    tiles: int = 0
+    """The tiles after the found ticks (mask)."""
 
 
 def start_situation(tiles: int, starts: Sequence[int], moves: Sequence[Move]) -> Situation:
@@ -313,6 +319,8 @@ def joint_search(
                 len(seen),
                 started,
                 states[first][0],
+                cells,
+                tiles,
             )
         standing = loaded = 0
         for cell, carries in zip(cells, carrying, strict=True):
@@ -460,56 +468,53 @@ def _ticks(workspace: Workspace, node: int, parents: list[int], actions: list) -
     return tuple(reversed(ticks))
 
 
-def labelled(
-    workspace: Workspace,
-    moves: Sequence[Move],
-    indices: Sequence[int],
-    ticks: Sequence[Sequence[Action]],
-    first_tick: int,
-) -> tuple[tuple[Assignment, ...], int]:
-    """The assignments of joint ticks (numbered from ``first_tick``) that start the moves
-    ``indices`` of ``moves`` in order, and how many relay places they make.
+class Labels:
+    """Which task each carried or resting tile is for, along ticks of a schedule of ``moves``
+    whose moves ``waiting`` have not started yet.
 
-    The search carries tiles anonymously; here each carried or resting tile gets the task it
-    lands for: a robot takes a task when it picks, and a carrier that places on the dropoff of
-    another tile in flight swaps tasks with whoever holds that one (tiles are identical).
+    The joint search carries tiles anonymously; here each gets the task it lands for: a robot
+    takes a task when it picks (a relay tile's, or the first waiting move's with that pickup),
+    and a carrier that places on the dropoff of another tile in flight swaps tasks with
+    whoever holds that one (tiles are identical).
     """
-    index, cell = workspace.index, workspace.cell
-    held: dict[int, int] = {}  # robot -> task
-    resting: dict[int, int] = {}  # relay cell -> task
-    waiting = list(indices)
-    assignments: list[Assignment] = []
-    relays = 0
 
-    def assign(tick: int, robot: int, task: int) -> None:
-        held[robot] = task
-        move = moves[task]
-        assignments.append(Assignment(tick, robot, task, cell(move.pickup), cell(move.dropoff)))
+    def __init__(self, workspace: Workspace, moves: Sequence[Move], waiting: Sequence[int]):
+        self.workspace = workspace
+        self.moves = moves
+        self.waiting = list(waiting)
+        self.held: dict[int, int] = {}  # robot -> task
+        self.resting: dict[int, int] = {}  # relay cell -> task
+        self.relays = 0
 
-    for number, tick_actions in enumerate(ticks, start=first_tick):
-        for action in tick_actions:
-            if action.kind is ActionKind.PICK:
-                assert action.cell is not None
+    def follow(self, ticks: Sequence[Sequence[Action]], first_tick: int) -> list[Assignment]:
+        """The assignments the ``ticks`` (numbered from ``first_tick``) make."""
+        index, moves, held, resting = self.workspace.index, self.moves, self.held, self.resting
+        assignments: list[Assignment] = []
+
+        def assign(tick: int, robot: int, task: int) -> None:
+            held[robot] = task
+            cell, move = self.workspace.cell, moves[task]
+            assignments.append(Assignment(tick, robot, task, cell(move.pickup), cell(move.dropoff)))
+
+        for number, tick_actions in enumerate(ticks, start=first_tick):
+            for action in tick_actions:
+                if action.cell is None or action.kind is ActionKind.MOVE:
+                    continue
                 at = index(action.cell)
-                if at in resting:
-                    assign(number, action.robot, resting.pop(at))
-                else:
-                    assign(number, action.robot, waiting.pop(0))
-            elif action.kind is ActionKind.PLACE:
-                assert action.cell is not None
-                at = index(action.cell)
+                if action.kind is ActionKind.PICK:
+                    if at in resting:
+                        assign(number, action.robot, resting.pop(at))
+                    else:
+                        task = next(m for m in self.waiting if moves[m].pickup == at)
+                        self.waiting.remove(task)
+                        assign(number, action.robot, task)
+                    continue
                 task = held.pop(action.robot)
-                target = next(
-                    (
-                        t
-                        for t in (*held.values(), *resting.values(), task)
-                        if moves[t].dropoff == at
-                    ),
-                    None,
-                )
+                others = (*held.values(), *resting.values())
+                target = next((t for t in (*others, task) if moves[t].dropoff == at), None)
                 if target is None:
                     resting[at] = task
-                    relays += 1
+                    self.relays += 1
                     continue
                 if target != task:
                     owner = next((r for r, t in held.items() if t == target), None)
@@ -520,7 +525,7 @@ def labelled(
                         resting[spot] = task
                     assign(number, action.robot, target)
                     held.pop(action.robot)
-    return tuple(assignments), relays
+        return assignments
 
 
 def jointly(
@@ -543,14 +548,15 @@ def jointly(
     tiles = problem.start.cells if anywhere else None
     found = joint_search(problem.workspace, situation, durations, budget, starts=tiles)
     if found.status is JointStatus.FOUND:
-        assignments, relays = labelled(problem.workspace, moves, range(len(moves)), found.ticks, 1)
+        labels = Labels(problem.workspace, moves, range(len(moves)))
+        assignments = labels.follow(found.ticks, 1)
         scheduling = Scheduling(
             SchedulingStatus.FINISHED,
             found.ticks,
-            assignments,
+            tuple(assignments),
             f"{len(moves)} moves in {len(found.ticks)} ticks (joint search)",
             blocked.fallbacks,
-            relays,
+            labels.relays,
             tuple(range(len(moves))),
         )
         return scheduling, found
@@ -565,3 +571,57 @@ def jointly(
         why = f"{ONE_ACTING}, and the joint search budget of {budget} states was exhausted"
     message = blocked_message(problem, robots, moves[index], index, why)
     return replace(blocked, message=message), found
+
+
+def rescue(scheduler: Scheduler) -> Scheduling | None:
+    """At a stall of ``scheduler``, before any fallback: a joint search until the move stalled
+    is carried out and every tile in flight is placed, from the last tick with progress (or,
+    when that state is a dead end or too far from it, from the start), then a new scheduler
+    (same settings) from there on; the whole schedule, or ``None`` when the searches find
+    nothing within ``settings.stall_search`` states each or the rest blocks."""
+    problem, moves, starts = scheduler.problem, scheduler.moves, scheduler.starts
+    workspace = problem.workspace
+    stalled = scheduler.book.done.index(False)
+    for cut in dict.fromkeys((scheduler.last_progress, 0)):
+        prefix = scheduler.ticks[:cut]
+        situation, started = situation_after(workspace, problem.start.bits, starts, moves, prefix)
+        waiting = [m for m in range(len(moves)) if m not in started]
+        # Every move up to the stalled one in the order they start, and the tiles in flight.
+        until = waiting.index(stalled) + 1 if stalled in waiting else 0
+        found = joint_search(
+            workspace, situation, scheduler.durations, scheduler.settings.stall_search, until=until
+        )
+        if found.status is JointStatus.FOUND:
+            break
+    else:
+        return None
+    labels = Labels(workspace, moves, range(len(moves)))
+    labels.follow(prefix, 1)
+    joint_assignments = labels.follow(found.ticks, cut + 1)
+    rest = waiting[found.started :]
+    middle = Configuration(workspace, found.tiles)
+    sub_problem = Problem(problem.name, workspace, middle, problem.goal)
+    sub = Scheduler(
+        sub_problem,
+        [moves[m] for m in rest],
+        found.cells,
+        scheduler.durations,
+        scheduler.settings,
+    ).run()
+    if sub.status is not SchedulingStatus.FINISHED:
+        return None
+    shift = cut + len(found.ticks)
+    later = tuple(replace(a, tick=a.tick + shift, task=rest[a.task]) for a in sub.assignments)
+    ticks = (*prefix, *found.ticks, *sub.ticks)
+    places = sum(a.kind is ActionKind.PLACE for tick in ticks for a in tick)
+    before = tuple(a for a in scheduler.book.assignments if a.tick <= cut)
+    return Scheduling(
+        SchedulingStatus.FINISHED,
+        ticks,
+        (*before, *joint_assignments, *later),
+        f"{len(moves)} moves in {len(ticks)} ticks",
+        scheduler.fallbacks + sub.fallbacks,
+        places - len(moves),
+        (*started, *waiting[: found.started], *(rest[i] for i in sub.order)),
+        rescues=1 + sub.rescues,
+    )

@@ -70,6 +70,11 @@ class SchedulerSettings:
     search_budget: int = 50_000
     relays: bool = True
     relay_patience: int | None = None
+    stall_search: int = 500
+    """States a joint search may reach at the first stall, before any fallback (joint.py; 0:
+    none)."""
+    stall_search_moves: int = 100
+    """Plans of at most this many moves get the joint search at a stall."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +94,8 @@ class Scheduling:
     same goal (docs/executor.md, "The concurrency rule")."""
     stalled: int | None = None
     """BLOCKED: the move that could not be carried out."""
+    rescues: int = 0
+    """How many stalls a joint search resolved (joint.py, ``rescue``)."""
 
 
 ONE_ACTING = "they block each other on the tiles even with one robot acting"
@@ -116,6 +123,8 @@ class Scheduler:
         settings: SchedulerSettings = SchedulerSettings(),
     ) -> None:
         self.problem = problem
+        self.moves = tuple(moves)
+        self.starts = tuple(starts)
         self.workspace = problem.workspace
         self.durations = durations
         self.settings = settings
@@ -149,6 +158,12 @@ class Scheduler:
         while not book.finished:
             tick += 1
             if tick - self.last_progress > self.stall_ticks:
+                if self._may_rescue():
+                    from tilebots.executor.joint import rescue  # joint.py builds on this one
+
+                    rescued = rescue(self)
+                    if rescued is not None:
+                        return rescued
                 if self.active == 1:
                     return self._blocked()
                 self.active -= 1
@@ -171,6 +186,17 @@ class Scheduler:
             self.fallbacks,
             self.relays.count,
             tuple(book.order),
+        )
+
+    def _may_rescue(self) -> bool:
+        """Whether to try a joint search at this stall: the first of a short plan with every
+        robot acting (the attempts with fewer acting robots would mostly repeat it)."""
+        settings = self.settings
+        return (
+            bool(settings.stall_search)
+            and len(self.book) <= settings.stall_search_moves
+            and self.fallbacks == 0
+            and self.most_active == len(self.runners)
         )
 
     def _blocked(self) -> Scheduling:

@@ -14,6 +14,8 @@ from tilebots.executor.joint import (
     start_situation,
 )
 from tilebots.executor.schedule import Schedule
+from tilebots.executor.scheduler import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.planner.validator import validate_plan
 from tilebots.robots.model import ActionKind, Durations
 
 from tests.conftest import make_problem
@@ -51,7 +53,8 @@ CRAMPED_MOVES = (
     ((0, 0), (2, 0)),
 )
 
-NO_JOINT = ExecutionSettings(joint_budget=0)
+NO_STALL_SEARCH = SchedulerSettings(stall_search=0)
+NO_JOINT = ExecutionSettings(joint_budget=0, scheduler=NO_STALL_SEARCH)
 
 
 def finished_jointly(text, pairs, robots):
@@ -62,7 +65,7 @@ def finished_jointly(text, pairs, robots):
     result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
     assert result.status is ExecutionStatus.FINISHED, result.message
     assert problems_of(problem, result.schedule) == []
-    assert result.executed == plan
+    assert validate_plan(problem, result.executed).valid  # the order the moves ran in
     return result
 
 
@@ -75,6 +78,36 @@ def test_idle_robots_stand_clear_of_the_only_tiles_beside_pickups_and_dropoffs()
     result = finished_jointly(CRAMPED, CRAMPED_MOVES, 3)
     assert result.relays == 0
     assert result.schedule.makespan <= 20
+
+
+def test_at_a_stall_the_joint_search_gets_the_robots_past_each_other_before_any_fallback():
+    problem = make_problem(LINE)
+    plan = moves(problem, *LINE_MOVES)
+    ws = problem.workspace
+    starts = (0, 8, 9)
+    alone = Scheduler(problem, plan.moves, starts, settings=NO_STALL_SEARCH).run()
+    assert alone.status is SchedulingStatus.BLOCKED
+    rescued = Scheduler(problem, plan.moves, starts).run()
+    assert rescued.status is SchedulingStatus.FINISHED
+    assert rescued.rescues >= 1 and rescued.fallbacks == 0
+    assert rescued.order == tuple(range(len(plan.moves)))
+    cells = tuple(ws.cell(c) for c in starts)
+    schedule = Schedule(problem.name, cells, rescued.ticks)
+    assert problems_of(problem, schedule) == []
+    assert {a.task for a in rescued.assignments} == set(range(len(plan.moves)))
+
+
+def test_no_joint_search_without_a_stall(monkeypatch):
+    from tilebots.executor import joint
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the joint search ran without a stall")
+
+    monkeypatch.setattr(joint, "joint_search", refuse)
+    problem = make_problem("gsbbbbbbbbsg\nbbbbbbbbbbbb")
+    plan = moves(problem, ((0, 1), (0, 0)), ((0, 10), (0, 11)))
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=2))
+    assert result.status is ExecutionStatus.FINISHED
 
 
 def test_a_line_walled_in_is_proven_to_have_no_schedule_for_two_robots():
@@ -104,7 +137,8 @@ def test_given_starts_are_kept_and_said_so():
 def test_a_spent_budget_is_reported_as_such():
     problem = make_problem(LINE)
     plan = moves(problem, *LINE_MOVES)
-    result = plan_schedule(problem, plan, ExecutionSettings(robots=3, joint_budget=50))
+    settings = ExecutionSettings(robots=3, joint_budget=50, scheduler=NO_STALL_SEARCH)
+    result = plan_schedule(problem, plan, settings)
     assert result.status is ExecutionStatus.BLOCKED and result.schedule is None
     assert result.message.startswith("3 robots cannot carry out move ")
     assert "the joint search budget of 50 states was exhausted" in result.message
