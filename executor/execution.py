@@ -86,8 +86,9 @@ class ExecutionSettings:
     """States a joint search may reach when every attempt ends BLOCKED (docs/executor.md,
     "Joint search"; 0: none)."""
     time_budget: float | None = None
-    """Seconds the portfolio may spend (``None``: no limit): past it no further attempt is
-    started once a schedule has finished; the first attempt of each kind always runs."""
+    """Seconds the portfolio may spend (``None``: no limit): once a schedule has finished, no
+    further attempt is started past it, nor one that would likely end past it (the last
+    attempt's time ahead); the first attempt of each kind always runs."""
 
 
 @dataclass(frozen=True)
@@ -147,6 +148,9 @@ class _Search:
     results: dict[tuple[int, tuple[Cell, ...] | None], ExecutionResult] = field(
         default_factory=dict
     )
+    last_attempt: float = 0.0
+    """Seconds the last schedule took to build: the next one takes about as long (the
+    attempts differ in how many robots act at once, not in the ticks to simulate)."""
     validated: dict[int, tuple[Plan, Validation]] = field(default_factory=dict)
     """The validation of each plan by its identity (the plan kept, so the id stays its own)."""
     floors: dict[tuple[int, int, Durations], tuple[Plan, int]] = field(default_factory=dict)
@@ -166,8 +170,11 @@ class _Search:
         return known[1]
 
     def late(self) -> bool:
-        """Whether the time budget is spent."""
-        return self.deadline is not None and time.perf_counter() > self.deadline
+        """Whether the time budget is spent, or would be before another schedule is built
+        (one takes about as long as the last one)."""
+        if self.deadline is None:
+            return False
+        return time.perf_counter() + self.last_attempt > self.deadline
 
     def floor(self, problem: Problem, plan: Plan, settings: ExecutionSettings) -> int:
         """The lower bound on the makespan (bounds.py) of ``plan`` for ``settings.robots``."""
@@ -498,7 +505,9 @@ def _best_scheduling(
     for active in range(most, 0, -1):
         attempts += 1
         scheduler = replace(settings.scheduler, max_active=active)
+        began = time.perf_counter()
         attempt = Scheduler(problem, plan.moves, starts, settings.durations, scheduler).run()
+        search.last_attempt = time.perf_counter() - began
         if attempt.status is not SchedulingStatus.FINISHED:
             blocked = blocked or attempt
             continue

@@ -72,6 +72,7 @@ RANGES: dict[str, Range] = {
     "move_ticks": TICKS,
     "pick_ticks": TICKS,
     "place_ticks": TICKS,
+    "schedule_budget": Range(0.0, 86_400.0, integer=False, open_low=True),
     # benchmarks
     "seeds": Range(1, 1_000),
     "size": Range(2, MAX_SIDE),

@@ -38,6 +38,11 @@ if TYPE_CHECKING:
     from tilebots.planner.problem import Problem
 
 
+SCHEDULE_BUDGET = 5.0
+"""Seconds `run` gives the executor's portfolio by default: on long plans further attempts
+gain a few percent at the cost of as many schedules again; short plans never reach it."""
+
+
 def register(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser("run", help="execute a plan with k robots and write the schedule")
     run.add_argument("map", nargs="?", default=None, help="a .map file (not with --resume)")
@@ -65,6 +70,14 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--executed-plan-out",
         default=None,
         help="tilebots-plan/1 file of the moves in the order the robots carried them out",
+    )
+    run.add_argument(
+        "--schedule-budget",
+        type=float,
+        default=SCHEDULE_BUDGET,
+        metavar="SECONDS",
+        help="seconds the search for a shorter schedule may take once one is found "
+        f"(default {SCHEDULE_BUDGET:g}; docs/executor.md, 'Fallbacks')",
     )
     run.add_argument("--json", action="store_true", help="print the metrics as JSON")
     add_run_id_argument(run)
@@ -149,7 +162,13 @@ def run_run(args: argparse.Namespace) -> int:
     if args.plan_out is not None:
         write_plan(document, args.plan_out, inputs)
     starts = tuple(args.start) if args.start else None
-    settings = ExecutionSettings(args.robots, starts, args.durations, compare_single=True)
+    settings = ExecutionSettings(
+        args.robots,
+        starts,
+        args.durations,
+        compare_single=True,
+        time_budget=args.schedule_budget,
+    )
     result = plan_schedule(problem, plan, settings)
     if result.status is ExecutionStatus.REFUSED or result.status is ExecutionStatus.INVALID_PLAN:
         raise CommandError(f"run: {result.message}")

@@ -5,12 +5,13 @@ a relay (test_relays.py)."""
 from __future__ import annotations
 
 from dataclasses import replace
+from types import SimpleNamespace
 
 import pytest
 from tilebots.executor import execution
 from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.executor.metrics import measure
-from tilebots.executor.scheduler import SchedulerSettings
+from tilebots.executor.scheduler import SchedulerSettings, SchedulingStatus
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.robots.model import Action, ActionKind, Durations
@@ -168,3 +169,30 @@ def test_a_spent_time_budget_stops_the_portfolio_early_but_still_finishes():
     hurried = execute_ok(problem, plan, 4, time_budget=0.0)
     assert hurried.attempts < full.attempts
     assert hurried.schedule.makespan >= full.schedule.makespan
+
+
+def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
+    # A fake clock: every schedule takes 400 s. The first finished four-robot schedule ends
+    # at 400 f s; with a budget of 400 f + 200 s the clock alone would let another attempt
+    # start, but it would end past the budget, so none does (the one-robot schedule, the
+    # first of its kind, still runs).
+    problem, plan = block_instance(2)
+    now = [0.0]
+    runs: list[tuple[int, bool]] = []
+    monkeypatch.setattr(execution, "time", SimpleNamespace(perf_counter=lambda: now[0]))
+    original = execution.Scheduler.run
+
+    def slow(self):
+        now[0] += 400.0
+        result = original(self)
+        runs.append((len(self.runners), result.status is SchedulingStatus.FINISHED))
+        return result
+
+    monkeypatch.setattr(execution.Scheduler, "run", slow)
+    execute_ok(problem, plan, 4)
+    first = runs.index((4, True)) + 1
+    assert runs.count((4, True)) + runs.count((4, False)) > first  # more attempts without
+    runs.clear()
+    now[0] = 0.0
+    execute_ok(problem, plan, 4, time_budget=400.0 * first + 200.0)
+    assert [finished for robots, finished in runs if robots == 4] == [False] * (first - 1) + [True]
