@@ -67,10 +67,11 @@ def bound(moves: int, n: int, robots: int) -> int:
 EXAMPLES = int(os.environ.get("TILEBOTS_PROPERTY_EXAMPLES", "20"))
 """Instances per run: 20 by default (about 57 multi-robot runs); more by the variable."""
 
-BLOCKED_AT_MOST = {"block": 0.0, "rooms": 0.01, "corridor": 0.4, "random": 0.55}
+BLOCKED_AT_MOST = {"block": 0.0, "rooms": 0.01, "corridor": 0.35, "random": 0.5}
 """The largest share of multi-robot runs per family that may end BLOCKED. Measured at 200
-instances: block 0, rooms 1 of 135, corridor 48 of 135 (36%), random 48 of 123 (39%); at the
-default 20: block 0, rooms 0, corridor 0 of 3, random 8 of 16. A BLOCKED run is one where
+instances: block 0 of 132, rooms 1 of 165, corridor 47 of 150 (31%), random 39 of 124 (31%);
+at the default 20: block 0 of 9, rooms 0 of 21, corridor 0 of 12, random 6 of 13 (the
+examples differ a little as the scheduler changes). A BLOCKED run is one where
 neither the scheduler (relays included) nor the joint search found a schedule, and in these
 families the joint search proves that none exists (docs/executor.md, "Joint search")."""
 
