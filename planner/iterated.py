@@ -60,7 +60,9 @@ def walk(
             return Walk(
                 PlannerStatus.STUCK, tuple(moves), config, f"step cap of {max_steps} moves reached"
             )
-        if termination is not None and len(moves) % 64 == 0:
+        # Asked before every move: a step of MWPMexpand at n = 1,000 takes a matching, so
+        # asking every 64 moves overran a 30 s clock by 20 s.
+        if termination is not None:
             reason = termination.reason(Progress(iterations=len(moves)))
             if reason is not None:
                 return Walk(

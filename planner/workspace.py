@@ -197,6 +197,11 @@ class Workspace:
         targets = np.asarray(points, dtype=np.intp)
         for first in range(0, count, 64 * words):
             sources = targets[first : first + 64 * words]
+            # Distances are symmetric: those to the points of earlier passes are known (the
+            # transposed block), so a pass looks for the points from its own first on only,
+            # and stops once it has reached them (nearer, the later the pass).
+            out[first : first + len(sources), :first] = out[:first, first : first + len(sources)].T
+            ahead = targets[first:]
             used = (len(sources) + 63) // 64
             frontier = np.zeros((height, width, used), dtype=np.uint64)
             column = np.arange(len(sources))
@@ -208,7 +213,7 @@ class Workspace:
             frontier &= free  # a source on an obstacle reaches nothing
             unreached = free & ~frontier
             out[first + column, np.searchsorted(targets, sources)] = 0
-            missing = len(sources) * count - len(sources)
+            missing = len(sources) * len(ahead) - len(sources)
             level = 0
             grown = np.empty_like(frontier)
             while missing > 0:
@@ -223,7 +228,7 @@ class Workspace:
                 frontier, grown = grown, frontier
                 # The bytes of the targets' words (little-endian: byte b holds sources
                 # 8b..8b+7): only nonzero bytes are unpacked, as a level reaches few.
-                hits = frontier.reshape(-1, used)[targets].view(np.uint8)
+                hits = frontier.reshape(-1, used)[ahead].view(np.uint8)
                 rows, at = np.nonzero(hits)
                 if not len(rows):
                     if not frontier.any():
@@ -231,7 +236,7 @@ class Workspace:
                     continue
                 bits = np.unpackbits(hits[rows, at][:, None], axis=1, bitorder="little")
                 which, bit = np.nonzero(bits)
-                out[first + at[which] * 8 + bit, rows[which]] = level
+                out[first + at[which] * 8 + bit, first + rows[which]] = level
                 missing -= len(which)
         out.setflags(write=False)
         position = np.full(self.size, -1, dtype=np.intp)
