@@ -145,6 +145,8 @@ class _Search:
     given starts (results for fewer robots are reused), and when its time budget ends."""
 
     deadline: float | None
+    budget: float | None = None
+    """The time budget in seconds (for messages)."""
     results: dict[tuple[int, tuple[Cell, ...] | None], ExecutionResult] = field(
         default_factory=dict
     )
@@ -159,7 +161,7 @@ class _Search:
     @classmethod
     def of(cls, settings: ExecutionSettings) -> _Search:
         budget = settings.time_budget
-        return cls(None if budget is None else time.perf_counter() + budget)
+        return cls(None if budget is None else time.perf_counter() + budget, budget)
 
     def validation(self, problem: Problem, plan: Plan) -> Validation:
         """:func:`validate_plan`, once per plan of the search (every robot count asks)."""
@@ -175,6 +177,17 @@ class _Search:
         if self.deadline is None:
             return False
         return time.perf_counter() + self.last_attempt > self.deadline
+
+    def spent(self) -> bool:
+        """Whether the time budget is spent (no look ahead)."""
+        return self.deadline is not None and time.perf_counter() > self.deadline
+
+    def out_of_time(self) -> str | None:
+        """For a stalled attempt: why it ends at once when the budget is spent, else
+        ``None`` (the scheduler's ``out_of_time``)."""
+        if not self.spent():
+            return None
+        return f"they stalled past the scheduling budget of {self.budget:g} s"
 
     def floor(self, problem: Problem, plan: Plan, settings: ExecutionSettings) -> int:
         """The lower bound on the makespan (bounds.py) of ``plan`` for ``settings.robots``."""
@@ -387,7 +400,7 @@ def _in_order(
         if eager.status is SchedulingStatus.FINISHED and len(eager.ticks) < len(scheduling.ticks):
             scheduling = eager
     for retry_starts, retry_settings in _second_choices(problem, plan, starts, settings):
-        if scheduling.status is not SchedulingStatus.BLOCKED:
+        if scheduling.status is not SchedulingStatus.BLOCKED or search.spent():
             break
         retry, more = _best_scheduling(problem, plan, retry_starts, retry_settings, search)
         attempts += more
@@ -502,11 +515,18 @@ def _best_scheduling(
     blocked: Scheduling | None = None
     attempts = 0
     searching = True
-    for active in range(most, 0, -1):
+    active = most + 1
+    while active > 1:
+        # Past the budget, after a BLOCKED attempt, only the last resort is left: one acting
+        # robot (stalled attempts are the dear ones: each stall costs every robot a search
+        # per tick).
+        active = 1 if blocked is not None and search.spent() else active - 1
         attempts += 1
         scheduler = replace(settings.scheduler, max_active=active)
         began = time.perf_counter()
-        attempt = Scheduler(problem, plan.moves, starts, settings.durations, scheduler).run()
+        attempt = Scheduler(
+            problem, plan.moves, starts, settings.durations, scheduler, search.out_of_time
+        ).run()
         search.last_attempt = time.perf_counter() - began
         if attempt.status is not SchedulingStatus.FINISHED:
             blocked = blocked or attempt

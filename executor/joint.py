@@ -201,6 +201,12 @@ search finds a schedule sooner, not always the shortest (it is compared with the
 anyway, and where the scheduler found none any schedule is a gain)."""
 
 
+MOST_ROBOTS = 6
+"""Joint searches take at most this many robots: every state branches into the product of
+the robots' options (up to 5 each), so the budget of states no longer bounds the time with
+more (14 robots on 15 tiles spent minutes on 20,000 states)."""
+
+
 ROOTS_SHARE = 4
 """Robots whose starts were chosen may start anywhere in the joint search when the sets of
 start tiles are at most a quarter of its budget."""
@@ -542,8 +548,13 @@ def jointly(
     ``chosen`` (and there are not too many ways to choose them). A FINISHED scheduling (its
     starts are the result's) when it finds a schedule, else ``blocked`` with a message saying
     what the search proved, or that its budget of states ran out."""
-    situation = start_situation(problem.start.bits, starts, moves)
     robots = len(starts)
+    index = blocked.stalled if blocked.stalled is not None else 0
+    if robots > MOST_ROBOTS:
+        why = f"{blocked.why or ONE_ACTING} (no joint search for more than {MOST_ROBOTS} robots)"
+        message = blocked_message(problem, robots, moves[index], index, why)
+        return replace(blocked, message=message), JointResult(JointStatus.BUDGET, (), 0)
+    situation = start_situation(problem.start.bits, starts, moves)
     anywhere = chosen and comb(len(problem.start), robots) <= budget // ROOTS_SHARE
     tiles = problem.start.cells if anywhere else None
     found = joint_search(problem.workspace, situation, durations, budget, starts=tiles)
@@ -560,7 +571,6 @@ def jointly(
             tuple(range(len(moves))),
         )
         return scheduling, found
-    index = blocked.stalled if blocked.stalled is not None else 0
     if found.status is JointStatus.NONE:
         why = (
             f"no schedule exists for this plan with {robots} robots"
@@ -568,7 +578,8 @@ def jointly(
             + f": the joint search explored every state ({found.states})"
         )
     else:
-        why = f"{ONE_ACTING}, and the joint search budget of {budget} states was exhausted"
+        exhausted = f"the joint search budget of {budget} states was exhausted"
+        why = f"{blocked.why or ONE_ACTING}, and {exhausted}"
     message = blocked_message(problem, robots, moves[index], index, why)
     return replace(blocked, message=message), found
 
@@ -580,6 +591,8 @@ def rescue(scheduler: Scheduler) -> Scheduling | None:
     (same settings) from there on; the whole schedule, or ``None`` when the searches find
     nothing within ``settings.stall_search`` states each or the rest blocks."""
     problem, moves, starts = scheduler.problem, scheduler.moves, scheduler.starts
+    if len(starts) > MOST_ROBOTS:
+        return None
     workspace = problem.workspace
     stalled = scheduler.book.done.index(False)
     for cut in dict.fromkeys((scheduler.last_progress, 0)):
@@ -607,6 +620,7 @@ def rescue(scheduler: Scheduler) -> Scheduling | None:
         found.cells,
         scheduler.durations,
         scheduler.settings,
+        scheduler.out_of_time,
     ).run()
     if sub.status is not SchedulingStatus.FINISHED:
         return None

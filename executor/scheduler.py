@@ -29,7 +29,7 @@ Inside, cells are the workspace's flat indices; the actions it emits use ``(row,
 from __future__ import annotations
 
 import enum
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from tilebots.executor.assignment import TaskBook
@@ -96,6 +96,8 @@ class Scheduling:
     """BLOCKED: the move that could not be carried out."""
     rescues: int = 0
     """How many stalls a joint search resolved (joint.py, ``rescue``)."""
+    why: str = ""
+    """BLOCKED: why, in words (the end of the message)."""
 
 
 ONE_ACTING = "they block each other on the tiles even with one robot acting"
@@ -121,8 +123,12 @@ class Scheduler:
         starts: Sequence[int],
         durations: Durations = UNIT_DURATIONS,
         settings: SchedulerSettings = SchedulerSettings(),
+        out_of_time: Callable[[], str | None] | None = None,
     ) -> None:
+        """``out_of_time`` says, at a stall, whether the caller's time budget is spent (and
+        why, in words): then the attempt ends BLOCKED at once, without the fallbacks."""
         self.problem = problem
+        self.out_of_time = out_of_time
         self.moves = tuple(moves)
         self.starts = tuple(starts)
         self.workspace = problem.workspace
@@ -158,6 +164,11 @@ class Scheduler:
         while not book.finished:
             tick += 1
             if tick - self.last_progress > self.stall_ticks:
+                # A stalled attempt is the dear kind (every robot searches every tick), so a
+                # spent budget ends it here rather than after k fallbacks.
+                late = self.out_of_time() if self.out_of_time is not None else None
+                if late is not None:
+                    return self._blocked(late)
                 if self._may_rescue():
                     from tilebots.executor.joint import rescue  # joint.py builds on this one
 
@@ -199,19 +210,19 @@ class Scheduler:
             and self.most_active == len(self.runners)
         )
 
-    def _blocked(self) -> Scheduling:
+    def _blocked(self, why: str = ONE_ACTING) -> Scheduling:
         index = self.book.done.index(False)
         task = self.book.tasks[index]
+        move = Move(task.pickup, task.dropoff)
         return Scheduling(
             SchedulingStatus.BLOCKED,
             (),
             tuple(self.book.assignments),
-            blocked_message(
-                self.problem, len(self.runners), Move(task.pickup, task.dropoff), index, ONE_ACTING
-            ),
+            blocked_message(self.problem, len(self.runners), move, index, why),
             self.fallbacks,
             self.relays.count,
             stalled=index,
+            why=why,
         )
 
     # Decisions -----------------------------------------------------------------------------

@@ -8,6 +8,7 @@ from dataclasses import replace
 
 from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.executor.joint import (
+    MOST_ROBOTS,
     JointStatus,
     joint_search,
     situation_after,
@@ -188,3 +189,30 @@ def test_a_situation_midway_continues_to_the_goal():
     cells = tuple(ws.cell(c) for c in (0, 8, 9))
     schedule = Schedule(problem.name, cells, whole.ticks[:cut] + rest.ticks)
     assert problems_of(problem, schedule) == []
+
+
+def test_a_spent_time_budget_ends_stalled_attempts_and_says_so():
+    # A budget of 0 s is spent at once: every attempt that stalls ends there (no fallbacks),
+    # and with the joint search off the message names the budget.
+    problem = make_problem("sbbbbg")
+    plan = moves(problem, ((0, 0), (0, 5)))
+    settings = ExecutionSettings(robots=2, joint_budget=0, time_budget=0.0)
+    result = plan_schedule(problem, plan, settings)
+    assert result.status is ExecutionStatus.BLOCKED and result.fallbacks == 0
+    assert "they stalled past the scheduling budget of 0 s" in result.message
+    # Attempts that never stall are not cut: the same schedule as without a budget.
+    wide = make_problem(CRAMPED)
+    wide_plan = moves(wide, *CRAMPED_MOVES)
+    timed = plan_schedule(wide, wide_plan, ExecutionSettings(robots=1, time_budget=0.0))
+    untimed = plan_schedule(wide, wide_plan, ExecutionSettings(robots=1))
+    assert timed.schedule is not None and timed.schedule == untimed.schedule
+
+
+def test_no_joint_search_for_more_robots_than_it_can_branch_over():
+    # Seven robots on eight tiles of a line: the search would branch over 5^7 choices a state.
+    problem = make_problem("sbbbbbbbg")
+    plan = moves(problem, ((0, 0), (0, 8)))
+    settings = ExecutionSettings(robots=MOST_ROBOTS + 1, time_budget=0.0)
+    result = plan_schedule(problem, plan, settings)
+    assert result.status is ExecutionStatus.BLOCKED
+    assert f"no joint search for more than {MOST_ROBOTS} robots" in result.message
