@@ -16,9 +16,14 @@ from __future__ import annotations
 
 from collections.abc import Collection, Iterable, Sequence
 
-from tilebots.executor.simulator import RING, ring_joins_edges
 from tilebots.executor.tasks import Task
-from tilebots.planner.configuration import Configuration, cells_of, is_connected_bits
+from tilebots.planner.configuration import (
+    RING,
+    RING_JOINED,
+    Configuration,
+    cells_of,
+    is_connected_bits,
+)
 from tilebots.planner.move import Move, check_move
 from tilebots.planner.workspace import Workspace
 
@@ -59,13 +64,12 @@ def _round_keeps_connected(workspace: Workspace, rest: int, cell: int) -> bool:
     test that taking ``cell`` from connected tiles leaves ``rest`` connected)."""
     row, col = divmod(cell, workspace.width)
     height, width = workspace.height, workspace.width
-    present = [
-        0 <= row + dr < height
-        and 0 <= col + dc < width
-        and bool(rest >> (cell + dr * width + dc) & 1)
-        for dr, dc in RING
-    ]
-    return ring_joins_edges(present)
+    pattern = 0
+    for k, (dr, dc) in enumerate(RING):
+        inside = 0 <= row + dr < height and 0 <= col + dc < width
+        if inside and rest >> (cell + dr * width + dc) & 1:
+            pattern |= 1 << k
+    return RING_JOINED[pattern]
 
 
 def valid_in_order(config: Configuration, moves: Sequence[Move]) -> bool:

@@ -28,6 +28,7 @@ from tilebots.executor.events import (
 from tilebots.executor.observers import Observers
 from tilebots.executor.schedule import Schedule
 from tilebots.maps.tilemap import Cell, neighbours
+from tilebots.planner.configuration import RING, RING_JOINED
 from tilebots.robots.model import (
     UNIT_DURATIONS,
     Action,
@@ -177,41 +178,16 @@ def _connected(cells: frozenset[Cell]) -> bool:
     return len(seen) == len(cells)
 
 
-RING = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
-"""The eight cells round a cell, in order (edge neighbours at even places): consecutive ones
-share an edge."""
-
-
 def _pick_keeps_connected(after: frozenset[Cell], picked: set[Cell]) -> bool:
     """A sufficient local test that taking one tile from a connected set of tiles leaves
-    ``after`` connected: its remaining edge neighbours are joined by tiles around it (one run
-    round the ring of its eight surrounding cells holds them all). ``False`` means "do not
-    know": the caller searches the whole set."""
+    ``after`` connected: its remaining edge neighbours are joined by tiles around it
+    (:data:`RING_JOINED`). ``False`` means "do not know": the caller searches the whole
+    set."""
     if len(picked) != 1:
         return False
     r, c = next(iter(picked))
-    return ring_joins_edges([(r + dr, c + dc) in after for dr, dc in RING])
-
-
-def ring_joins_edges(present: Sequence[bool]) -> bool:
-    """Whether the tiles among the eight cells round a cell (``present``, in the order of
-    :data:`RING`) join its edge neighbours without it: at most one of those, or one run of
-    tiles round the ring holds them all. Then a connected set of tiles stays connected
-    without that cell."""
-    if sum(present[i] for i in range(0, 8, 2)) <= 1:
-        return True
-    # Runs of present cells round the ring; the edge neighbours must all lie in one run.
-    runs_with_edge = 0
-    for i in range(8):
-        if present[i] and not present[i - 1]:  # a run starts at i
-            j, has_edge = i, False
-            while present[j % 8] and j < i + 8:
-                has_edge = has_edge or j % 2 == 0
-                j += 1
-            runs_with_edge += has_edge
-    if all(present):
-        return True
-    return runs_with_edge == 1
+    pattern = sum(1 << k for k, (dr, dc) in enumerate(RING) if (r + dr, c + dc) in after)
+    return RING_JOINED[pattern]
 
 
 def busy_ticks(actions: Sequence[Action], durations: Durations) -> list[bool]:

@@ -124,6 +124,11 @@ def ring_gaps(pattern: int) -> tuple[int, ...]:
     return gaps if len(gaps) > 1 else ()
 
 
+RING_JOINED = tuple(not ring_gaps(p) for p in range(256))
+"""For every ring pattern: whether its tiles join the centre's edge neighbours round the ring
+(at most one gap), so that a connected structure stays connected without the centre."""
+
+
 # ring_gaps of every pattern, as rows of 4 ring positions (-1: none); at most 4 gaps.
 RING_GAPS = np.array([(ring_gaps(p) + (-1,) * 4)[:4] for p in range(256)], dtype=np.intp)
 RING_ROWS = np.array([dr for dr, _ in RING], dtype=np.intp)
