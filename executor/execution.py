@@ -14,7 +14,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 from tilebots.executor.bounds import makespan_bound
-from tilebots.executor.joint import jointly
+from tilebots.executor.joint_rescue import jointly
 from tilebots.executor.metrics import Metrics, measure
 from tilebots.executor.parking import Parked, parking_candidates, with_parked
 from tilebots.executor.reorder import scheduled_order, spread_order

@@ -95,7 +95,7 @@ class Scheduling:
     stalled: int | None = None
     """BLOCKED: the move that could not be carried out."""
     rescues: int = 0
-    """How many stalls a joint search resolved (joint.py, ``rescue``)."""
+    """How many stalls a joint search resolved (joint_rescue.py, ``rescue``)."""
     why: str = ""
     """BLOCKED: why, in words (the end of the message)."""
 
@@ -170,7 +170,7 @@ class Scheduler:
                 if late is not None:
                     return self._blocked(late)
                 if self._may_rescue():
-                    from tilebots.executor.joint import rescue  # joint.py builds on this one
+                    from tilebots.executor.joint_rescue import rescue  # it builds on this module
 
                     rescued = rescue(self)
                     if rescued is not None:

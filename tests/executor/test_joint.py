@@ -8,12 +8,12 @@ from dataclasses import replace
 
 from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.executor.joint import (
-    MOST_ROBOTS,
     JointStatus,
     joint_search,
     situation_after,
     start_situation,
 )
+from tilebots.executor.joint_rescue import MOST_ROBOTS
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler, SchedulerSettings, SchedulingStatus
 from tilebots.planner.validator import validate_plan

@@ -1,0 +1,208 @@
+"""The joint search put to use (joint.py): at a scheduler's stall, before any fallback
+(:func:`rescue`), and where every attempt ended BLOCKED, over the whole plan (:func:`jointly`);
+with the labels that turn its ticks into the executor's assignments (docs/executor.md, "Joint
+search")."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+from math import comb
+
+from tilebots.executor.joint import (
+    JointResult,
+    JointStatus,
+    joint_search,
+    situation_after,
+    start_situation,
+)
+from tilebots.executor.scheduler import (
+    ONE_ACTING,
+    Scheduler,
+    Scheduling,
+    SchedulingStatus,
+    blocked_message,
+)
+from tilebots.executor.simulator import Assignment
+from tilebots.planner.configuration import Configuration
+from tilebots.planner.move import Move
+from tilebots.planner.problem import Problem
+from tilebots.planner.workspace import Workspace
+from tilebots.robots.model import Action, ActionKind, Durations
+
+MOST_ROBOTS = 6
+"""Joint searches take at most this many robots: every state branches into the product of
+the robots' options (up to 5 each), so the budget of states no longer bounds the time with
+more (14 robots on 15 tiles spent minutes on 20,000 states)."""
+
+
+ROOTS_SHARE = 4
+"""Robots whose starts were chosen may start anywhere in the joint search when the sets of
+start tiles are at most a quarter of its budget."""
+
+
+class Labels:
+    """Which task each carried or resting tile is for, along ticks of a schedule of ``moves``
+    whose moves ``waiting`` have not started yet.
+
+    The joint search carries tiles anonymously; here each gets the task it lands for: a robot
+    takes a task when it picks (a relay tile's, or the first waiting move's with that pickup),
+    and a carrier that places on the dropoff of another tile in flight swaps tasks with
+    whoever holds that one (tiles are identical).
+    """
+
+    def __init__(self, workspace: Workspace, moves: Sequence[Move], waiting: Sequence[int]):
+        self.workspace = workspace
+        self.moves = moves
+        self.waiting = list(waiting)
+        self.held: dict[int, int] = {}  # robot -> task
+        self.resting: dict[int, int] = {}  # relay cell -> task
+        self.relays = 0
+
+    def follow(self, ticks: Sequence[Sequence[Action]], first_tick: int) -> list[Assignment]:
+        """The assignments the ``ticks`` (numbered from ``first_tick``) make."""
+        index, moves, held, resting = self.workspace.index, self.moves, self.held, self.resting
+        assignments: list[Assignment] = []
+
+        def assign(tick: int, robot: int, task: int) -> None:
+            held[robot] = task
+            cell, move = self.workspace.cell, moves[task]
+            assignments.append(Assignment(tick, robot, task, cell(move.pickup), cell(move.dropoff)))
+
+        for number, tick_actions in enumerate(ticks, start=first_tick):
+            for action in tick_actions:
+                if action.cell is None or action.kind is ActionKind.MOVE:
+                    continue
+                at = index(action.cell)
+                if action.kind is ActionKind.PICK:
+                    if at in resting:
+                        assign(number, action.robot, resting.pop(at))
+                    else:
+                        task = next(m for m in self.waiting if moves[m].pickup == at)
+                        self.waiting.remove(task)
+                        assign(number, action.robot, task)
+                    continue
+                task = held.pop(action.robot)
+                others = (*held.values(), *resting.values())
+                target = next((t for t in (*others, task) if moves[t].dropoff == at), None)
+                if target is None:
+                    resting[at] = task
+                    self.relays += 1
+                    continue
+                if target != task:
+                    owner = next((r for r, t in held.items() if t == target), None)
+                    if owner is not None:
+                        assign(number, owner, task)
+                    else:
+                        spot = next(c for c, t in resting.items() if t == target)
+                        resting[spot] = task
+                    assign(number, action.robot, target)
+                    held.pop(action.robot)
+        return assignments
+
+
+def jointly(
+    problem: Problem,
+    moves: Sequence[Move],
+    starts: Sequence[int],
+    durations: Durations,
+    budget: int,
+    blocked: Scheduling,
+    chosen: bool,
+) -> tuple[Scheduling, JointResult]:
+    """After every attempt of the scheduler ended ``blocked``: a joint search over the whole
+    plan with every robot from ``starts``, or from any start tiles when the starts were
+    ``chosen`` (and there are not too many ways to choose them). A FINISHED scheduling (its
+    starts are the result's) when it finds a schedule, else ``blocked`` with a message saying
+    what the search proved, or that its budget of states ran out."""
+    robots = len(starts)
+    index = blocked.stalled if blocked.stalled is not None else 0
+    if robots > MOST_ROBOTS:
+        why = f"{blocked.why or ONE_ACTING} (no joint search for more than {MOST_ROBOTS} robots)"
+        message = blocked_message(problem, robots, moves[index], index, why)
+        return replace(blocked, message=message), JointResult(JointStatus.BUDGET, (), 0)
+    situation = start_situation(problem.start.bits, starts, moves)
+    anywhere = chosen and comb(len(problem.start), robots) <= budget // ROOTS_SHARE
+    tiles = problem.start.cells if anywhere else None
+    found = joint_search(problem.workspace, situation, durations, budget, starts=tiles)
+    if found.status is JointStatus.FOUND:
+        labels = Labels(problem.workspace, moves, range(len(moves)))
+        assignments = labels.follow(found.ticks, 1)
+        scheduling = Scheduling(
+            SchedulingStatus.FINISHED,
+            found.ticks,
+            tuple(assignments),
+            f"{len(moves)} moves in {len(found.ticks)} ticks (joint search)",
+            blocked.fallbacks,
+            labels.relays,
+            tuple(range(len(moves))),
+        )
+        return scheduling, found
+    if found.status is JointStatus.NONE:
+        why = (
+            f"no schedule exists for this plan with {robots} robots"
+            + ("" if anywhere else " from these starts")
+            + f": the joint search explored every state ({found.states})"
+        )
+    else:
+        exhausted = f"the joint search budget of {budget} states was exhausted"
+        why = f"{blocked.why or ONE_ACTING}, and {exhausted}"
+    message = blocked_message(problem, robots, moves[index], index, why)
+    return replace(blocked, message=message), found
+
+
+def rescue(scheduler: Scheduler) -> Scheduling | None:
+    """At a stall of ``scheduler``, before any fallback: a joint search until the move stalled
+    is carried out and every tile in flight is placed, from the last tick with progress (or,
+    when that state is a dead end or too far from it, from the start), then a new scheduler
+    (same settings) from there on; the whole schedule, or ``None`` when the searches find
+    nothing within ``settings.stall_search`` states each or the rest blocks."""
+    problem, moves, starts = scheduler.problem, scheduler.moves, scheduler.starts
+    if len(starts) > MOST_ROBOTS:
+        return None
+    workspace = problem.workspace
+    stalled = scheduler.book.done.index(False)
+    for cut in dict.fromkeys((scheduler.last_progress, 0)):
+        prefix = scheduler.ticks[:cut]
+        situation, started = situation_after(workspace, problem.start.bits, starts, moves, prefix)
+        waiting = [m for m in range(len(moves)) if m not in started]
+        # Every move up to the stalled one in the order they start, and the tiles in flight.
+        until = waiting.index(stalled) + 1 if stalled in waiting else 0
+        found = joint_search(
+            workspace, situation, scheduler.durations, scheduler.settings.stall_search, until=until
+        )
+        if found.status is JointStatus.FOUND:
+            break
+    else:
+        return None
+    labels = Labels(workspace, moves, range(len(moves)))
+    labels.follow(prefix, 1)
+    joint_assignments = labels.follow(found.ticks, cut + 1)
+    rest = waiting[found.started :]
+    middle = Configuration(workspace, found.tiles)
+    sub_problem = Problem(problem.name, workspace, middle, problem.goal)
+    sub = Scheduler(
+        sub_problem,
+        [moves[m] for m in rest],
+        found.cells,
+        scheduler.durations,
+        scheduler.settings,
+        scheduler.out_of_time,
+    ).run()
+    if sub.status is not SchedulingStatus.FINISHED:
+        return None
+    shift = cut + len(found.ticks)
+    later = tuple(replace(a, tick=a.tick + shift, task=rest[a.task]) for a in sub.assignments)
+    ticks = (*prefix, *found.ticks, *sub.ticks)
+    places = sum(a.kind is ActionKind.PLACE for tick in ticks for a in tick)
+    before = tuple(a for a in scheduler.book.assignments if a.tick <= cut)
+    return Scheduling(
+        SchedulingStatus.FINISHED,
+        ticks,
+        (*before, *joint_assignments, *later),
+        f"{len(moves)} moves in {len(ticks)} ticks",
+        scheduler.fallbacks + sub.fallbacks,
+        places - len(moves),
+        (*started, *waiting[: found.started], *(rest[i] for i in sub.order)),
+        rescues=1 + sub.rescues,
+    )
