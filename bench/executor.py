@@ -140,13 +140,26 @@ SMALL_GOALS = {2: 0.70}
 PAPER = Path(__file__).resolve().parents[1] / "maps" / "paper"
 
 
-@benchmark("executor", "executor: makespan for 1-4 robots, speed-up, scheduling time")
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--long-only",
+        action="store_true",
+        help="only the scheduling time of the long plan (1,000 moves) for 1 and 4 robots",
+    )
+
+
+@benchmark(
+    "executor", "executor: makespan for 1-4 robots, speed-up, scheduling time", configure
+)
 def bench_executor(args: argparse.Namespace) -> int:
     given = (args.seeds, args.size, args.n, args.obstacles)
     seeds, size, n, obstacles = OWN_INSTANCES if given == SHARED_DEFAULTS else given
     settings = GeneratorSettings(
         height=size, width=size, n=n, obstacle_density=obstacles, overlap="overlapping"
     )
+    if args.long_only:
+        long_plan_lines(Problem.from_map(generate(settings, 0)))
+        return 0
     figures = {k: Runs() for k in ROBOTS}
     sizes, source = [], ""
     first: Problem | None = None
@@ -170,16 +183,22 @@ def bench_executor(args: argparse.Namespace) -> int:
         print(f"  paper maps 1-5 and {SMALL_SEEDS} maps 30x30, n=15, obstacles 30%, glc plans:")
         print_table(small, SMALL_GOALS)
     if first is not None and source == "glc":
-        problem, plan = long_plan(first)
-        for k in (1, 4):
-            began = time.perf_counter()
-            result = plan_schedule(problem, plan, ExecutionSettings(robots=k))
-            elapsed = time.perf_counter() - began
-            figures_ = f"makespan {result.schedule.makespan}" if result.schedule else result.message
-            print(
-                f"  long plan: {len(plan.moves)} moves (glc there and back on {problem.name}), "
-                f"{k} robot{'s' if k > 1 else ''}: scheduling {elapsed:.2f} s "
-                f"({result.attempts} attempt{'s' if result.attempts > 1 else ''}), {figures_}"
-                + ("  (goal: under 2 s)" if k == 4 else "")
-            )
+        long_plan_lines(first)
     return 0
+
+
+def long_plan_lines(first: Problem) -> None:
+    """Schedule the long plan on ``first`` for 1 and 4 robots and print the times (wall and
+    CPU: the machine may be shared)."""
+    problem, plan = long_plan(first)
+    for k in (1, 4):
+        began, cpu = time.perf_counter(), time.process_time()
+        result = plan_schedule(problem, plan, ExecutionSettings(robots=k))
+        elapsed, cpu = time.perf_counter() - began, time.process_time() - cpu
+        figures_ = f"makespan {result.schedule.makespan}" if result.schedule else result.message
+        print(
+            f"  long plan: {len(plan.moves)} moves (glc there and back on {problem.name}), "
+            f"{k} robot{'s' if k > 1 else ''}: scheduling {elapsed:.2f} s, CPU {cpu:.2f} s "
+            f"({result.attempts} attempt{'s' if result.attempts > 1 else ''}), {figures_}"
+            + ("  (goal: under 2 s)" if k == 4 else "")
+        )

@@ -6,12 +6,18 @@ step from its cell). Some robot does each move's work, so the ``k`` robots toget
 least the sum of it: ``makespan >= work / k``. A move whose tile an earlier move brought waits
 for that move's place, so a chain of such moves runs one after the other: ``makespan >=`` the
 longest chain's work. Relays only add work, so the bound holds for every schedule.
+
+One robot does the moves one after the other in the plan's order, so it also walks between
+them: from beside one move's dropoff to beside the next one's pickup, at least
+``|D - P'|_1 - 2`` moves (:func:`single_robot_bound`; not a metric, it only tells the
+executor that a one-robot schedule cannot beat one it already has).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 
 from tilebots.executor.tasks import tasks_of
 from tilebots.planner.move import Move
@@ -57,3 +63,14 @@ def makespan_bound(
         before = 0 if task.waits_for is None else chains[task.waits_for]
         chains.append(before + works[task.index])
     return MakespanBound(sum(works), max(chains, default=0), robots)
+
+
+def single_robot_bound(workspace: Workspace, moves: Sequence[Move], durations: Durations) -> int:
+    """A lower bound on the makespan of one robot carrying out ``moves`` in order: the work
+    of every move plus the walks between them (each from a tile next to a dropoff to a tile
+    next to the next pickup)."""
+    total = sum(move_work(workspace, m, durations) for m in moves)
+    for before, after in pairwise(moves):
+        (dr, dc), (pr, pc) = workspace.cell(before.dropoff), workspace.cell(after.pickup)
+        total += max(abs(dr - pr) + abs(dc - pc) - 2, 0) * durations.move
+    return total

@@ -13,7 +13,7 @@ import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
-from tilebots.executor.bounds import makespan_bound
+from tilebots.executor.bounds import makespan_bound, single_robot_bound
 from tilebots.executor.joint_rescue import jointly
 from tilebots.executor.metrics import Metrics, measure
 from tilebots.executor.parking import Parked, parking_candidates, with_parked
@@ -156,7 +156,8 @@ class _Search:
     validated: dict[int, tuple[Plan, Validation]] = field(default_factory=dict)
     """The validation of each plan by its identity (the plan kept, so the id stays its own)."""
     floors: dict[tuple[int, int, Durations], tuple[Plan, int]] = field(default_factory=dict)
-    """The lower bound on the makespan by plan (its identity), robot count and durations."""
+    """The lower bound on the makespan by plan (its identity), robot count (0: one robot
+    with its walks, :func:`single_robot_bound`) and durations."""
 
     @classmethod
     def of(cls, settings: ExecutionSettings) -> _Search:
@@ -191,12 +192,24 @@ class _Search:
 
     def floor(self, problem: Problem, plan: Plan, settings: ExecutionSettings) -> int:
         """The lower bound on the makespan (bounds.py) of ``plan`` for ``settings.robots``."""
-        key = (id(plan), settings.robots, settings.durations)
+        return self._bound(problem, plan, settings.robots, settings.durations)
+
+    def least(self, problem: Problem, plan: Plan, robots: int, durations: Durations) -> int:
+        """A lower bound on any makespan of ``plan`` for ``robots`` robots: :meth:`floor`,
+        and for one robot, which does the moves in order, its walks between them too."""
+        floor = self._bound(problem, plan, robots, durations)
+        return floor if robots > 1 else max(floor, self._bound(problem, plan, 0, durations))
+
+    def _bound(self, problem: Problem, plan: Plan, robots: int, durations: Durations) -> int:
+        """:func:`makespan_bound` for ``robots`` robots; ``0``: :func:`single_robot_bound`."""
+        key = (id(plan), robots, durations)
         known = self.floors.get(key)
         if known is None or known[0] is not plan:
-            robots, durations = settings.robots, settings.durations
-            bound = makespan_bound(problem.workspace, plan.moves, robots, durations)
-            known = self.floors[key] = (plan, bound.value)
+            if robots:
+                bound = makespan_bound(problem.workspace, plan.moves, robots, durations).value
+            else:
+                bound = single_robot_bound(problem.workspace, plan.moves, durations)
+            known = self.floors[key] = (plan, bound)
         return known[1]
 
     def goes_on(
@@ -433,6 +446,10 @@ def _with_fewer_acting(
         # Long plans and a spent budget: only the one-robot schedule, by far the cheapest.
         if count > 1 and (search.late() or len(plan.moves) > settings.fewer_robots_moves):
             continue
+        if shorter_than is not None and shorter_than <= search.least(
+            problem, plan, count, settings.durations
+        ):
+            continue  # no schedule for that many robots beats the one found (bounds.py)
         given = None if settings.starts is None else settings.starts[:count]
         alone = replace(settings, robots=count, starts=given, compare_single=False)
         result = _plan_schedule(problem, plan, alone, search)
@@ -516,6 +533,7 @@ def _best_scheduling(
     attempts = 0
     searching = True
     active = most + 1
+    cut: SchedulerSettings | None = None  # the last resort's, when it stopped as long
     while active > 1:
         # Past the budget, after a BLOCKED attempt, only the last resort is left: one acting
         # robot (stalled attempts are the dear ones: each stall costs every robot a search
@@ -523,11 +541,17 @@ def _best_scheduling(
         active = 1 if blocked is not None and search.spent() else active - 1
         attempts += 1
         scheduler = replace(settings.scheduler, max_active=active)
+        # The descent ends after the last resort whatever it gives, so it only matters if it
+        # is shorter than every schedule found: it stops once it is as long.
+        longest = min((len(f.ticks) for f in finished), default=None) if active == 1 else None
         began = time.perf_counter()
         attempt = Scheduler(
-            problem, plan.moves, starts, settings.durations, scheduler, search.out_of_time
+            problem, plan.moves, starts, settings.durations, scheduler, search.out_of_time, longest
         ).run()
         search.last_attempt = time.perf_counter() - began
+        if attempt.status is SchedulingStatus.LONGER:
+            cut = scheduler
+            continue
         if attempt.status is not SchedulingStatus.FINISHED:
             blocked = blocked or attempt
             continue
@@ -546,6 +570,15 @@ def _best_scheduling(
     for candidate in sorted(finished, key=lambda f: len(f.ticks)):
         if _accepted(problem, starts, settings, candidate):
             return candidate, attempts
+    if cut is not None:
+        # Every shorter schedule broke a rule after all: the last resort to its end.
+        again = Scheduler(
+            problem, plan.moves, starts, settings.durations, cut, search.out_of_time
+        ).run()
+        if again.status is not SchedulingStatus.FINISHED:
+            blocked = blocked or again
+        elif _accepted(problem, starts, settings, again):
+            return again, attempts
     if blocked is None:
         raise RuntimeError("every schedule broke a rule: this is a scheduler bug")
     return blocked, attempts

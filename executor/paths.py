@@ -101,30 +101,68 @@ def distances_to(
     ``wanted`` cells the search may stop once it has their distances (the others may then
     be missing).
     """
-    # Every step costs the same, so a first-in first-out queue holds the cells in order of
-    # cost (Dijkstra without a heap); the goals join it, cheapest first, as their cost comes up.
-    sources = sorted((cost, cell) for cell, cost in goals.items() if walkable[cell])
+    # Every step costs the same, so the search goes level by level (Dijkstra without a
+    # heap): cells of one cost expand into the next. Goals of several costs each open their
+    # own level, and a cell takes its distance when its cheapest level comes up.
+    levels: dict[int, list[int]] = {}
+    for cell, cost in goals.items():
+        if walkable[cell]:
+            levels.setdefault(cost, []).append(cell)
+    if len(levels) == 1:
+        ((cost, frontier),) = levels.items()
+        return _levels(neighbours, walkable, frontier, cost, step, wanted)
     found: dict[int, int] = {}
-    queue: deque[tuple[int, int]] = deque()
-    position, count = 0, len(sources)
+    pending = sorted(levels)
     missing = set(wanted)
-    while position < count or queue:
-        if queue and (position == count or queue[0][0] <= sources[position][0]):
-            cost, cell = queue.popleft()
-        else:
-            cost, cell = sources[position]
-            position += 1
-        if cell in found:
-            continue
-        found[cell] = cost
-        if cell in missing:
-            missing.discard(cell)
+    while pending:
+        cost = heapq.heappop(pending)
+        following = cost + step
+        reached = levels.pop(cost)
+        ahead = levels.get(following)
+        if ahead is None:
+            ahead = []
+        for cell in reached:
+            if cell in found:
+                continue
+            found[cell] = cost
+            for nb in neighbours[cell]:
+                if walkable[nb] and nb not in found:
+                    ahead.append(nb)
+        if missing:
+            missing.difference_update(reached)
             if not missing:
                 break
-        following = cost + step
-        for nb in neighbours[cell]:
-            if walkable[nb] and nb not in found:
-                queue.append((following, nb))
+        if ahead and following not in levels:
+            levels[following] = ahead
+            heapq.heappush(pending, following)
+    return found
+
+
+def _levels(
+    neighbours: Sequence[tuple[int, ...]],
+    walkable: Sequence[int],
+    frontier: list[int],
+    cost: int,
+    step: int,
+    wanted: Collection[int],
+) -> dict[int, int]:
+    """:func:`distances_to` of goals that all cost ``cost`` (``frontier``, walkable): a
+    breadth-first search, a cell's distance set as the search first reaches it."""
+    found = dict.fromkeys(frontier, cost)
+    missing = [c for c in wanted if c not in found]
+    while frontier:
+        if wanted:
+            missing = [c for c in missing if c not in found]
+            if not missing:
+                break
+        cost += step
+        following = []
+        for cell in frontier:
+            for nb in neighbours[cell]:
+                if walkable[nb] and nb not in found:
+                    found[nb] = cost
+                    following.append(nb)
+        frontier = following
     return found
 
 

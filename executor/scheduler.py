@@ -49,6 +49,9 @@ class SchedulingStatus(enum.Enum):
     FINISHED = "finished"
     BLOCKED = "blocked"
     """The robots kept each other from moving even with one robot acting on tasks."""
+    LONGER = "longer"
+    """Stopped at the caller's ``longest`` ticks: it could not be shorter than a schedule the
+    caller already has."""
 
 
 @dataclass(frozen=True)
@@ -124,11 +127,14 @@ class Scheduler:
         durations: Durations = UNIT_DURATIONS,
         settings: SchedulerSettings = SchedulerSettings(),
         out_of_time: Callable[[], str | None] | None = None,
+        longest: int | None = None,
     ) -> None:
         """``out_of_time`` says, at a stall, whether the caller's time budget is spent (and
-        why, in words): then the attempt ends BLOCKED at once, without the fallbacks."""
+        why, in words): then the attempt ends BLOCKED at once, without the fallbacks; with
+        ``longest`` the run ends LONGER once the schedule has that many ticks."""
         self.problem = problem
         self.out_of_time = out_of_time
+        self.longest = longest
         self.moves = tuple(moves)
         self.starts = tuple(starts)
         self.workspace = problem.workspace
@@ -161,8 +167,11 @@ class Scheduler:
     def run(self) -> Scheduling:
         book = self.book
         tick = 0
+        longest = self.longest
         while not book.finished:
             tick += 1
+            if longest is not None and tick >= longest:
+                return self._longer()
             if tick - self.last_progress > self.stall_ticks:
                 # A stalled attempt is the dear kind (every robot searches every tick), so a
                 # spent budget ends it here rather than after k fallbacks.
@@ -208,6 +217,16 @@ class Scheduler:
             and len(self.book) <= settings.stall_search_moves
             and self.fallbacks == 0
             and self.most_active == len(self.runners)
+        )
+
+    def _longer(self) -> Scheduling:
+        return Scheduling(
+            SchedulingStatus.LONGER,
+            (),
+            tuple(self.book.assignments),
+            f"stopped at {self.longest} ticks: a schedule as short is known",
+            self.fallbacks,
+            self.relays.count,
         )
 
     def _blocked(self, why: str = ONE_ACTING) -> Scheduling:

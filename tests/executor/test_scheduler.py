@@ -35,3 +35,15 @@ def test_stalls_fall_back_to_fewer_acting_robots_then_block():
     assert scheduling.status is SchedulingStatus.BLOCKED and scheduling.ticks == ()
     assert scheduling.fallbacks == 1
     assert scheduling.message.startswith("2 robots cannot carry out move 0 (pickup [0, 0]")
+
+
+def test_a_run_given_longest_stops_there_and_is_unchanged_below_it():
+    problem = make_problem(WIDE)
+    at = problem.workspace.index
+    moves = (Move(at((0, 1)), at((0, 0))), Move(at((0, 10)), at((0, 11))))
+    starts = (at((1, 2)), at((1, 9)))
+    full = Scheduler(problem, moves, starts).run()
+    length = len(full.ticks)
+    cut = Scheduler(problem, moves, starts, longest=length).run()
+    assert cut.status is SchedulingStatus.LONGER and cut.ticks == ()
+    assert Scheduler(problem, moves, starts, longest=length + 1).run() == full
