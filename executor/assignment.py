@@ -165,7 +165,10 @@ class TaskBook:
         flying = sum(r.in_flight for r in runners)
         slots = max(active - flying, 0)
         upcoming = self.uncommitted(slots)
-        candidates = [r for r in runners if r.phase in (Phase.IDLE, Phase.FETCHING)]
+        # A robot coming to take a relayed tile over is spoken for.
+        candidates = [
+            r for r in runners if r.phase in (Phase.IDLE, Phase.FETCHING) and r.meeting is None
+        ]
         # Distances reach across tiles still in flight: they will be there when it matters.
         landing = self.flying_dropoffs(runners)
         chosen: dict[int, int] = {}
@@ -190,7 +193,7 @@ class TaskBook:
             candidates.remove(best)
             chosen[best.robot] = index
         for runner in runners:
-            if runner.phase not in (Phase.IDLE, Phase.FETCHING):
+            if runner.phase not in (Phase.IDLE, Phase.FETCHING) or runner.meeting is not None:
                 continue
             task = chosen.get(runner.robot)
             if task == runner.task:

@@ -17,7 +17,7 @@ from dataclasses import replace
 
 from tilebots.executor.assignment import FAR, TaskBook
 from tilebots.executor.ground import Ground
-from tilebots.executor.runners import Phase, Relay, Runner
+from tilebots.executor.runners import Meeting, Phase, Relay, Runner
 from tilebots.executor.traffic import Traffic
 from tilebots.planner.configuration import tile_distances
 from tilebots.robots.model import ActionKind
@@ -63,7 +63,7 @@ class Relays:
         the pick.
         """
         ground = self.ground
-        barring = self.barring(runner, ground.stands(dropoff))
+        barring = self.barring(runner, ground.stands(dropoff), later=True)
         if barring is None:
             return None
         route, blocker, ahead = barring
@@ -71,7 +71,17 @@ class Relays:
         taken = self._taken()
         soon = self.book.upcoming_dropoffs(len(self.runners))
         held = frozenset(r.track.final for r in self.runners if r is not runner and r is not ahead)
-        best: tuple[tuple[bool, bool, int, int, int], Relay] | None = None
+        best: tuple[tuple[bool, int, int, int, int], Relay] | None = None
+        carry = len(route) - 1  # steps from ``runner`` to a tile next to the dropoff
+        # Robots further on the way take the tile on in turn: the rest is shared among them.
+        chain = 1 + sum(
+            1
+            for r in self.runners
+            if r is not runner
+            and r is not ahead
+            and r.track.final in route[blocker + 1 :]
+            and (r.may_take or self.will_take(r))
+        )
         for step, spot in enumerate(route[:blocker]):
             for cell in neighbours[spot]:
                 if not free[cell] or ground.has_tile(cell) or cell in taken:
@@ -87,46 +97,77 @@ class Relays:
                         continue  # no tile to step back to
                 elif way is None:
                     continue
-                # The other robot's walk counts most: ``runner`` comes up to meet it.
-                key = (backs, cell in soon, len(way), step, cell)
+                # A bucket brigade: ``runner`` is ready for the next tile when it is back
+                # where it came from, the other robot when it has come to the cell and
+                # carried the tile on (with the robots further on, in turn); the slower
+                # paces the moves, so the spot balances them.
+                rest = max(len(way) - 1, 2 if backs else 0) + carry - step
+                key = (cell in soon, max(-(-rest // chain), 2 * step), rest, step, cell)
                 if best is None or key < best[0]:
-                    best = (key, Relay(spot, cell, ahead.robot))
+                    # Where the other robot waits: the tile it picks from, or (when that
+                    # is the spot) the tile before it on its way.
+                    meet = way[-2] if backs and len(way) > 1 else way[-1]
+                    if meet in route[: step + 1]:
+                        meet = ahead.track.final  # it would stand in ``runner``'s way
+                    best = (key, Relay(spot, cell, ahead.robot, meet))
         return None if best is None else best[1]
 
     def barring(
-        self, runner: Runner, targets: list[int]
+        self, runner: Runner, targets: list[int], later: bool = False
     ) -> tuple[list[int], int, Runner] | None:
         """The way (robots ignored) from ``runner`` to one of ``targets``, the index on it of
         the first robot that will stand there, and that robot, if it may take a tile over (a
-        robot with a tile of its own moves on, or the stall fallback acts)."""
+        robot with a tile of its own moves on, or the stall fallback acts); ``later``: also
+        a robot that may once it has placed its own tile (:meth:`will_take`)."""
         route = self.ground.walk(runner.cell, targets)
         if route is None:
             return None
         finals = {r.track.final: r for r in self.runners if r is not runner}
         blocker = next((i for i, c in enumerate(route) if i and c in finals), None)
-        if blocker is None or not finals[route[blocker]].may_take:
+        if blocker is None:
             return None
-        return route, blocker, finals[route[blocker]]
+        ahead = finals[route[blocker]]
+        if not (ahead.may_take or (later and self.will_take(ahead))):
+            return None
+        return route, blocker, ahead
+
+    def will_take(self, runner: Runner) -> bool:
+        """Whether ``runner`` may take a tile over once it has placed its own: it is placing,
+        or carrying on a track that ends beside its dropoff (it is not barred itself)."""
+        if runner.phase is Phase.PLACING:
+            return True
+        if runner.phase is not Phase.CARRYING or runner.relay is not None:
+            return False
+        assert runner.task is not None
+        dropoff = self.book.tasks[runner.task].dropoff
+        return runner.track.final in self.ground.stands(dropoff)
 
     def go(self, runner: Runner, tick: int) -> None:
         """Walk to the relay spot and place the tile there, or give the relay up when the
         robot it was meant for took up other work or the cell got taken."""
         relay = runner.relay
         assert relay is not None and runner.task is not None
+        receiver = self.runners[relay.to]
         if (
-            not self.runners[relay.to].may_take
+            not (receiver.may_take or self.will_take(receiver))
             or self.ground.has_tile(relay.cell)
             or relay.cell in self._taken()
         ):
-            runner.relay = None
+            self._give_up(runner)
             return
+        if receiver.meeting is None:
+            # The robot ahead comes to meet the carrier instead of waiting for it.
+            receiver.meeting = Meeting(relay.meet, runner.task)
+            if receiver.phase is Phase.FETCHING:
+                receiver.task, receiver.phase = None, Phase.IDLE  # back to the others
+                self.book.reassign = True
         if runner.cell != relay.spot:
             if self.traffic.route(runner, tick, {relay.spot: 0}):
                 runner.blocked = 0
             else:
                 runner.blocked += 1
                 if runner.blocked >= self.patience:
-                    runner.relay = None  # the way to the spot is barred too: think again
+                    self._give_up(runner)  # the way to the spot is barred too: think again
                     runner.blocked = 0
             return
         runner.relay = None
@@ -136,6 +177,16 @@ class Relays:
         self.count += 1
         runner.blocked = 0
         self.traffic.start(runner, tick, ActionKind.PLACE, relay.cell, Phase.RELAYING)
+
+    def _give_up(self, runner: Runner) -> None:
+        """``runner`` gives its relay up: the robot it was meant for no longer waits for it."""
+        relay = runner.relay
+        assert relay is not None
+        runner.relay = None
+        receiver = self.runners[relay.to]
+        if receiver.meeting is not None and receiver.meeting.task == runner.task:
+            receiver.meeting = None
+            self.book.reassign = True
 
     def hand_over(self, runner: Runner, cell: int, tick: int) -> None:
         """``runner`` has placed its tile on relay ``cell``: the robot it relays to (or, if that
@@ -149,6 +200,9 @@ class Relays:
         tasks = self.book.tasks
         tasks[index] = replace(tasks[index], pickup=cell, waits_for=None)
         wanted = self.runners[self.handovers.pop(runner.robot)]
+        for other in self.runners:
+            if other.meeting is not None and other.meeting.task == index:
+                other.meeting = None
         if not wanted.may_take:
             free = [r for r in self.runners if r is not runner and r.may_take]
             around = tile_distances(ground.workspace, ground.walkable | 1 << cell, cell)

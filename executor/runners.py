@@ -36,11 +36,22 @@ IN_FLIGHT = (Phase.PICKING, Phase.CARRYING, Phase.PLACING, Phase.RELAYING, Phase
 
 @dataclass(frozen=True)
 class Relay:
-    """A planned hand-over: walk to ``spot``, place the tile on ``cell``, robot ``to`` takes it."""
+    """A planned hand-over: walk to ``spot``, place the tile on ``cell``, robot ``to`` takes it;
+    meanwhile robot ``to`` comes to ``meet`` (a tile next to ``cell``, or next to ``spot``
+    when it must stand on ``spot`` to pick) and waits there."""
 
     spot: int
     cell: int
     to: int
+    meet: int
+
+
+@dataclass(frozen=True)
+class Meeting:
+    """A robot's walk to meet a carrier: it waits on ``cell`` for the tile of task ``task``."""
+
+    cell: int
+    task: int
 
 
 class Runner:
@@ -52,6 +63,7 @@ class Runner:
         "busy_until",
         "carrying",
         "cell",
+        "meeting",
         "passed",
         "phase",
         "relay",
@@ -73,6 +85,7 @@ class Runner:
         # Consecutive ticks a carrier found its way to the dropoff barred by robots.
         self.blocked = 0
         self.relay: Relay | None = None
+        self.meeting: Meeting | None = None  # a carrier's relay planned for this robot
         self.passed: int | None = None  # a task it handed to the robot barring its way
         # After a failed attempt to step aside, when to try again: a robot boxed in now is
         # rarely free a tick later, and each attempt is a full search.
@@ -96,6 +109,9 @@ class Runner:
 def priority(runner: Runner, tasks: int) -> tuple[int, int, int]:
     """Most urgent first: carrying, then fetching by task index, then idle (``tasks``: how
     many tasks there are, the index an idle robot counts with)."""
+    if runner.meeting is not None and runner.phase is Phase.IDLE:
+        # Coming to take a tile in flight over: as urgent as fetching that tile.
+        return (1, runner.meeting.task, runner.robot)
     rank = 0 if runner.phase in IN_FLIGHT else 1 if runner.phase is Phase.FETCHING else 2
     task = runner.task if runner.task is not None else tasks
     return (rank, task, runner.robot)

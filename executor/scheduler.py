@@ -255,7 +255,7 @@ class Scheduler:
         for runner in self.runners:
             if not runner.free(tick):
                 continue
-            if runner.phase is not Phase.IDLE:
+            if runner.phase is not Phase.IDLE or runner.meeting is not None:
                 return True
             if kept is None:
                 kept = self.traffic.kept_clear()
@@ -268,6 +268,9 @@ class Scheduler:
             self._decide_place(runner, tick)
         elif runner.phase in (Phase.FETCHING, Phase.COLLECTING):
             self._decide_pick(runner, tick)
+        elif runner.meeting is not None:
+            if runner.cell != runner.meeting.cell:
+                self.traffic.route(runner, tick, {runner.meeting.cell: 0})
         elif runner.phase is Phase.IDLE and runner.cell in self.traffic.kept_clear():
             self.traffic.step_aside(runner, tick, {runner.cell}, self.traffic.kept_clear())
 

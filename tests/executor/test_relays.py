@@ -123,10 +123,21 @@ def test_the_relay_plan_puts_the_tile_beside_the_line_where_the_robot_ahead_reac
 
 
 def test_no_relay_to_a_robot_that_is_busy_with_a_tile_of_its_own():
-    relays, (carrier, ahead), at = relay_parts((0, 1), (0, 4))
+    relays, (carrier, ahead), at = relay_parts((0, 1), (0, 3))
+    # The robot ahead carries a tile to (0, 5) but is not on its way there (barred itself).
     ahead.phase, ahead.task = Phase.CARRYING, 0
     assert relays.barring(carrier, [at((0, 4))]) is None
     assert relays.plan(carrier, at((0, 5))) is None
+
+
+def test_a_relay_waits_for_a_robot_ahead_that_is_about_to_place_its_own_tile():
+    relays, (carrier, ahead), at = relay_parts((0, 1), (0, 4))
+    # The robot ahead stands beside the dropoff of its own tile: once it has placed it, it
+    # takes the carrier's tile over, so the carrier walks on to meet it (a bucket brigade).
+    ahead.phase, ahead.task = Phase.PLACING, 0
+    assert relays.barring(carrier, [at((0, 4))]) is None  # it may not take a tile now
+    relay = relays.plan(carrier, at((0, 5)))
+    assert relay is not None and relay.to == ahead.robot
 
 
 def test_a_relay_placed_hands_the_task_over_with_the_relay_tile_as_its_pickup():
@@ -139,3 +150,32 @@ def test_a_relay_placed_hands_the_task_over_with_the_relay_tile_as_its_pickup():
     assert relays.book.tasks[0].pickup == at((1, 3))
     assert ahead.task == 0 and ahead.phase is Phase.COLLECTING and carrier.task is None
     assert relays.ground.has_tile(at((1, 3))) and not relays.ground.mask[at((1, 3))]
+
+
+# Four tiles crawl from the left end of a one-tile-wide line to its right end; the row below
+# is free, so relay tiles fit beside the line but no robot can pass another on it.
+CRAWLING_LINE = """
+ssssbbbbbbbbgggg
+................
+"""
+
+
+def test_two_robots_on_a_line_hand_over_in_the_middle_and_beat_one():
+    problem = make_problem(CRAWLING_LINE)
+    at = problem.workspace.index
+    plan = Plan(tuple(Move(at((0, i)), at((0, 12 + i))) for i in range(4)))
+    one = plan_schedule(problem, plan, ExecutionSettings(robots=1))
+    two = plan_schedule(problem, plan, ExecutionSettings(robots=2))
+    assert two.status is ExecutionStatus.FINISHED, two.message
+    assert problems_of(problem, two.schedule) == []
+    # Relaying beside the robot waiting at the head made it 79 ticks, slower than one robot
+    # (76): the carrier walked nearly the whole line both ways. Now the robot at the head
+    # comes to meet it and they hand over in the middle.
+    assert two.schedule.makespan < one.schedule.makespan == 76
+    assert two.schedule.makespan <= 71
+    places = actions(two.schedule, ActionKind.PLACE)
+    relays = [cell for cell in (c for _, c in places) if cell[0] == 1]
+    assert len(relays) == two.relays >= 3
+    # After the first move (the robots start at the tail) every relay tile is put down in
+    # the middle third of the line, not beside the head.
+    assert all(5 <= col <= 10 for _, col in relays[1:]), relays
