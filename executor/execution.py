@@ -82,6 +82,10 @@ class ExecutionSettings:
     """Plans of at most this many moves are scheduled for every smaller robot count too, to
     park the surplus robots (never slower than fewer robots); longer ones for one robot only
     (never slower than one robot)."""
+    descent_moves: int = 500
+    """On plans of more than this many moves the descent to fewer acting robots stops at the
+    first schedule that finishes without a stall (docs/executor.md, "Fallbacks"): there, on
+    wide structures, fewer acting robots were never faster, and each attempt costs seconds."""
     joint_budget: int = 20_000
     """States a joint search may reach when every attempt ends BLOCKED (docs/executor.md,
     "Joint search"; 0: none)."""
@@ -559,7 +563,10 @@ def _best_scheduling(
         finished.append(attempt)
         helps = shortest is None or len(attempt.ticks) < shortest
         goes_on = search.goes_on(problem, plan, settings, attempt)
-        if searching and settings.portfolio and helps and goes_on:
+        # Fewer acting robots help where the robots got in each other's way; on a long plan
+        # an attempt without a stall is not worth the seconds of another.
+        worth = attempt.fallbacks > 0 or len(plan.moves) <= settings.descent_moves
+        if searching and settings.portfolio and helps and goes_on and worth:
             continue  # fewer acting robots may help further
         # Checking is as dear as scheduling: check only the best, when it is time to stop.
         for candidate in sorted(finished, key=lambda f: len(f.ticks)):

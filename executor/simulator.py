@@ -98,68 +98,116 @@ def step(world: World, tick: int, actions: Sequence[Action], connected: bool = F
     """The world after one tick, or :class:`ScheduleViolation` naming the broken rule;
     ``connected``: the tiles of ``world`` are known to be one piece (a pick then needs only
     a look around the picked tile, see :func:`_pick_keeps_connected`)."""
-    by_robot = {a.robot: a for a in actions}
-    tiles = world.tiles
-    picked: set[Cell] = set()
-    placed: set[Cell] = set()
-    robots = []
-    standing = {r.cell for r in world.robots}
+    rules = _Rules(world)
+    rules.apply(tick, actions, connected)
+    return rules.world()
 
-    def where(state: RobotState, kind: ActionKind, cell: Cell) -> str:
-        return f"tick {tick}: robot {state.robot}: {kind.value} {list(cell)}"
 
-    for state in world.robots:
-        action = by_robot.get(state.robot)
-        if action is None or action.kind is ActionKind.WAIT:
-            robots.append(state)
-            continue
-        kind, cell = action.kind, action.cell
-        assert cell is not None
-        if not adjacent(state.cell, cell):
-            raise ScheduleViolation(f"{where(state, kind, cell)}: not edge-adjacent to its cell")
-        if kind is ActionKind.MOVE:
-            if cell not in tiles:
-                raise ScheduleViolation(f"{where(state, kind, cell)}: no tile there")
-            robots.append(RobotState(state.robot, cell, state.carrying))
-        elif kind is ActionKind.PICK:
-            if state.carrying:
-                raise ScheduleViolation(f"{where(state, kind, cell)}: already carries a tile")
-            if cell not in tiles or cell in standing or cell in picked:
-                raise ScheduleViolation(f"{where(state, kind, cell)}: no free tile to pick")
-            picked.add(cell)
-            robots.append(RobotState(state.robot, state.cell, True))
-        else:
-            if not state.carrying:
-                raise ScheduleViolation(f"{where(state, kind, cell)}: carries no tile")
-            if not world.is_free(cell) or cell in placed:
-                raise ScheduleViolation(f"{where(state, kind, cell)}: the cell is not free")
-            placed.add(cell)
-            robots.append(RobotState(state.robot, state.cell, False))
-    # Most ticks only move robots: no new sets of tiles for them.
-    after_picks = tiles - picked if picked else tiles
-    after = after_picks | placed if placed else after_picks
-    cells = [r.cell for r in robots]
-    if len(set(cells)) != len(cells):
-        raise ScheduleViolation(f"tick {tick}: two robots share a cell")
-    before = {r.robot: r.cell for r in world.robots}
-    where_now = {cell: r.robot for r, cell in zip(robots, cells, strict=True)}
-    for r in robots:
-        other = where_now.get(before[r.robot])
-        if other is not None and other != r.robot and before[other] == r.cell:
-            raise ScheduleViolation(f"tick {tick}: robots {r.robot} and {other} swap cells")
-    for r in robots:
-        if r.cell not in after_picks or r.cell not in after:
-            raise ScheduleViolation(f"tick {tick}: robot {r.robot} ends off the tiles")
-    # Moves alone cannot change the tiles, so only ticks that pick or place need the check.
-    if picked and not (connected and _pick_keeps_connected(after_picks, picked)) and not (
-        _connected(after_picks)
-    ):
-        raise ScheduleViolation(f"tick {tick}: the tiles come apart after the picks")
-    # A connected ground stays connected when every placed tile touches it.
-    attached = all(any(nb in after_picks for nb in neighbours(cell)) for cell in placed)
-    if placed and not attached and not _connected(after):
-        raise ScheduleViolation(f"tick {tick}: the tiles come apart at the end of the tick")
-    return World(world.height, world.width, world.obstacles, after, tuple(robots))
+class _Rules:
+    """The world as it changes tick by tick, with every rule checked at every tick: what
+    :func:`step` does, without a new :class:`World` per tick where nobody needs one (a
+    check alone). It starts from a world that :func:`start_world` or a step built, so its
+    robots stand on distinct tiles."""
+
+    def __init__(self, world: World) -> None:
+        self.height, self.width, self.obstacles = world.height, world.width, world.obstacles
+        self.tiles = world.tiles
+        self.states: list[RobotState | None] = list(world.robots)
+        """Each robot's state, ``None`` where it changed since the last :meth:`world`."""
+        self.robots = [r.robot for r in world.robots]
+        self.cells = [r.cell for r in world.robots]
+        self.carrying = [r.carrying for r in world.robots]
+
+    def world(self) -> World:
+        states = self.states
+        for index, state in enumerate(states):
+            if state is None:
+                states[index] = RobotState(
+                    self.robots[index], self.cells[index], self.carrying[index]
+                )
+        return World(self.height, self.width, self.obstacles, self.tiles, tuple(states))  # type: ignore[arg-type]
+
+    def apply(self, tick: int, actions: Sequence[Action], connected: bool) -> None:
+        """Carry out one tick's actions, or raise :class:`ScheduleViolation`."""
+        by_robot = {a.robot: a for a in actions}
+        tiles = self.tiles
+        before = self.cells
+        cells = list(before)
+        picked: set[Cell] = set()
+        placed: set[Cell] = set()
+        standing: set[Cell] | None = None
+        moved = 0
+        for index, robot in enumerate(self.robots):
+            action = by_robot.get(robot)
+            if action is None or action.kind is ActionKind.WAIT:
+                continue
+            kind, cell = action.kind, action.cell
+            assert cell is not None
+            if not adjacent(before[index], cell):
+                raise self._broken(tick, robot, kind, cell, "not edge-adjacent to its cell")
+            self.states[index] = None
+            if kind is ActionKind.MOVE:
+                if cell not in tiles:
+                    raise self._broken(tick, robot, kind, cell, "no tile there")
+                cells[index] = cell
+                moved += 1
+            elif kind is ActionKind.PICK:
+                if self.carrying[index]:
+                    raise self._broken(tick, robot, kind, cell, "already carries a tile")
+                if standing is None:
+                    standing = set(before)
+                if cell not in tiles or cell in standing or cell in picked:
+                    raise self._broken(tick, robot, kind, cell, "no free tile to pick")
+                picked.add(cell)
+                self.carrying[index] = True
+            else:
+                if not self.carrying[index]:
+                    raise self._broken(tick, robot, kind, cell, "carries no tile")
+                if not self._free(cell) or cell in placed:
+                    raise self._broken(tick, robot, kind, cell, "the cell is not free")
+                placed.add(cell)
+                self.carrying[index] = False
+        if len(set(cells)) != len(cells):
+            raise ScheduleViolation(f"tick {tick}: two robots share a cell")
+        if moved > 1:  # a swap moves two robots
+            at_start = dict(zip(self.robots, before, strict=True))
+            where_now = dict(zip(cells, self.robots, strict=True))
+            for robot, cell in zip(self.robots, cells, strict=True):
+                other = where_now.get(at_start[robot])
+                if other is not None and other != robot and at_start[other] == cell:
+                    raise ScheduleViolation(f"tick {tick}: robots {robot} and {other} swap cells")
+        self.cells = cells
+        if not picked and not placed:
+            return  # moves alone leave the tiles (one piece) and every robot on one
+        # A robot that moved stands on a tile (checked above), the others on theirs: only a
+        # tile picked under a robot takes one off the tiles.
+        for robot, cell in zip(self.robots, cells, strict=True):
+            if cell in picked:
+                raise ScheduleViolation(f"tick {tick}: robot {robot} ends off the tiles")
+        after_picks = tiles - picked if picked else tiles
+        after = after_picks | placed if placed else after_picks
+        # Moves alone cannot change the tiles, so only ticks that pick or place need the check.
+        if (
+            picked
+            and not (connected and _pick_keeps_connected(after_picks, picked))
+            and not _connected(after_picks)
+        ):
+            raise ScheduleViolation(f"tick {tick}: the tiles come apart after the picks")
+        # A connected ground stays connected when every placed tile touches it.
+        attached = all(any(nb in after_picks for nb in neighbours(cell)) for cell in placed)
+        if placed and not attached and not _connected(after):
+            raise ScheduleViolation(f"tick {tick}: the tiles come apart at the end of the tick")
+        self.tiles = after
+
+    def _free(self, cell: Cell) -> bool:
+        inside = 0 <= cell[0] < self.height and 0 <= cell[1] < self.width
+        return inside and cell not in self.obstacles and cell not in self.tiles
+
+    @staticmethod
+    def _broken(
+        tick: int, robot: int, kind: ActionKind, cell: Cell, rule: str
+    ) -> ScheduleViolation:
+        return ScheduleViolation(f"tick {tick}: robot {robot}: {kind.value} {list(cell)}: {rule}")
 
 
 def _connected(cells: frozenset[Cell]) -> bool:
@@ -265,8 +313,10 @@ def replay(
         # A check alone (no robots, nobody listening): only the rules, no events to build.
         # The tiles stay one piece from tick to tick once they are (every tick checks it).
         connected = _connected(world.tiles)
+        rules = _Rules(world)
         for index in range(first_tick - 1, schedule.makespan):
-            world = step(world, index + 1, schedule.ticks[index], connected)
+            rules.apply(index + 1, schedule.ticks[index], connected)
+        world = rules.world()
         _check_goal(world, schedule, goal)
         return world
     by_tick: dict[int, list[Assignment]] = {}

@@ -196,3 +196,27 @@ def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
     now[0] = 0.0
     execute_ok(problem, plan, 4, time_budget=400.0 * first + 200.0)
     assert [finished for robots, finished in runs if robots == 4] == [False] * (first - 1) + [True]
+
+
+def test_a_long_plan_stops_the_descent_at_a_schedule_without_a_stall(monkeypatch):
+    # descent_moves=0 makes every plan long: the first schedule that finishes without a
+    # fallback ends the descent, where the full descent goes on to fewer acting robots.
+    original = execution.Scheduler.run
+    runs: list[tuple[int, SchedulingStatus, int]] = []
+
+    def logged(self):
+        result = original(self)
+        if len(self.runners) == 4:  # not the one-robot schedule, for parking
+            runs.append((self.most_active, result.status, result.fallbacks))
+        return result
+
+    monkeypatch.setattr(execution.Scheduler, "run", logged)
+    alone = dict(reorder_moves=0, eager_relay_moves=0, fewer_robots_moves=0, joint_budget=0)
+    problem, plan = block_instance(2)
+    full = execute_ok(problem, plan, 4, **alone)
+    more = list(runs)
+    runs.clear()
+    short = execute_ok(problem, plan, 4, descent_moves=0, **alone)
+    first = next(i for i, r in enumerate(runs) if r[1] is SchedulingStatus.FINISHED)
+    assert runs[first][2] == 0 and len(runs) == first + 1 < len(more)
+    assert runs == more[: first + 1] and short.schedule.makespan >= full.schedule.makespan
