@@ -235,7 +235,7 @@ def joint_search(
 
     def estimate(cells, carrying, started, dropoffs, resting) -> int:
         """A lower bound of the ticks left if the acting robots shared the work evenly."""
-        targets = _cells(dropoffs)
+        targets = cells_of(dropoffs)
         work = work_from[started] - work_from[goal_started] if started < goal_started else 0
         longest = 0
         for cell, carries in zip(cells, carrying, strict=True):
@@ -244,7 +244,7 @@ def joint_search(
                 own = durations.place + durations.move * max(near - 1, 0)
                 work += own
                 longest = max(longest, own)
-        for cell in _cells(resting):
+        for cell in cells_of(resting):
             near = min(distance(cell, t) for t in targets) if targets else 2
             work += unit[0] + unit[1] * max(near - 2, 0)
         return max(-(-work // len(acting)), longest)
@@ -422,7 +422,8 @@ def _summary(state: tuple) -> tuple:
     return cells, carrying, started, dropoffs, resting
 
 
-def _cells(bits: int) -> list[int]:
+def cells_of(bits: int) -> list[int]:
+    """The cells of the mask ``bits``, ascending."""
     found = []
     while bits:
         low = bits & -bits

@@ -1,7 +1,7 @@
-"""The joint search put to use (joint.py): at a scheduler's stall, before any fallback
-(:func:`rescue`), and where every attempt ended BLOCKED, over the whole plan (:func:`jointly`);
-with the labels that turn its ticks into the executor's assignments (docs/executor.md, "Joint
-search")."""
+"""The joint search put to use (joint.py): at a scheduler's stall, before any fallback, over
+the robots involved in it, the rest frozen (:func:`involved`, :func:`rescue`), and where every
+attempt ended BLOCKED, over the whole plan with every robot (:func:`jointly`); with the labels
+that turn its ticks into the executor's assignments (docs/executor.md, "Joint search")."""
 
 from __future__ import annotations
 
@@ -12,10 +12,13 @@ from math import comb
 from tilebots.executor.joint import (
     JointResult,
     JointStatus,
+    Situation,
+    cells_of,
     joint_search,
     situation_after,
     start_situation,
 )
+from tilebots.executor.paths import walk
 from tilebots.executor.scheduler import (
     ONE_ACTING,
     Scheduler,
@@ -31,9 +34,10 @@ from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import Action, ActionKind, Durations
 
 MOST_ROBOTS = 6
-"""Joint searches take at most this many robots: every state branches into the product of
-the robots' options (up to 5 each), so the budget of states no longer bounds the time with
-more (14 robots on 15 tiles spent minutes on 20,000 states)."""
+"""Joint searches take at most this many acting robots: every state branches into the product
+of the acting robots' options (up to 5 each), so the budget of states no longer bounds the
+time with more (14 robots on 15 tiles spent minutes on 20,000 states). A stall's search acts
+with at most this many, the others frozen, whatever the robot count."""
 
 
 ROOTS_SHARE = 4
@@ -151,27 +155,116 @@ def jointly(
     return replace(blocked, message=message), found
 
 
+def involved(
+    workspace: Workspace, situation: Situation, until: int, most: int = MOST_ROBOTS
+) -> tuple[frozenset[int], ...]:
+    """The groups of robots a stall's search acts with from ``situation`` (the others frozen),
+    smallest first, each of at most ``most`` robots: the robots with work (every carrier, and
+    the robot nearest to each relay tile to take up and to the pickup of the next of the
+    ``until`` moves to start), then the robots on their ways (shortest walks over the
+    walkable tiles, robots ignored: a carrier's to a dropoff, a picker's to the pickup and on
+    to the dropoff) or on those pickups, then, transitively, the robots on the way out of
+    those (to the nearest tile off every way so far, where no robot stands); last, when that
+    group is not everyone, the same widened by the robots nearest to it (all of them when
+    there are at most ``most``)."""
+    cells, neighbours = situation.cells, workspace.neighbours
+    walkable_bits = situation.tiles & ~situation.resting
+    walkable = bytearray(walkable_bits >> cell & 1 for cell in range(workspace.size))
+    where = {cell: robot for robot, cell in enumerate(cells)}
+
+    def stands(bits: int) -> set[int]:
+        """The walkable tiles next to the cells of ``bits``."""
+        return {nb for cell in cells_of(bits) for nb in neighbours[cell] if walkable[nb]}
+
+    def way(start: int, targets: set[int], blocked: frozenset[int] = frozenset()) -> list[int]:
+        return walk(neighbours, walkable, start, targets, blocked) or [start]
+
+    group: list[int] = []
+    routes: list[list[int]] = []  # the ways of the robots with work
+    dropoffs = stands(situation.dropoffs)
+    for robot, carries in enumerate(situation.carrying):
+        if carries:
+            group.append(robot)
+            routes.append(way(cells[robot], dropoffs))
+    work = [(cell, dropoffs) for cell in cells_of(situation.resting)]
+    if until:
+        move = situation.moves[0]
+        work.append((move.pickup, stands(1 << move.dropoff)))
+    for pickup, targets in work:
+        beside = stands(1 << pickup)
+        free = [r for r in range(len(cells)) if r not in group and not situation.carrying[r]]
+        reached = [(len(way(cells[r], beside)), r) for r in free]
+        reached = [(length, r) for length, r in reached if cells[r] in beside or length > 1]
+        if not reached:
+            continue
+        robot = min(reached)[1]
+        group.append(robot)
+        fetch = way(cells[robot], beside)
+        carry = way(fetch[-1], targets, frozenset((pickup,)))
+        routes.append([*fetch, *carry, pickup])
+    crossed = {cell for route in routes for cell in route}  # the cells of every way so far
+    queue: list[int] = []
+
+    def on(route: list[int]) -> None:
+        queue.extend(where[c] for c in route if c in where and where[c] not in group + queue)
+
+    for route in routes:
+        on(route)
+    while queue and len(group) < most:
+        robot = queue.pop(0)
+        group.append(robot)
+        off = {c for c in range(workspace.size) if walkable[c] and c not in crossed | where.keys()}
+        route = way(cells[robot], off)
+        crossed.update(route)
+        on(route)
+    width = workspace.width
+    near = crossed | {cells[r] for r in group}
+
+    def nearness(robot: int) -> tuple[int, int]:
+        row, column = divmod(cells[robot], width)
+        return min(abs(row - c // width) + abs(column - c % width) for c in near), robot
+
+    others = sorted((r for r in range(len(cells)) if r not in group), key=nearness)
+    wider = frozenset(group + others[: most - len(group)])
+    return tuple(dict.fromkeys(g for g in (frozenset(group), wider) if g))
+
+
 def rescue(scheduler: Scheduler) -> Scheduling | None:
     """At a stall of ``scheduler``, before any fallback: a joint search until the move stalled
     is carried out and every tile in flight is placed, from the last tick with progress (or,
-    when that state is a dead end or too far from it, from the start), then a new scheduler
-    (same settings) from there on; the whole schedule, or ``None`` when the searches find
-    nothing within ``settings.stall_search`` states each or the rest blocks."""
+    when that state is a dead end or too far from it, from the start), acting with the robots
+    involved (:func:`involved`, the others frozen) and with more only when that finds
+    nothing; then a new scheduler (same settings) from there on. The whole schedule, or
+    ``None`` when the searches find nothing within ``settings.stall_search`` states each or
+    the rest blocks. The searches count into ``scheduler.stall_searches``."""
     problem, moves, starts = scheduler.problem, scheduler.moves, scheduler.starts
-    if len(starts) > MOST_ROBOTS:
-        return None
     workspace = problem.workspace
     stalled = scheduler.book.done.index(False)
+    robots = frozenset(range(len(starts)))
+    searches = scheduler.stall_searches
+    found = None
     for cut in dict.fromkeys((scheduler.last_progress, 0)):
         prefix = scheduler.ticks[:cut]
         situation, started = situation_after(workspace, problem.start.bits, starts, moves, prefix)
         waiting = [m for m in range(len(moves)) if m not in started]
         # Every move up to the stalled one in the order they start, and the tiles in flight.
         until = waiting.index(stalled) + 1 if stalled in waiting else 0
-        found = joint_search(
-            workspace, situation, scheduler.durations, scheduler.settings.stall_search, until=until
-        )
-        if found.status is JointStatus.FOUND:
+        for group in involved(workspace, situation, until):
+            attempted = (situation, until, group)
+            if attempted in searches.failed:
+                continue
+            found = joint_search(
+                workspace,
+                situation,
+                scheduler.durations,
+                scheduler.settings.stall_search,
+                frozen=robots - group,
+                until=until,
+            )
+            if found.status is JointStatus.FOUND:
+                break
+            searches.failed.add(attempted)
+        if found is not None and found.status is JointStatus.FOUND:
             break
     else:
         return None
@@ -181,14 +274,19 @@ def rescue(scheduler: Scheduler) -> Scheduling | None:
     rest = waiting[found.started :]
     middle = Configuration(workspace, found.tiles)
     sub_problem = Problem(problem.name, workspace, middle, problem.goal)
-    sub = Scheduler(
+    follower = Scheduler(
         sub_problem,
         [moves[m] for m in rest],
         found.cells,
         scheduler.durations,
         scheduler.settings,
         scheduler.out_of_time,
-    ).run()
+    )
+    # The follower goes on as this attempt: its stall searches and its acting count.
+    follower.stall_searches = searches
+    follower.active = scheduler.active
+    follower.completed_since_fallback = scheduler.completed_since_fallback
+    sub = follower.run()
     if sub.status is not SchedulingStatus.FINISHED:
         return None
     shift = cut + len(found.ticks)

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import enum
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from tilebots.executor.assignment import TaskBook
 from tilebots.executor.ground import Ground
@@ -74,8 +74,12 @@ class SchedulerSettings:
     relays: bool = True
     relay_patience: int | None = None
     stall_search: int = 500
-    """States a joint search may reach at the first stall, before any fallback (joint.py; 0:
+    """States a joint search may reach at a stall, before any fallback (joint_rescue.py; 0:
     none)."""
+    stall_search_misses: int = 2
+    """Stalls of one attempt are searched (also after fallbacks) until this many searches
+    found nothing or led to a block: each such miss costs a stall's simulation, and a
+    rescued attempt goes on with the same count."""
     stall_search_moves: int = 100
     """Plans of at most this many moves get the joint search at a stall."""
 
@@ -101,6 +105,19 @@ class Scheduling:
     """How many stalls a joint search resolved (joint_rescue.py, ``rescue``)."""
     why: str = ""
     """BLOCKED: why, in words (the end of the message)."""
+
+
+@dataclass
+class StallSearches:
+    """What the joint searches at the stalls of one attempt have spent and found nothing
+    for (joint_rescue.py), shared by the schedulers that carry on after a rescue: a
+    deterministic search that found nothing once is not run again."""
+
+    misses: int = 0
+    """Stalls where the searches found nothing, or the schedule after what they found
+    blocked."""
+    failed: set[tuple] = field(default_factory=set)
+    """The searches (situation, moves to start, acting robots) that found nothing."""
 
 
 ONE_ACTING = "they block each other on the tiles even with one robot acting"
@@ -159,6 +176,7 @@ class Scheduler:
         self.last_progress = 0
         self.completed_since_fallback = 0
         self.fallbacks = 0
+        self.stall_searches = StallSearches()
         self.ticks: list[tuple[Action, ...]] = []
         self.waits = [Action.wait(r.robot) for r in self.runners]  # values: one per robot
 
@@ -184,6 +202,7 @@ class Scheduler:
                     rescued = rescue(self)
                     if rescued is not None:
                         return rescued
+                    self.stall_searches.misses += 1
                 if self.active == 1:
                     return self._blocked()
                 self.active -= 1
@@ -209,13 +228,14 @@ class Scheduler:
         )
 
     def _may_rescue(self) -> bool:
-        """Whether to try a joint search at this stall: the first of a short plan with every
-        robot acting (the attempts with fewer acting robots would mostly repeat it)."""
+        """Whether to try a joint search at this stall: one of a short plan with every robot
+        free to act (the attempts with fewer acting robots would mostly repeat it), while the
+        attempt's stall searches stay within their states in all."""
         settings = self.settings
         return (
             bool(settings.stall_search)
             and len(self.book) <= settings.stall_search_moves
-            and self.fallbacks == 0
+            and self.stall_searches.misses < settings.stall_search_misses
             and self.most_active == len(self.runners)
         )
 

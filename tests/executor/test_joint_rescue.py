@@ -1,0 +1,92 @@
+"""The joint search at a stall (executor/joint_rescue.py): over the robots involved, the rest
+frozen, widened only when that finds nothing; the same schedule every time; a search over
+every robot still behind any proof. Every schedule passes the independent checker."""
+
+from __future__ import annotations
+
+from tilebots.executor import joint_rescue
+from tilebots.executor.joint import JointStatus, start_situation
+from tilebots.executor.joint_rescue import MOST_ROBOTS, involved
+from tilebots.executor.schedule import Schedule
+from tilebots.executor.scheduler import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.planner.validator import validate_plan
+
+from tests.conftest import make_problem
+from tests.executor.checker import problems_of
+from tests.executor.test_joint import LINE_MOVES
+from tests.executor.test_multi_robot import moves
+
+# test_joint.py's line crossed by carriers, with a one-tile arm at its far end: the third
+# robot stands on the arm, far from the two that get in each other's way at the other end.
+ARM = """
+######b#
+sbbbbbbg
+sb####.g
+"""
+ARM_MOVES = tuple(((p[0] + 1, p[1]), (d[0] + 1, d[1])) for p, d in LINE_MOVES)
+ARM_STARTS = ((1, 0), (2, 0), (0, 6))
+
+
+def arm_instance():
+    problem = make_problem(ARM)
+    plan = moves(problem, *ARM_MOVES)
+    starts = tuple(problem.workspace.index(cell) for cell in ARM_STARTS)
+    return problem, plan, starts
+
+
+def recorded_searches(monkeypatch) -> list[tuple[frozenset[int], JointStatus]]:
+    """The frozen robots and the outcome of every stall search from now on."""
+    searches: list[tuple[frozenset[int], JointStatus]] = []
+    search = joint_rescue.joint_search
+
+    def recording(*args, **kwargs):
+        found = search(*args, **kwargs)
+        searches.append((kwargs["frozen"], found.status))
+        return found
+
+    monkeypatch.setattr(joint_rescue, "joint_search", recording)
+    return searches
+
+
+def test_a_stall_is_solved_by_the_two_robots_involved_with_the_third_frozen(monkeypatch):
+    problem, plan, starts = arm_instance()
+    alone = Scheduler(problem, plan.moves, starts, settings=SchedulerSettings(stall_search=0))
+    assert alone.run().status is SchedulingStatus.BLOCKED  # the scheduler by itself gives up
+    searches = recorded_searches(monkeypatch)
+    rescued = Scheduler(problem, plan.moves, starts).run()
+    assert rescued.status is SchedulingStatus.FINISHED
+    assert rescued.rescues >= 1 and rescued.fallbacks == 0
+    # The first search found it, with the robot on the arm frozen: no wider search ran.
+    assert searches[0] == (frozenset({2}), JointStatus.FOUND)
+    cells = tuple(problem.workspace.cell(c) for c in starts)
+    assert problems_of(problem, Schedule(problem.name, cells, rescued.ticks)) == []
+    executed = type(plan)(tuple(plan.moves[i] for i in rescued.order))
+    assert validate_plan(problem, executed).valid
+
+
+def test_the_rescued_schedule_is_the_same_every_time():
+    problem, plan, starts = arm_instance()
+    first = Scheduler(problem, plan.moves, starts).run()
+    again = Scheduler(problem, plan.moves, starts).run()
+    assert first.status is SchedulingStatus.FINISHED and first == again
+
+
+def test_the_robots_involved_are_those_with_work_and_those_on_their_ways():
+    problem, plan, starts = arm_instance()
+    situation = start_situation(problem.start.bits, starts, plan.moves)
+    # Move 0 picks (1, 0): the robot on it and the one beside it, not the one on the arm;
+    # widened, every robot.
+    groups = involved(problem.workspace, situation, until=1)
+    assert groups == (frozenset({0, 1}), frozenset({0, 1, 2}))
+    assert involved(problem.workspace, situation, until=1) == groups
+
+
+def test_the_cap_on_a_search_applies_to_the_robots_it_acts_with():
+    # Eight robots on a long line: the groups stay within the cap, the others frozen.
+    problem = make_problem("s" + "b" * 10 + "g")
+    plan = moves(problem, ((0, 0), (0, 11)))
+    starts = tuple(range(1, 9))
+    situation = start_situation(problem.start.bits, starts, plan.moves)
+    groups = involved(problem.workspace, situation, until=1)
+    assert groups and all(len(group) <= MOST_ROBOTS for group in groups)
+    assert 0 in groups[0]  # the robot beside the pickup
