@@ -10,7 +10,6 @@ on a cell that no other robot needs afterwards, so holding there never blocks a 
 from __future__ import annotations
 
 import heapq
-from collections import deque
 from collections.abc import Collection, Iterable, Mapping, Sequence
 from itertools import pairwise
 
@@ -150,6 +149,10 @@ def _levels(
     breadth-first search, a cell's distance set as the search first reaches it."""
     found = dict.fromkeys(frontier, cost)
     missing = [c for c in wanted if c not in found]
+    # The cells still open: walkable and not reached yet.
+    open_ = bytearray(walkable)
+    for cell in frontier:
+        open_[cell] = 0
     while frontier:
         if wanted:
             missing = [c for c in missing if c not in found]
@@ -159,7 +162,8 @@ def _levels(
         following = []
         for cell in frontier:
             for nb in neighbours[cell]:
-                if walkable[nb] and nb not in found:
+                if open_[nb]:
+                    open_[nb] = 0
                     found[nb] = cost
                     following.append(nb)
         frontier = following
@@ -223,19 +227,27 @@ def walk(
     goal = set(targets)
     if start in goal:
         return [start]
-    parent = {start: start}
-    queue = deque([start])
-    while queue:
-        cell = queue.popleft()
-        for nb in neighbours[cell]:
-            if walkable[nb] and nb not in parent and nb not in blocked:
-                parent[nb] = cell
-                if nb in goal:
-                    route = [nb]
-                    while route[-1] != start:
-                        route.append(parent[route[-1]])
-                    return route[::-1]
-                queue.append(nb)
+    # One mask of the cells still open: walkable, not blocked, not reached yet.
+    open_ = bytearray(walkable)
+    for cell in blocked:
+        open_[cell] = 0
+    open_[start] = 0
+    parent: dict[int, int] = {}
+    frontier = [start]
+    while frontier:
+        following = []
+        for cell in frontier:
+            for nb in neighbours[cell]:
+                if open_[nb]:
+                    open_[nb] = 0
+                    parent[nb] = cell
+                    if nb in goal:
+                        route = [nb]
+                        while route[-1] != start:
+                            route.append(parent[route[-1]])
+                        return route[::-1]
+                    following.append(nb)
+        frontier = following
     return None
 
 
@@ -262,6 +274,10 @@ def plan_path(
         heuristic = distances_to(neighbours, walkable, goals, move_ticks)
     if start not in heuristic:
         return None
+    if move_ticks == 1:
+        dived = _dive(neighbours, start, start_tick, goals, reservations, budget, heuristic)
+        if dived is not None:
+            return dived
     horizon = reservations.horizon
     # Heap entries: (f, h, sequence, tick, cell, done); `done` marks a reached goal.
     heap: list[tuple[int, int, int, int, int, bool]] = [
@@ -307,6 +323,45 @@ def plan_path(
             h = heuristic[nb]
             sequence += 1
             heapq.heappush(heap, (when - start_tick + h, h, sequence, when, nb, False))
+    return None
+
+
+def _dive(
+    neighbours: Sequence[tuple[int, ...]],
+    start: int,
+    start_tick: int,
+    goals: Mapping[int, int],
+    reservations: Reservations,
+    budget: int | None,
+    heuristic: Mapping[int, int],
+) -> Track | None:
+    """The track :func:`plan_path` finds (moves of one tick) when a shortest way is free,
+    without its queue; ``None`` where the way is not (the search then decides).
+
+    With nothing in the way the search only ever takes the first state it reached among those
+    of least cost and estimate: from each cell, the first neighbour (in ``neighbours`` order)
+    one step closer that is free when it gets there, down to the first goal it may hold that
+    costs what the estimate promised. Any other case goes to the search.
+    """
+    best = heuristic[start]
+    cell, tick, cells = start, start_tick, [start]
+    while budget is None or len(cells) + 1 <= budget:
+        spent = len(cells) - 1
+        cost = goals.get(cell)
+        if cost is not None and spent + cost == best and reservations.free_after(cell, tick + 1):
+            return Track(start_tick, cells)
+        closer = heuristic[cell] - 1
+        tick += 1
+        for nb in neighbours[cell]:
+            if heuristic.get(nb) != closer:
+                continue
+            if reservations.occupied(nb, tick) or reservations.swapped(cell, nb, tick):
+                continue
+            cell = nb
+            break
+        else:
+            return None  # no free step closer: the search goes round or waits
+        cells.append(cell)
     return None
 
 

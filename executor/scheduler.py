@@ -179,6 +179,7 @@ class Scheduler:
         self.stall_searches = StallSearches()
         self.ticks: list[tuple[Action, ...]] = []
         self.waits = [Action.wait(r.robot) for r in self.runners]  # values: one per robot
+        self.moves_to: dict[tuple[int, int], Action] = {}  # by robot and cell, made once
 
     # The tick loop -------------------------------------------------------------------------
 
@@ -407,7 +408,7 @@ class Scheduler:
 
     def _emit(self, tick: int) -> None:
         cell = self.workspace.cell
-        waits = self.waits
+        waits, moves = self.waits, self.moves_to
         actions = []
         finished: list[Runner] = []
         for runner in self.runners:
@@ -421,7 +422,12 @@ class Scheduler:
                 continue
             here = runner.track.at(tick)
             if here != runner.cell:
-                actions.append(Action(runner.robot, ActionKind.MOVE, cell(here)))
+                move = moves.get((runner.robot, here))
+                if move is None:
+                    move = moves[runner.robot, here] = Action(
+                        runner.robot, ActionKind.MOVE, cell(here)
+                    )
+                actions.append(move)
                 runner.cell = here
             else:
                 actions.append(waits[runner.robot])

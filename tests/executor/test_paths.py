@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from tilebots.executor.paths import Reservations, Track, plan_path, walk
+import random
+
+from tilebots.executor import paths
+from tilebots.executor.paths import Reservations, Track, distances_to, plan_path, walk
 from tilebots.planner.workspace import Workspace
 
 # A corridor of 5 cells with one side cell above the middle:
@@ -65,3 +68,37 @@ def test_track_holds_its_last_cell_and_knows_what_it_uses():
     track = Track(2, [at(1, 0), at(1, 1)])
     assert track.end == 3 and track.at(1) == at(1, 0) and track.at(9) == at(1, 1)
     assert track.uses(at(1, 1), 5) and not track.uses(at(1, 0), 3)
+
+
+def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monkeypatch):
+    # Random open grids with a few other robots walking about: wherever the way is free the
+    # track comes from the dive along it (paths._dive), which must be the search's own.
+    rng = random.Random(7)
+    space = Workspace(6, 7, frozenset({(2, 2), (2, 3), (3, 5), (4, 1)}))
+    mask = bytes(1 if ok else 0 for ok in space.free)
+    free = [i for i in range(space.size) if space.free[i]]
+    cases = []
+    for _ in range(60):
+        start, *goals = rng.sample(free, 4)
+        others = []
+        for _ in range(rng.randrange(3)):
+            cell = rng.choice([c for c in free if c != start])
+            route = [cell]
+            for _ in range(rng.randrange(6)):
+                route.append(rng.choice([n for n in space.neighbours[route[-1]] if mask[n]]))
+            others.append(Track(0, route))
+        costs = {g: rng.randrange(3) for g in goals}
+        cases.append((start, costs, others))
+    found = [plan_path(space.neighbours, mask, s, 0, g, Reservations(o, 0)) for s, g, o in cases]
+    dived = 0
+    for start, costs, others in cases:
+        table = distances_to(space.neighbours, mask, costs, 1)
+        track = paths._dive(space.neighbours, start, 0, costs, Reservations(others, 0), None, table)
+        dived += track is not None
+    assert 10 < dived < len(cases)  # both the dive and the search give the tracks here
+    monkeypatch.setattr(paths, "_dive", lambda *args: None)
+    searched = [plan_path(space.neighbours, mask, s, 0, g, Reservations(o, 0)) for s, g, o in cases]
+    assert [None if t is None else (t.start, t.cells) for t in found] == [
+        None if t is None else (t.start, t.cells) for t in searched
+    ]
+    assert sum(t is not None for t in found) > 40
