@@ -20,22 +20,20 @@ FOREVER = 1 << 60
 class Track:
     """Cells of one robot at the end of ticks ``start``, ``start + 1``, ..."""
 
-    __slots__ = ("cells", "start")
+    __slots__ = ("cells", "end", "start")
 
     def __init__(self, start: int, cells: Sequence[int]) -> None:
         if not cells:
             raise ValueError("a track has at least one cell")
         self.start = start
         self.cells = list(cells)
+        self.end = start + len(self.cells) - 1
+        """The last tick with a planned cell; the robot holds ``final`` afterwards (a track
+        never changes, so this is known once; the scheduler asks it every tick)."""
 
     @classmethod
     def hold(cls, tick: int, cell: int) -> Track:
         return cls(tick, [cell])
-
-    @property
-    def end(self) -> int:
-        """The last tick with a planned cell; the robot holds ``final`` afterwards."""
-        return self.start + len(self.cells) - 1
 
     @property
     def final(self) -> int:
@@ -113,6 +111,7 @@ def distances_to(
     found: dict[int, int] = {}
     pending = sorted(levels)
     missing = set(wanted)
+    open_ = bytearray(walkable)  # walkable cells without a distance yet
     while pending:
         cost = heapq.heappop(pending)
         following = cost + step
@@ -121,11 +120,12 @@ def distances_to(
         if ahead is None:
             ahead = []
         for cell in reached:
-            if cell in found:
+            if not open_[cell]:
                 continue
+            open_[cell] = 0
             found[cell] = cost
             for nb in neighbours[cell]:
-                if walkable[nb] and nb not in found:
+                if open_[nb]:
                     ahead.append(nb)
         if missing:
             missing.difference_update(reached)
