@@ -55,9 +55,34 @@ def safe_to_pick(
         if not is_connected_bits(workspace, rest, cells):
             return False
     neighbours = workspace.neighbours
-    # The tiles being picked must stay attached and the dropoffs reachable: the same test.
-    must_touch = (*attached, pickup, *dropoffs, dropoff)
-    return all(any(rest >> nb & 1 for nb in neighbours[cell]) for cell in must_touch)
+    # The tiles being picked must stay attached.
+    if not all(any(rest >> nb & 1 for nb in neighbours[cell]) for cell in (*attached, pickup)):
+        return False
+    return anchored(neighbours, rest, (*dropoffs, dropoff))
+
+
+def anchored(neighbours: Sequence[tuple[int, ...]], tiles: int, dropoffs: Sequence[int]) -> bool:
+    """Whether every dropoff of ``dropoffs`` can be placed on ``tiles`` in some order: it
+    touches them, or the dropoff of another tile in flight that can (placed first).
+
+    A crawling structure's next tile lands next to the last one: its pick need not wait for
+    that tile to be down, only its place does (a bucket brigade carries both at once).
+    """
+    waiting = [d for d in dropoffs if not any(tiles >> nb & 1 for nb in neighbours[d])]
+    if not waiting:
+        return True
+    placed = tiles
+    for cell in dropoffs:
+        if cell not in waiting:
+            placed |= 1 << cell
+    while waiting:
+        ready = [d for d in waiting if any(placed >> nb & 1 for nb in neighbours[d])]
+        if not ready:
+            return False
+        for cell in ready:
+            placed |= 1 << cell
+            waiting.remove(cell)
+    return True
 
 def _round_keeps_connected(workspace: Workspace, rest: int, cell: int) -> bool:
     """Whether the tiles round ``cell`` join its tile neighbours in ``rest`` (a sufficient

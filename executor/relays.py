@@ -63,7 +63,7 @@ class Relays:
         the pick.
         """
         ground = self.ground
-        barring = self.barring(runner, ground.stands(dropoff), later=True)
+        barring = self.barring(runner, self.traffic.dropoff_stands(dropoff), later=True)
         if barring is None:
             return None
         route, blocker, ahead = barring
@@ -207,7 +207,9 @@ class Relays:
             free = [r for r in self.runners if r is not runner and r.may_take]
             around = tile_distances(ground.workspace, ground.walkable | 1 << cell, cell)
             wanted = min(free, key=lambda r: (around.get(r.cell, FAR), r.robot), default=runner)
-        self._give(wanted, index, Phase.COLLECTING, tick)
+        # The place took effect on ``tick``, where the robot taking over may have placed its
+        # own tile too: it holds this task from the next tick on.
+        self._give(wanted, index, Phase.COLLECTING, tick + 1)
 
     def _give(self, runner: Runner, index: int, phase: Phase, tick: int) -> None:
         self.book.give(runner, index, phase, tick, self.ground, self.traffic.stop)

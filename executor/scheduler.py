@@ -307,7 +307,8 @@ class Scheduler:
         if runner.relay is not None:
             self.relays.go(runner, tick)
             return
-        if self.traffic.route(runner, tick, dict.fromkeys(stands, 0)):
+        targets = self.traffic.dropoff_stands(dropoff)
+        if self.traffic.route(runner, tick, dict.fromkeys(targets, 0)):
             runner.blocked = 0
             return
         runner.blocked += 1
@@ -316,7 +317,7 @@ class Scheduler:
             if runner.relay is not None:
                 self.relays.go(runner, tick)
             else:
-                self.relays.push(runner, tick, stands)
+                self.relays.push(runner, tick, targets)
 
     def _decide_pick(self, runner: Runner, tick: int) -> None:
         assert runner.task is not None
@@ -388,7 +389,7 @@ class Scheduler:
         if self.settings.relays and runner.blocked >= self.relay_patience:
             relays = self.relays
             with self.ground.without(task.pickup):
-                stands = self.ground.stands(task.dropoff)
+                stands = self.traffic.dropoff_stands(task.dropoff)
                 passed = relays.pass_on(runner, tick, stands)
                 if not passed:
                     runner.relay = relays.plan(runner, task.dropoff)

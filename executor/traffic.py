@@ -63,6 +63,27 @@ class Traffic:
             )
         return found
 
+    def dropoff_stands(self, dropoff: int) -> list[int]:
+        """Where a carrier to ``dropoff`` heads: the walkable tiles next to it, or, while its
+        tile can only be placed once a tile in flight has landed next to it (the pick rule
+        allows that, pick_rules.anchored), the walkable tiles next to that tile's dropoff."""
+        ground = self.ground
+        stands = ground.stands(dropoff)
+        if stands:
+            return stands
+        flying = set(self.book.flying_dropoffs(self.runners))
+        seen, frontier = {dropoff}, [dropoff]
+        while frontier:
+            frontier = [
+                nb for cell in frontier for nb in ground.neighbours[cell] if nb in flying
+            ]
+            frontier = [cell for cell in frontier if cell not in seen]
+            seen.update(frontier)
+            found = sorted({stand for cell in frontier for stand in ground.stands(cell)})
+            if found:
+                return found
+        return []
+
     def stop(self, runner: Runner, tick: int) -> None:
         """Stop ``runner`` where it stands (and the robots whose tracks then meet it)."""
         stop(self.runners, runner, tick)
@@ -139,7 +160,7 @@ class Traffic:
         if key not in cache:
             neighbours, mask = ground.neighbours, ground.mask
             with ground.without(task.pickup):
-                targets = ground.stands(task.dropoff)
+                targets = self.dropoff_stands(task.dropoff)
                 clear = walk(neighbours, mask, runner.cell, targets, held) is not None
                 route = None
                 if not clear:

@@ -45,6 +45,18 @@ def test_every_tile_in_flight_keeps_a_tile_beside_its_dropoff():
     assert safe_to_pick(ws, bits, at((0, 3)), at((1, 2)), (), (at((1, 0)),))
 
 
+def test_a_dropoff_may_hang_on_the_dropoff_of_a_tile_in_flight():
+    # Picking (0, 0) leaves (1, 0) touching only (1, 1), where a tile in flight lands first
+    # (the next tile of a crawling structure lands next to the last one): the pick need not
+    # wait for that tile to be down, only the place does.
+    problem, ws, at = setup()
+    bits = problem.start.bits
+    assert safe_to_pick(ws, bits, at((0, 0)), at((1, 0)), (), (at((1, 1)),))
+    assert not safe_to_pick(ws, bits, at((0, 0)), at((1, 0)), (), ())
+    # A tile in flight to (1, 0) hangs on the new dropoff (1, 1) in turn.
+    assert safe_to_pick(ws, bits, at((0, 0)), at((1, 1)), (), (at((1, 0)),))
+
+
 def test_moves_valid_in_order():
     problem, _, at = setup()
     first, second = Move(at((0, 0)), at((1, 1))), Move(at((1, 1)), at((1, 3)))

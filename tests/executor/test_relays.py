@@ -170,12 +170,26 @@ def test_two_robots_on_a_line_hand_over_in_the_middle_and_beat_one():
     assert problems_of(problem, two.schedule) == []
     # Relaying beside the robot waiting at the head made it 79 ticks, slower than one robot
     # (76): the carrier walked nearly the whole line both ways. Now the robot at the head
-    # comes to meet it and they hand over in the middle.
+    # comes to meet it and they hand over in the middle (71 ticks), and the next tile is
+    # picked while the last one is still carried (55).
     assert two.schedule.makespan < one.schedule.makespan == 76
-    assert two.schedule.makespan <= 71
+    assert two.schedule.makespan <= 55
     places = actions(two.schedule, ActionKind.PLACE)
     relays = [cell for cell in (c for _, c in places) if cell[0] == 1]
     assert len(relays) == two.relays >= 3
     # After the first move (the robots start at the tail) every relay tile is put down in
     # the middle third of the line, not beside the head.
     assert all(5 <= col <= 10 for _, col in relays[1:]), relays
+
+    # Two tiles in flight at once: a tile is picked at the tail (row 0) before the tile of
+    # the move before it has landed at the head.
+    def ticks_of(kind: ActionKind) -> list[int]:
+        return [
+            t
+            for t, tick in enumerate(two.schedule.ticks)
+            for a in tick
+            if a.kind is kind and a.cell[0] == 0
+        ]
+
+    tail_picks, head_places = ticks_of(ActionKind.PICK), ticks_of(ActionKind.PLACE)
+    assert any(tail_picks[i + 1] < head_places[i] for i in range(3)), (tail_picks, head_places)
