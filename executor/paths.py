@@ -345,7 +345,10 @@ def _dive(
     """
     best = heuristic[start]
     cell, tick, cells = start, start_tick, [start]
-    while budget is None or len(cells) + 1 <= budget:
+    # The search expands every cell of the dive, and before it returns at most one state more
+    # per neighbour (goals of the same cost beside the last step): the dive leaves a budget
+    # that close to the search.
+    while budget is None or len(cells) + 4 <= budget:
         spent = len(cells) - 1
         cost = goals.get(cell)
         if cost is not None and spent + cost == best and reservations.free_after(cell, tick + 1):
