@@ -73,15 +73,6 @@ class Relays:
         held = frozenset(r.track.final for r in self.runners if r is not runner and r is not ahead)
         best: tuple[tuple[bool, int, int, int, int], Relay] | None = None
         carry = len(route) - 1  # steps from ``runner`` to a tile next to the dropoff
-        # Robots further on the way take the tile on in turn: the rest is shared among them.
-        chain = 1 + sum(
-            1
-            for r in self.runners
-            if r is not runner
-            and r is not ahead
-            and r.track.final in route[blocker + 1 :]
-            and (r.may_take or self.will_take(r))
-        )
         for step, spot in enumerate(route[:blocker]):
             for cell in neighbours[spot]:
                 if not free[cell] or ground.has_tile(cell) or cell in taken:
@@ -99,10 +90,11 @@ class Relays:
                     continue
                 # A bucket brigade: ``runner`` is ready for the next tile when it is back
                 # where it came from, the other robot when it has come to the cell and
-                # carried the tile on (with the robots further on, in turn); the slower
-                # paces the moves, so the spot balances them.
+                # carried the tile on; the slower paces the moves, so the spot balances
+                # them. (Sharing the rest among the robots further on the way, which take
+                # the tile on in turn, measured worse: more and shorter hand-overs.)
                 rest = max(len(way) - 1, 2 if backs else 0) + carry - step
-                key = (cell in soon, max(-(-rest // chain), 2 * step), rest, step, cell)
+                key = (cell in soon, max(rest, 2 * step), rest, step, cell)
                 if best is None or key < best[0]:
                     # Where the other robot waits: the tile it picks from, or (when that
                     # is the spot) the tile before it on its way.
