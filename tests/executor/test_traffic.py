@@ -101,3 +101,19 @@ def test_an_idle_robot_keeps_off_the_only_tile_beside_a_dropoff():
     idle.track = Track.hold(0, at((1, 2)))
     assert traffic.step_aside(idle, 1, {at((1, 2))}, traffic.kept_clear())
     assert idle.track.final not in {at((2, 2)), at((1, 1))}
+
+
+def test_a_carrier_whose_dropoff_hangs_on_a_tile_in_flight_heads_beside_that_tile():
+    # A line (0, 0)-(0, 3); robot 0 carries a tile to (0, 4), robot 1 one to (0, 5), which
+    # touches the tiles only once (0, 4) is placed: robot 1 heads for (0, 3) meanwhile.
+    problem = make_problem("bbbb...\n.......\n")
+    at = problem.workspace.index
+    ground = Ground(problem.start)
+    runners = [Runner(0, at((0, 2))), Runner(1, at((0, 1)))]
+    book = TaskBook((Move(at((1, 0)), at((0, 4))), Move(at((1, 1)), at((0, 5)))))
+    traffic = Traffic(ground, runners, book, UNIT_DURATIONS, 50_000)
+    assert traffic.dropoff_stands(at((0, 5))) == []  # nothing in flight lands next to it
+    for runner, task in zip(runners, (0, 1), strict=True):
+        runner.phase, runner.task = Phase.CARRYING, task
+    assert traffic.dropoff_stands(at((0, 4))) == [at((0, 3))]
+    assert traffic.dropoff_stands(at((0, 5))) == [at((0, 3))]
