@@ -71,9 +71,10 @@ NEAR = 8
 """Moves under way at once whose pickups and dropoffs come closer than this many cells (in
 Manhattan distance) get in each other's way: the closer, the dearer (:func:`scheduled_order`)."""
 
-CROWDING = 2
+CROWDING = 8
 """Ticks added to a move's estimated end per cell it comes closer than :data:`NEAR` to a
-move under way at the same time."""
+move under way at the same time (8 rather than 2: robots working further apart wait less
+for each other; docs/executor.md, "Reordering")."""
 
 
 def scheduled_order(
