@@ -90,3 +90,28 @@ def test_the_cap_on_a_search_applies_to_the_robots_it_acts_with():
     groups = involved(problem.workspace, situation, until=1)
     assert groups and all(len(group) <= MOST_ROBOTS for group in groups)
     assert 0 in groups[0]  # the robot beside the pickup
+
+
+def test_stalls_after_a_fallback_are_searched_too_and_no_search_twice(monkeypatch):
+    # A line walled in with two robots has no schedule: every stall's search misses, the
+    # second stall (after the fallback to one acting robot) is searched as well, and no
+    # search runs twice with the same situation and robots.
+    problem = make_problem("sbbbbg")
+    plan = moves(problem, ((0, 0), (0, 5)))
+    stalls, searches = [], []
+    rescue, search = joint_rescue.rescue, joint_rescue.joint_search
+
+    def counting_rescue(scheduler):
+        stalls.append(len(scheduler.ticks))
+        return rescue(scheduler)
+
+    def recording(workspace, situation, *args, **kwargs):
+        searches.append((situation, kwargs["until"], kwargs["frozen"]))
+        return search(workspace, situation, *args, **kwargs)
+
+    monkeypatch.setattr(joint_rescue, "rescue", counting_rescue)
+    monkeypatch.setattr(joint_rescue, "joint_search", recording)
+    result = Scheduler(problem, plan.moves, (1, 2)).run()
+    assert result.status is SchedulingStatus.BLOCKED and result.fallbacks == 1
+    assert len(stalls) == SchedulerSettings().stall_search_misses == 2
+    assert searches and len(set(searches)) == len(searches)
