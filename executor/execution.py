@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import enum
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
-from tilebots.executor.bounds import makespan_bound, single_robot_bound
+from tilebots.executor.bounds import makespan_bound
 from tilebots.executor.joint_rescue import jointly
 from tilebots.executor.metrics import Metrics, measure
 from tilebots.executor.parking import Parked, parking_candidates, with_parked
-from tilebots.executor.reorder import scheduled_order, spread_order
+from tilebots.executor.portfolio import Search, reorders, second_choices, with_eager_relays
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler, SchedulerSettings, Scheduling, SchedulingStatus
 from tilebots.executor.simulator import (
@@ -32,13 +32,11 @@ from tilebots.executor.starts import (
     check_count,
     check_starts,
     choose_starts,
-    spread_starts,
 )
 from tilebots.executor.tasks import tasks_of
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
-from tilebots.planner.validator import Validation, validate_plan
 from tilebots.robots.model import Durations
 
 PARKING_TRIES = 6
@@ -140,92 +138,7 @@ def plan_schedule(
     problem: Problem, plan: Plan, settings: ExecutionSettings = ExecutionSettings()
 ) -> ExecutionResult:
     """Validate, check the robots, build and check the schedule; no robot is driven."""
-    return _plan_schedule(problem, plan, settings, _Search.of(settings))
-
-
-@dataclass
-class _Search:
-    """What one call of the front door has found so far: the results by robot count and
-    given starts (results for fewer robots are reused), and when its time budget ends."""
-
-    deadline: float | None
-    budget: float | None = None
-    """The time budget in seconds (for messages)."""
-    results: dict[tuple[int, tuple[Cell, ...] | None], ExecutionResult] = field(
-        default_factory=dict
-    )
-    last_attempt: float = 0.0
-    """Seconds the last schedule took to build: the next one takes about as long (the
-    attempts differ in how many robots act at once, not in the ticks to simulate)."""
-    validated: dict[int, tuple[Plan, Validation]] = field(default_factory=dict)
-    """The validation of each plan by its identity (the plan kept, so the id stays its own)."""
-    floors: dict[tuple[int, int, Durations], tuple[Plan, int]] = field(default_factory=dict)
-    """The lower bound on the makespan by plan (its identity), robot count (0: one robot
-    with its walks, :func:`single_robot_bound`) and durations."""
-
-    @classmethod
-    def of(cls, settings: ExecutionSettings) -> _Search:
-        budget = settings.time_budget
-        return cls(None if budget is None else time.perf_counter() + budget, budget)
-
-    def validation(self, problem: Problem, plan: Plan) -> Validation:
-        """:func:`validate_plan`, once per plan of the search (every robot count asks)."""
-        key = id(plan)
-        known = self.validated.get(key)
-        if known is None or known[0] is not plan:
-            known = self.validated[key] = (plan, validate_plan(problem, plan))
-        return known[1]
-
-    def late(self) -> bool:
-        """Whether the time budget is spent, or would be before another schedule is built
-        (one takes about as long as the last one)."""
-        if self.deadline is None:
-            return False
-        return time.perf_counter() + self.last_attempt > self.deadline
-
-    def spent(self) -> bool:
-        """Whether the time budget is spent (no look ahead)."""
-        return self.deadline is not None and time.perf_counter() > self.deadline
-
-    def out_of_time(self) -> str | None:
-        """For a stalled attempt: why it ends at once when the budget is spent, else
-        ``None`` (the scheduler's ``out_of_time``)."""
-        if not self.spent():
-            return None
-        return f"they stalled past the scheduling budget of {self.budget:g} s"
-
-    def floor(self, problem: Problem, plan: Plan, settings: ExecutionSettings) -> int:
-        """The lower bound on the makespan (bounds.py) of ``plan`` for ``settings.robots``."""
-        return self._bound(problem, plan, settings.robots, settings.durations)
-
-    def least(self, problem: Problem, plan: Plan, robots: int, durations: Durations) -> int:
-        """A lower bound on any makespan of ``plan`` for ``robots`` robots: :meth:`floor`,
-        and for one robot, which does the moves in order, its walks between them too."""
-        floor = self._bound(problem, plan, robots, durations)
-        return floor if robots > 1 else max(floor, self._bound(problem, plan, 0, durations))
-
-    def _bound(self, problem: Problem, plan: Plan, robots: int, durations: Durations) -> int:
-        """:func:`makespan_bound` for ``robots`` robots; ``0``: :func:`single_robot_bound`."""
-        key = (id(plan), robots, durations)
-        known = self.floors.get(key)
-        if known is None or known[0] is not plan:
-            if robots:
-                bound = makespan_bound(problem.workspace, plan.moves, robots, durations).value
-            else:
-                bound = single_robot_bound(problem.workspace, plan.moves, durations)
-            known = self.floors[key] = (plan, bound)
-        return known[1]
-
-    def goes_on(
-        self, problem: Problem, plan: Plan, settings: ExecutionSettings, best: Scheduling
-    ) -> bool:
-        """Whether another attempt may beat ``best``: the time budget lasts and ``best`` (if
-        it finished) is longer than the lower bound on the makespan, which none beats."""
-        if self.late():
-            return False
-        if best.status is not SchedulingStatus.FINISHED:
-            return True
-        return len(best.ticks) > self.floor(problem, plan, settings)
+    return _plan_schedule(problem, plan, settings, Search.of(settings))
 
 
 def plan_schedules(
@@ -233,7 +146,7 @@ def plan_schedules(
 ) -> dict[int, ExecutionResult]:
     """:func:`plan_schedule` for each robot count of ``counts`` (``settings.starts`` must be
     ``None``), sharing the work: the result for ``k`` robots builds on those for fewer."""
-    search = _Search.of(settings)
+    search = Search.of(settings)
     return {k: _plan_schedule(problem, plan, replace(settings, robots=k), search) for k in counts}
 
 
@@ -241,7 +154,7 @@ def _plan_schedule(
     problem: Problem,
     plan: Plan,
     settings: ExecutionSettings,
-    search: _Search,
+    search: Search,
 ) -> ExecutionResult:
     """:func:`plan_schedule`; ``search`` holds the results for fewer robots found on the way
     (by robot count and given starts), so the one-robot baseline is scheduled once."""
@@ -357,7 +270,7 @@ def _own_scheduling(
     plan: Plan,
     starts: tuple[int, ...],
     settings: ExecutionSettings,
-    search: _Search,
+    search: Search,
 ) -> tuple[Scheduling, tuple[int, ...], int, Plan]:
     """The best schedule with every robot free to act (fewer acting at once included), the
     starts it uses, how many schedules were built, and the order of the moves it used: the
@@ -366,7 +279,7 @@ def _own_scheduling(
     if settings.robots > 1 and settings.portfolio and len(plan.moves) <= settings.reorder_moves:
         best: tuple[Scheduling, tuple[int, ...], Plan] = (scheduling, used, plan)
         tried = {tuple(range(len(plan.moves)))}
-        for order in _reorders(problem, plan, starts, settings):
+        for order in reorders(problem, plan, starts, settings):
             if not search.goes_on(problem, plan, settings, best[0]):
                 break
             if order in tried:
@@ -383,23 +296,12 @@ def _own_scheduling(
     return scheduling, used, attempts, plan
 
 
-def _reorders(
-    problem: Problem, plan: Plan, starts: tuple[int, ...], settings: ExecutionSettings
-) -> Iterator[tuple[int, ...]]:
-    """The valid orders of the plan's moves tried for several robots (reorder.py): by list
-    scheduling on estimated times, then spread out. Neither is better on every map, and
-    robots that get in each other's way make the outcome hard to foresee: the faster wins."""
-    robots = settings.robots
-    yield scheduled_order(problem.start, plan.moves, starts, settings.durations, 4 * robots + 4)
-    yield spread_order(problem.start, plan.moves, robots, 2 * robots + 2)
-
-
 def _in_order(
     problem: Problem,
     plan: Plan,
     starts: tuple[int, ...],
     settings: ExecutionSettings,
-    search: _Search,
+    search: Search,
 ) -> tuple[Scheduling, tuple[int, ...], int]:
     """The best schedule of the moves in the plan's order, and its starts."""
     scheduling, attempts = _best_scheduling(problem, plan, starts, settings, search)
@@ -412,11 +314,11 @@ def _in_order(
     ):
         # The robots got in each other's way: on a narrow structure eager relays often beat
         # waiting for the way to clear; a short plan can afford to try both.
-        eager, more = _best_scheduling(problem, plan, starts, _eager(settings), search)
+        eager, more = _best_scheduling(problem, plan, starts, with_eager_relays(settings), search)
         attempts += more
         if eager.status is SchedulingStatus.FINISHED and len(eager.ticks) < len(scheduling.ticks):
             scheduling = eager
-    for retry_starts, retry_settings in _second_choices(problem, plan, starts, settings):
+    for retry_starts, retry_settings in second_choices(problem, plan, starts, settings):
         if scheduling.status is not SchedulingStatus.BLOCKED or search.spent():
             break
         retry, more = _best_scheduling(problem, plan, retry_starts, retry_settings, search)
@@ -431,7 +333,7 @@ def _with_fewer_acting(
     plan: Plan,
     settings: ExecutionSettings,
     starts: tuple[int, ...],
-    search: _Search,
+    search: Search,
     shorter_than: int | None,
 ) -> tuple[int, tuple[Parked, Plan] | None]:
     """How many schedules were built for fewer robots, and the fastest of the best schedules
@@ -487,40 +389,12 @@ def _with_fewer_acting(
     return attempts, None
 
 
-def _eager(settings: ExecutionSettings) -> ExecutionSettings:
-    """``settings`` with eager relays: a carrier barred for one (longest) action relays."""
-    scheduler = replace(settings.scheduler, relay_patience=settings.durations.longest)
-    return replace(settings, scheduler=scheduler)
-
-
-def _second_choices(
-    problem: Problem, plan: Plan, starts: tuple[int, ...], settings: ExecutionSettings
-) -> list[tuple[tuple[int, ...], ExecutionSettings]]:
-    """What to try, in order, when every attempt is BLOCKED (several robots only).
-
-    First eager relays: a carrier hands its tile over after one blocked tick (the longest
-    action) instead of first waiting for the others to make way; it costs place and pick
-    ticks where waiting would have done, so it is not the first choice. Then, when the
-    starts were chosen, robots started next to the first pickups may have got in each
-    other's way: start them spread out on wide parts of the structure, with eager relays.
-    """
-    if settings.robots == 1:
-        return []
-    choices = []
-    eager = _eager(settings)
-    if settings.scheduler.relays:
-        choices.append((starts, eager))
-    if settings.starts is None:
-        choices.append((spread_starts(problem, settings.robots, tasks_of(plan.moves)), eager))
-    return choices
-
-
 def _best_scheduling(
     problem: Problem,
     plan: Plan,
     starts: tuple[int, ...],
     settings: ExecutionSettings,
-    search: _Search,
+    search: Search,
 ) -> tuple[Scheduling, int]:
     """Schedules with ``m`` robots acting at once, ``m`` from all of them down to one.
 

@@ -8,7 +8,7 @@ from dataclasses import replace
 from types import SimpleNamespace
 
 import pytest
-from tilebots.executor import execution
+from tilebots.executor import execution, portfolio
 from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.executor.metrics import measure
 from tilebots.executor.scheduler import SchedulerSettings, SchedulingStatus
@@ -179,7 +179,9 @@ def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
     problem, plan = block_instance(2)
     now = [0.0]
     runs: list[tuple[int, bool]] = []
-    monkeypatch.setattr(execution, "time", SimpleNamespace(perf_counter=lambda: now[0]))
+    clock = SimpleNamespace(perf_counter=lambda: now[0])
+    monkeypatch.setattr(execution, "time", clock)  # times the attempts
+    monkeypatch.setattr(portfolio, "time", clock)  # holds the deadline
     original = execution.Scheduler.run
 
     def slow(self):

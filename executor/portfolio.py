@@ -1,0 +1,152 @@
+"""The portfolio of the executor's front door (execution.py): the state of one call across
+its attempts (the results by robot count and starts, for the result for ``k`` robots builds
+on those for fewer; the time budget and how long the last attempt took; the plan validations
+and lower bounds on the makespan, each computed once; whether another attempt may still beat
+the best schedule found), and what else is tried: the other orders of the moves
+(reorder.py), eager relays, and the second choices after a BLOCKED descent.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
+
+from tilebots.executor.bounds import makespan_bound, single_robot_bound
+from tilebots.executor.reorder import scheduled_order, spread_order
+from tilebots.executor.scheduler import Scheduling, SchedulingStatus
+from tilebots.executor.starts import spread_starts
+from tilebots.executor.tasks import tasks_of
+from tilebots.maps.tilemap import Cell
+from tilebots.planner.plan import Plan
+from tilebots.planner.problem import Problem
+from tilebots.planner.validator import Validation, validate_plan
+from tilebots.robots.model import Durations
+
+if TYPE_CHECKING:
+    from tilebots.executor.execution import ExecutionResult, ExecutionSettings
+
+
+@dataclass
+class Search:
+    """What one call of the front door has found so far: the results by robot count and
+    given starts (results for fewer robots are reused), and when its time budget ends."""
+
+    deadline: float | None
+    budget: float | None = None
+    """The time budget in seconds (for messages)."""
+    results: dict[tuple[int, tuple[Cell, ...] | None], ExecutionResult] = field(
+        default_factory=dict
+    )
+    last_attempt: float = 0.0
+    """Seconds the last schedule took to build: the next one takes about as long (the
+    attempts differ in how many robots act at once, not in the ticks to simulate)."""
+    validated: dict[int, tuple[Plan, Validation]] = field(default_factory=dict)
+    """The validation of each plan by its identity (the plan kept, so the id stays its own)."""
+    floors: dict[tuple[int, int, Durations], tuple[Plan, int]] = field(default_factory=dict)
+    """The lower bound on the makespan by plan (its identity), robot count (0: one robot
+    with its walks, :func:`single_robot_bound`) and durations."""
+
+    @classmethod
+    def of(cls, settings: ExecutionSettings) -> Search:
+        budget = settings.time_budget
+        return cls(None if budget is None else time.perf_counter() + budget, budget)
+
+    def validation(self, problem: Problem, plan: Plan) -> Validation:
+        """:func:`validate_plan`, once per plan of the search (every robot count asks)."""
+        key = id(plan)
+        known = self.validated.get(key)
+        if known is None or known[0] is not plan:
+            known = self.validated[key] = (plan, validate_plan(problem, plan))
+        return known[1]
+
+    def late(self) -> bool:
+        """Whether the time budget is spent, or would be before another schedule is built
+        (one takes about as long as the last one)."""
+        if self.deadline is None:
+            return False
+        return time.perf_counter() + self.last_attempt > self.deadline
+
+    def spent(self) -> bool:
+        """Whether the time budget is spent (no look ahead)."""
+        return self.deadline is not None and time.perf_counter() > self.deadline
+
+    def out_of_time(self) -> str | None:
+        """For a stalled attempt: why it ends at once when the budget is spent, else
+        ``None`` (the scheduler's ``out_of_time``)."""
+        if not self.spent():
+            return None
+        return f"they stalled past the scheduling budget of {self.budget:g} s"
+
+    def floor(self, problem: Problem, plan: Plan, settings: ExecutionSettings) -> int:
+        """The lower bound on the makespan (bounds.py) of ``plan`` for ``settings.robots``."""
+        return self._bound(problem, plan, settings.robots, settings.durations)
+
+    def least(self, problem: Problem, plan: Plan, robots: int, durations: Durations) -> int:
+        """A lower bound on any makespan of ``plan`` for ``robots`` robots: :meth:`floor`,
+        and for one robot, which does the moves in order, its walks between them too."""
+        floor = self._bound(problem, plan, robots, durations)
+        return floor if robots > 1 else max(floor, self._bound(problem, plan, 0, durations))
+
+    def _bound(self, problem: Problem, plan: Plan, robots: int, durations: Durations) -> int:
+        """:func:`makespan_bound` for ``robots`` robots; ``0``: :func:`single_robot_bound`."""
+        key = (id(plan), robots, durations)
+        known = self.floors.get(key)
+        if known is None or known[0] is not plan:
+            if robots:
+                bound = makespan_bound(problem.workspace, plan.moves, robots, durations).value
+            else:
+                bound = single_robot_bound(problem.workspace, plan.moves, durations)
+            known = self.floors[key] = (plan, bound)
+        return known[1]
+
+    def goes_on(
+        self, problem: Problem, plan: Plan, settings: ExecutionSettings, best: Scheduling
+    ) -> bool:
+        """Whether another attempt may beat ``best``: the time budget lasts and ``best`` (if
+        it finished) is longer than the lower bound on the makespan, which none beats."""
+        if self.late():
+            return False
+        if best.status is not SchedulingStatus.FINISHED:
+            return True
+        return len(best.ticks) > self.floor(problem, plan, settings)
+
+
+def reorders(
+    problem: Problem, plan: Plan, starts: tuple[int, ...], settings: ExecutionSettings
+) -> Iterator[tuple[int, ...]]:
+    """The valid orders of the plan's moves tried for several robots (reorder.py): by list
+    scheduling on estimated times, then spread out. Neither is better on every map, and
+    robots that get in each other's way make the outcome hard to foresee: the faster wins."""
+    robots = settings.robots
+    yield scheduled_order(problem.start, plan.moves, starts, settings.durations, 4 * robots + 4)
+    yield spread_order(problem.start, plan.moves, robots, 2 * robots + 2)
+
+
+def with_eager_relays(settings: ExecutionSettings) -> ExecutionSettings:
+    """``settings`` with eager relays: a carrier barred for one (longest) action relays."""
+    scheduler = replace(settings.scheduler, relay_patience=settings.durations.longest)
+    return replace(settings, scheduler=scheduler)
+
+
+def second_choices(
+    problem: Problem, plan: Plan, starts: tuple[int, ...], settings: ExecutionSettings
+) -> list[tuple[tuple[int, ...], ExecutionSettings]]:
+    """What to try, in order, when every attempt is BLOCKED (several robots only).
+
+    First eager relays: a carrier hands its tile over after one blocked tick (the longest
+    action) instead of first waiting for the others to make way; it costs place and pick
+    ticks where waiting would have done, so it is not the first choice. Then, when the
+    starts were chosen, robots started next to the first pickups may have got in each
+    other's way: start them spread out on wide parts of the structure, with eager relays.
+    """
+    if settings.robots == 1:
+        return []
+    choices = []
+    eager = with_eager_relays(settings)
+    if settings.scheduler.relays:
+        choices.append((starts, eager))
+    if settings.starts is None:
+        choices.append((spread_starts(problem, settings.robots, tasks_of(plan.moves)), eager))
+    return choices
