@@ -42,6 +42,9 @@ from tilebots.robots.model import Durations
 PARKING_TRIES = 6
 """How many start tiles a parked robot is tried on, best first, when the starts are chosen."""
 
+PAUSES = 1_000
+"""The most ticks inserted into a schedule for fewer robots to park the others (parking.py)."""
+
 
 class ExecutionStatus(enum.Enum):
     FINISHED = "finished"
@@ -112,8 +115,8 @@ class ExecutionResult:
     dropped_observers: tuple[str, ...] = ()
     """Observers detached because they raised (name and error), while the run went on."""
     parked: tuple[int, ...] = ()
-    """Robots that only walk to a tile off every route and wait there: the schedule of fewer
-    acting robots was the fastest (docs/executor.md, "Never slower")."""
+    """Robots that never pick or place, only walk out of the way and wait: the schedule of
+    fewer acting robots was the fastest (docs/executor.md, "Never slower")."""
     executed: Plan | None = None
     """The plan's moves in the order the robots picked them: a valid plan with the same goal
     (the plan itself unless moves were reordered)."""
@@ -184,8 +187,9 @@ def _plan_schedule(
     scheduling, starts, attempts, used = _own_scheduling(problem, plan, starts, settings, search)
     executed = Plan(tuple(used.moves[i] for i in scheduling.order))
     parked: tuple[int, ...] = ()
-    # A schedule with robots parked is as long as the one for fewer robots it is built on,
-    # so only a shorter one is worth the parking.
+    fewer_acting = False  # the schedule is one for fewer robots with the others parked
+    # A schedule with robots parked is at least as long as the one for fewer robots it is
+    # built on, so only a shorter one is worth the parking.
     bar = None if scheduling.status is SchedulingStatus.BLOCKED else len(scheduling.ticks)
     more, fewer = _with_fewer_acting(problem, plan, settings, starts, search, bar)
     attempts += more
@@ -194,7 +198,7 @@ def _plan_schedule(
         # The parked robots' waits are new ticks of the schedule: checked like any other.
         if _accepted(problem, embedded.starts, settings, embedded.scheduling):
             scheduling, starts, parked = embedded.scheduling, embedded.starts, embedded.parked
-            executed = fewer_executed
+            executed, fewer_acting = fewer_executed, True
     if settings.joint_budget and (
         scheduling.status is SchedulingStatus.BLOCKED or scheduling.rescues
     ):
@@ -212,6 +216,7 @@ def _plan_schedule(
             joint.status is SchedulingStatus.BLOCKED and scheduling.status is joint.status
         ):
             scheduling, starts, parked, executed = joint, found_starts, (), plan
+            fewer_acting = False
     cells = tuple(workspace.cell(c) for c in starts)
     # What the result says of the scheduling, whichever way it ended.
     work = {
@@ -250,6 +255,9 @@ def _plan_schedule(
     message = f"{len(plan.moves)} moves by {settings.robots} robots in {schedule.makespan} ticks"
     if parked:
         message += f" ({_robots(parked)} parked: fewer acting robots were faster)"
+    elif fewer_acting:
+        # Every robot picked somewhere: the extra ones took over from acting ones on the way.
+        message += " (fewer acting robots were faster, the others taking over on the way)"
     known[key] = ExecutionResult(
         status=ExecutionStatus.FINISHED,
         message=message,
@@ -338,9 +346,10 @@ def _with_fewer_acting(
 ) -> tuple[int, tuple[Parked, Plan] | None]:
     """How many schedules were built for fewer robots, and the fastest of the best schedules
     for fewer robots (each the best with at most that many acting) in which the other robots
-    can be parked out of the way (parking.py), so that more robots are never slower than
-    fewer where the surplus can be parked, with the order of the moves it used: ``None`` when
-    there is none shorter than ``shorter_than`` ticks (``None``: any length)."""
+    can be parked out of the way (parking.py; the ticks it inserts counted), so that more
+    robots are never slower than fewer where the surplus can be parked without ticks
+    inserted, with the order of the moves it used: ``None`` when there is none shorter than
+    ``shorter_than`` ticks (``None``: any length)."""
     robots = settings.robots
     if robots == 1 or not settings.portfolio:
         return 0, None
@@ -362,9 +371,14 @@ def _with_fewer_acting(
         if result.schedule is not None:
             fewer.append(result)
     attempts = sum(r.attempts for r in fewer)
+    best: tuple[Parked, Plan] | None = None
     for result in sorted(fewer, key=lambda r: (r.schedule.makespan, -len(r.starts))):  # type: ignore[union-attr]
-        assert result.schedule is not None
-        if shorter_than is not None and result.schedule.makespan >= shorter_than:
+        assert result.schedule is not None and result.executed is not None
+        # Pauses inserted for the parked robots lengthen the schedule: worth it only while it
+        # stays shorter than the best so far.
+        bar = shorter_than if best is None else len(best[0].scheduling.ticks)
+        slack = PAUSES if bar is None else min(PAUSES, bar - 1 - result.schedule.makespan)
+        if slack < 0:
             break
         count = len(result.starts)
         sub_starts = tuple(workspace.index(c) for c in result.starts)
@@ -381,12 +395,13 @@ def _with_fewer_acting(
             candidates = [tries] * (robots - count)
         else:
             candidates = [[s] for s in starts[count:]]
-        embedded = with_parked(problem, sub, range(count), robots, sub_starts, candidates)
+        durations, relays = settings.durations, settings.scheduler.relays
+        embedded = with_parked(
+            problem, sub, range(count), robots, sub_starts, candidates, slack, durations, relays
+        )
         if embedded is not None:
-            parked = tuple(sorted({*embedded.parked, *result.parked}))
-            assert result.executed is not None
-            return attempts, (replace(embedded, parked=parked), result.executed)
-    return attempts, None
+            best = (embedded, result.executed)
+    return attempts, best
 
 
 def _best_scheduling(

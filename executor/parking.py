@@ -2,25 +2,42 @@
 
 Several robots only pay off where they do not get in each other's way; where they would, the
 best schedule for ``k`` robots may well be one in which some of them do nothing. The acting
-robots' schedule is kept as it is, tick for tick, and every extra robot is *parked*: it walks,
-over the tiles of the moment and around the acting robots, to a tile where it can stay to the
-end (a tile that is there from then on, never picked, and that no acting robot stands on
+robots' actions are kept as they are, in their order, and every extra robot is *parked*: it
+walks, over the tiles of the moment and around the acting robots, to a tile where it can stay
+to the end (a tile that is there from then on, never picked, and that no robot stands on
 later), and waits there. Standing on no tile an acting robot needs, it bars no walk, no pick
-and no place (a robot picks and places from the tile it stands on). The search is a
-breadth-first sweep over the ticks of the fixed schedule, so the robot leaves its start before
-a robot or a pick needs it. The executor checks the result rule by rule like any other.
+and no place (a robot picks and places from the tile it stands on).
+
+Two things let an extra robot through where the acting robots pass along a one-tile-wide
+line (docs/executor.md, "Never slower"):
+
+- *pauses*: a tick inserted into the schedule in which every other robot waits and only the
+  extra robot moves (a wait more before an action is always allowed: an action of ``d``
+  ticks is ``d - 1`` waits or more and then the action), so the schedule gets one tick longer;
+- *hand-overs*: the robots are alike, so where an acting robot that carries nothing would
+  step onto the extra robot's tile, neither moves: the extra robot goes on with the acting
+  robot's actions from there, and the acting robot becomes the extra one (ids swap from that
+  tick on; a task it was walking to is assigned again to the robot that takes over).
+
+The search is a breadth-first sweep over the ticks of the fixed schedule per number of
+pauses (fewest first), so the robot leaves its start before a robot or a pick needs it and
+the schedule grows by as few ticks as possible; the extra robots are parked one after the
+other, each over the schedule with the ones before. The executor checks the result rule by
+rule like any other.
 
 Cells are the workspace's flat indices; the schedule's actions use ``(row, col)``.
 """
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from tilebots.executor.scheduler import Scheduling
+from tilebots.executor.simulator import Assignment
 from tilebots.planner.problem import Problem
-from tilebots.robots.model import Action, ActionKind
+from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
 
 NEVER = -1
 """The last tick of a cell no robot stands on and no pick takes."""
@@ -31,12 +48,34 @@ SEARCH_BUDGET = 200_000
 
 @dataclass(frozen=True)
 class Parked:
-    """A schedule for ``len(starts)`` robots built from one for fewer: robots ``parked`` only
-    walk to a parking tile and wait there."""
+    """A schedule for ``len(starts)`` robots built from one for fewer: robots ``parked`` never
+    pick or place (they only walk and wait); ``pauses`` ticks were inserted for them."""
 
     scheduling: Scheduling
     starts: tuple[int, ...]
     parked: tuple[int, ...]
+    pauses: int = 0
+
+
+class _Step(enum.Enum):
+    """How an extra robot gets through one tick of the schedule being built."""
+
+    ALONG = "along"
+    """A tick of the fixed schedule: the robot waits or moves beside the others."""
+    PAUSE = "pause"
+    """An inserted tick: every other robot waits, the extra robot moves (or waits)."""
+    HAND_OVER = "hand over"
+    """A tick of the fixed schedule in which an acting robot carrying nothing would step
+    onto the extra robot's cell: neither moves, the extra robot takes over its actions."""
+    EXCHANGE = "exchange"
+    """Inserted ticks in which an acting robot beside the extra robot steps aside onto a
+    free tile while the extra robot steps onto its cell and takes over its actions (one
+    carrying a tile puts it down beside it first, and the extra robot picks it up)."""
+
+
+State = tuple[int, int]
+"""An extra robot's cell and how many ticks it has waited since it last moved (at most the
+waits a move needs before it)."""
 
 
 class _Timeline:
@@ -46,106 +85,354 @@ class _Timeline:
         index = problem.workspace.index
         self.makespan = len(ticks)
         cells = list(starts)
+        loaded = [False] * len(cells)
         # at[t]: the robots' cells at the end of tick t (t = 0: the starts).
         self.at: list[dict[int, int]] = [{c: r for r, c in enumerate(cells)}]
         self.picks: list[frozenset[int]] = [frozenset()]
         self.places: list[frozenset[int]] = [frozenset()]
+        # empty[t]: cell -> the robot carrying nothing that steps onto it in tick t.
+        self.empty: list[dict[int, int]] = [{}]
+        # carrying[t]: the robots carrying a tile at the end of tick t.
+        self.carrying: list[frozenset[int]] = [frozenset()]
         self.last_stand = dict.fromkeys(cells, 0)
         self.last_pick: dict[int, int] = {}
         for t, tick in enumerate(ticks, start=1):
-            picks, places = set(), set()
+            picks, places, empty = set(), set(), {}
             for action in tick:
                 if action.cell is None:
                     continue
                 cell = index(action.cell)
                 if action.kind is ActionKind.MOVE:
                     cells[action.robot] = cell
+                    if not loaded[action.robot]:
+                        empty[cell] = action.robot
                 elif action.kind is ActionKind.PICK:
                     picks.add(cell)
+                    loaded[action.robot] = True
                     self.last_pick[cell] = t
                 else:
                     places.add(cell)
+                    loaded[action.robot] = False
             self.at.append({c: r for r, c in enumerate(cells)})
             for c in cells:
                 self.last_stand[c] = t
             self.picks.append(frozenset(picks))
             self.places.append(frozenset(places))
+            self.empty.append(empty)
+            self.carrying.append(frozenset(r for r, load in enumerate(loaded) if load))
         self.picks.append(frozenset())  # nothing is picked after the last tick
-        self.parked = 0
 
-    def add(self, track: Sequence[int]) -> None:
-        """A parked robot's cells (held from the end of ``track`` on) reserve them too."""
-        self.parked += 1
-        robot = -self.parked  # never an acting robot's id
-        for t in range(self.makespan + 1):
-            cell = track[min(t, len(track) - 1)]
-            self.at[t][cell] = robot
-            self.last_stand[cell] = max(self.last_stand.get(cell, NEVER), t)
+    def stays(self, cell: int, t: int) -> bool:
+        """Whether a robot on ``cell`` at the end of tick ``t`` may stay there to the end."""
+        return self.last_stand.get(cell, NEVER) <= t and self.last_pick.get(cell, NEVER) <= t
+
+    def tiles_after(self, start: frozenset[int], t: int) -> set[int]:
+        """The tiles at the end of tick ``t``."""
+        tiles = set(start)
+        for k in range(1, t + 1):
+            tiles = (tiles - self.picks[k]) | self.places[k]
+        return tiles
 
 
-def _park_one(timeline: _Timeline, problem: Problem, start: int) -> list[int] | None:
-    """The cells, tick by tick, of a robot starting on ``start`` that walks to a parking tile
-    (``None`` when it cannot survive the schedule)."""
+Parent = tuple[int, State, _Step, int, int] | None
+"""Where a search state came from: the tick and state before, the step, the robot taken
+over (else -1) and where its tile is put down for the extra robot (else -1)."""
+
+Steps = list[tuple[_Step, int, int, int]]
+"""An extra robot's way: per step its cell at the end, the robot taken over and where that
+robot's tile is put down (each -1 when there is none)."""
+
+
+def exchange_ticks(durations: Durations, carrying: bool) -> int:
+    """The ticks an exchange inserts: the tile put down (when carrying), the two steps, the
+    tile picked up, and the waits of the longest action the extra robot may do next (an
+    action of ``d`` ticks is ``d - 1`` waits and then the action)."""
+    handling = durations.place + durations.pick if carrying else 0
+    return handling + durations.move + durations.longest - 1
+
+
+def _park_one(
+    timeline: _Timeline,
+    problem: Problem,
+    start: int,
+    slack: int,
+    durations: Durations,
+    trades: bool = True,
+    relays: bool = True,
+) -> tuple[Steps, int] | None:
+    """The way of a robot starting on ``start`` to a parking tile, with at most ``slack``
+    ticks inserted, and hand-overs and exchanges if ``trades`` (with robots carrying a tile
+    too if ``relays``; ``None``: it cannot survive the schedule so), as its steps up to the
+    tick it reaches the parking tile, and the ticks inserted."""
     neighbours = problem.workspace.neighbours
-    tiles = set(problem.start.cells)
-    last_stand, last_pick = timeline.last_stand, timeline.last_pick
-
-    def stays(cell: int, t: int) -> bool:
-        return last_stand.get(cell, NEVER) <= t and last_pick.get(cell, NEVER) <= t
-
-    if start in timeline.at[0] or start not in tiles or start in timeline.picks[1]:
+    ready = durations.move - 1  # the waits a move needs before it
+    if start in timeline.at[0] or start not in problem.start.cells or start in timeline.picks[1]:
         return None
     goal = problem.goal.bits
-    layer = {start: start}  # cell at the end of tick t -> cell at the end of tick t - 1
-    layers = [layer]
-    t = visited = 0
-    # The first parking tile found is kept only if no dead end of the goal is found in a few
-    # more ticks: a robot parked deep in a dead end leaves the way to others open.
-    best: tuple[int, int, int] | None = None  # (goal neighbours, tick, cell)
-    deadline = timeline.makespan
-    while visited <= SEARCH_BUDGET:
-        for c in sorted(layer):
-            if stays(c, t):
-                key = (sum(goal >> nb & 1 for nb in neighbours[c]), t, c)
-                if best is None:
-                    deadline = min(deadline, t + len(problem.start))
-                if best is None or key < best:
-                    best = key
-        # A robot safe where it starts stays there.
-        if t == deadline or (best is not None and (best[0] <= 1 or best[1] == 0)):
+    n = len(problem.start)
+    parents: dict[tuple[int, State], Parent] = {(0, (start, ready)): None}
+    # seeds[pauses]: tick -> the states first reached with that many ticks inserted.
+    seeds: dict[int, dict[int, dict[State, Parent]]] = {0: {0: {}}}
+    visited = 0
+    for pauses in range(slack + 1):
+        level = seeds.pop(pauses, None)
+        if level is None:
+            continue
+        t = min(level)
+        tiles = timeline.tiles_after(problem.start.cells, t)
+        layer: set[State] = {(start, ready)} if pauses == 0 else set()
+        # The first parking tile found is kept only if no dead end of the goal is found in a
+        # few more ticks: a robot parked deep in a dead end leaves the way to others open.
+        best: tuple[int, int, int, State] | None = None  # (goal neighbours, tick, cell, state)
+        deadline = timeline.makespan
+        while True:
+            for state, parent in level.pop(t, {}).items():
+                if (t, state) not in parents:
+                    parents[(t, state)] = parent
+                    layer.add(state)
+            for state in sorted(layer):
+                cell = state[0]
+                if timeline.stays(cell, t):
+                    key = (sum(goal >> nb & 1 for nb in neighbours[cell]), t, cell, state)
+                    if best is None:
+                        deadline = min(deadline, t + n)
+                    if best is None or key < best:
+                        best = key
+            # A robot safe where it starts stays there.
+            if best is not None and (t == deadline or best[0] <= 1 or best[1] == 0):
+                break
+            visited += len(layer)
+            if visited > SEARCH_BUDGET:
+                break
+            inserted = (
+                _inserted(timeline, neighbours, tiles, t, layer, durations, relays)
+                if trades
+                else []
+            )
+            for option, parent, cost in inserted:
+                if pauses + cost <= slack and (t, option) not in parents:
+                    seeds.setdefault(pauses + cost, {}).setdefault(t, {}).setdefault(option, parent)
+            if t == timeline.makespan:
+                break
+            following = _along(timeline, neighbours, tiles, t, layer, ready, trades)
+            t += 1
+            tiles = (tiles - timeline.picks[t]) | timeline.places[t]
+            layer = set()
+            for state, parent in sorted(following.items()):
+                if (t, state) not in parents:
+                    parents[(t, state)] = parent
+                    layer.add(state)
+            if not layer:
+                if not level:
+                    break
+                # On to the next tick reached with this many ticks inserted.
+                t = min(level)
+                tiles = timeline.tiles_after(problem.start.cells, t)
+        if best is not None:
+            return _steps(parents, best[1], best[3]), pauses
+        if visited > SEARCH_BUDGET:
             break
-        t += 1
-        picked, at_before, at_now = timeline.picks[t], timeline.at[t - 1], timeline.at[t]
-        ahead = timeline.picks[t + 1]
-        following: dict[int, int] = {}
-        for cell in sorted(layer):
-            for nb in (cell, *neighbours[cell]):
-                # A move goes onto a tile of the tick's start; every robot ends on a tile not
-                # picked, on a cell no robot ends on, and not on one picked next tick (a pick
-                # needs its tile free at the start of the tick).
-                if nb in following or nb not in tiles or nb in picked or nb in ahead:
-                    continue
-                if nb in at_now:
-                    continue
-                coming = at_before.get(nb)
-                if nb != cell and coming is not None and at_now.get(cell) == coming:
-                    continue  # a swap with the robot coming the other way
-                following[nb] = cell
-        tiles = (tiles - picked) | timeline.places[t]
-        if not following:
-            break
-        visited += len(following)
-        layer = following
-        layers.append(layer)
-    return None if best is None else _path(layers[: best[1] + 1], best[2])
+    return None
 
 
-def _path(layers: list[dict[int, int]], cell: int) -> list[int]:
-    cells = [cell]
-    for layer in reversed(layers[1:]):
-        cell = layer[cell]
-        cells.append(cell)
-    return cells[::-1]
+def _inserted(
+    timeline: _Timeline,
+    neighbours: Sequence[Sequence[int]],
+    tiles: set[int],
+    t: int,
+    layer: set[State],
+    durations: Durations,
+    relays: bool,
+) -> list[tuple[State, Parent, int]]:
+    """The states an extra robot can reach from ``layer`` (at the end of tick ``t``) with
+    ticks inserted after it, and how many: a pause (it moves onto a free tile, the others
+    wait) or an exchange with an acting robot beside it (carrying a tile: if ``relays``)."""
+    at, ahead, carrying = timeline.at[t], timeline.picks[t + 1], timeline.carrying[t]
+    ready = durations.move - 1
+    options: list[tuple[State, Parent, int]] = []
+    for state in sorted(layer):
+        cell, waited = state
+        if waited < ready:
+            options.append(((cell, waited + 1), (t, state, _Step.PAUSE, -1, -1), 1))
+            continue
+        for nb in neighbours[cell]:
+            if nb not in tiles or nb in ahead:
+                continue
+            robot = at.get(nb)
+            if robot is None:
+                options.append(((nb, 0), (t, state, _Step.PAUSE, -1, -1), 1))
+                continue
+            # The robot on ``nb`` steps aside onto a free tile, the extra robot onto ``nb``.
+            spot = -1
+            if robot in carrying:
+                spot = next((c for c in neighbours[nb] if c not in tiles), -1) if relays else -1
+                if spot < 0:
+                    continue  # nowhere to put its tile down
+            cost = exchange_ticks(durations, spot >= 0)
+            for aside in neighbours[nb]:
+                if aside != cell and aside in tiles and aside not in at and aside not in ahead:
+                    options.append(((aside, ready), (t, state, _Step.EXCHANGE, robot, spot), cost))
+    return options
+
+
+def _along(
+    timeline: _Timeline,
+    neighbours: Sequence[Sequence[int]],
+    tiles: set[int],
+    t: int,
+    layer: set[State],
+    ready: int,
+    trades: bool,
+) -> dict[State, Parent]:
+    """The states an extra robot can reach from ``layer`` (at the end of tick ``t``) by tick
+    ``t + 1`` of the fixed schedule: waiting, moving, or (with ``trades``) taking over from
+    an acting robot carrying nothing that would step onto its cell."""
+    picked, at_before, at_now = timeline.picks[t + 1], timeline.at[t], timeline.at[t + 1]
+    ahead = timeline.picks[t + 2]
+    following: dict[State, Parent] = {}
+    for state in sorted(layer):
+        cell, waited = state
+        # Every robot ends on a tile not picked, on a cell no robot ends on, and not on one
+        # picked next tick (a pick needs its tile free at the start of the tick).
+        if cell in at_now:
+            # It cannot stay: a robot steps onto its cell.
+            mover = timeline.empty[t + 1].get(cell)
+            source = next((c for c, r in at_before.items() if r == mover), None)
+            free = source is not None and source not in at_now and source not in ahead
+            if trades and mover is not None and free:
+                # The mover stays on its cell and the extra robot carries on for it; the
+                # mover had waited out its move's duration.
+                parent = (t, state, _Step.HAND_OVER, mover, -1)
+                following.setdefault((source, ready), parent)  # type: ignore[arg-type]
+        elif cell not in ahead:
+            parent = (t, state, _Step.ALONG, -1, -1)
+            following.setdefault((cell, min(waited + 1, ready)), parent)
+        if waited < ready:
+            continue
+        for nb in neighbours[cell]:
+            # A move goes onto a tile of the tick's start.
+            if nb not in tiles or nb in picked or nb in ahead or nb in at_now:
+                continue
+            coming = at_before.get(nb)
+            if coming is not None and at_now.get(cell) == coming:
+                continue  # a swap with the robot coming the other way
+            following.setdefault((nb, 0), (t, state, _Step.ALONG, -1, -1))
+    return following
+
+
+def _steps(parents: dict[tuple[int, State], Parent], t: int, state: State) -> Steps:
+    steps = []
+    parent = parents[(t, state)]
+    while parent is not None:
+        steps.append((parent[2], state[0], parent[3], parent[4]))
+        t, state = parent[0], parent[1]
+        parent = parents[(t, state)]
+    return steps[::-1]
+
+
+def _embed(
+    problem: Problem,
+    scheduling: Scheduling,
+    starts: Sequence[int],
+    start: int,
+    steps: Steps,
+    durations: Durations,
+) -> tuple[Scheduling, tuple[int, ...]]:
+    """``scheduling`` (robots on ``starts``) with one robot more, starting on ``start`` and
+    going through ``steps``, then waiting: the new schedule and its starts."""
+    index, cell = problem.workspace.index, problem.workspace.cell
+    extra = len(starts)
+    robots = range(extra + 1)
+    # Who does each part from here on: the acting robots' parts, then the extra robot's.
+    robot_of = list(robots)
+    position = [*starts, start]
+    by_tick: dict[int, list[Assignment]] = {}
+    for a in scheduling.assignments:
+        by_tick.setdefault(a.tick, []).append(a)
+    assignments: list[Assignment] = []
+    task_of: dict[int, Assignment] = {}  # part -> its last task
+    picked: set[int] = set()  # parts that picked since their last task was assigned
+    ticks: list[tuple[Action, ...]] = []
+
+    def emit(actions: dict[int, Action]) -> None:
+        for robot, action in actions.items():
+            if action.kind is ActionKind.MOVE:
+                position[robot] = index(action.cell)  # type: ignore[arg-type]
+        ticks.append(tuple(actions.get(r, Action.wait(r)) for r in robots))
+
+    def wait(count: int) -> None:
+        for _ in range(count):
+            emit({})
+
+    def reassign(part: int, robot: int, tick: int) -> None:
+        if part in task_of:
+            assignments.append(replace(task_of[part], tick=tick, robot=robot))
+
+    # After its steps the extra robot waits on its parking tile to the end.
+    parked = steps[-1][1] if steps else start
+    inserted = (_Step.PAUSE, _Step.EXCHANGE)
+    rest = len(scheduling.ticks) - sum(step not in inserted for step, *_ in steps)
+    fixed = iter(scheduling.ticks)
+    done = 0  # ticks of the fixed schedule emitted
+    relays = scheduling.relays
+    for step, to, part, spot in [*steps, *[(_Step.ALONG, parked, -1, -1)] * rest]:
+        doer = robot_of[extra]
+        if step is _Step.PAUSE:
+            emit({doer: Action(doer, ActionKind.MOVE, cell(to))} if to != position[doer] else {})
+            continue
+        if step is _Step.EXCHANGE:
+            # Each action with its waits before it: the tile down, the two steps, the tile
+            # up, and the waits of the next action the extra robot does for the other.
+            other = robot_of[part]
+            cell_of_other = position[other]
+            if spot >= 0:
+                wait(durations.place - 1)
+                emit({other: Action(other, ActionKind.PLACE, cell(spot))})
+            wait(durations.move - 1)
+            emit(
+                {
+                    other: Action(other, ActionKind.MOVE, cell(to)),
+                    doer: Action(doer, ActionKind.MOVE, cell(cell_of_other)),
+                }
+            )
+            if spot >= 0 or part not in picked:
+                reassign(part, doer, len(ticks) + 1)
+            relays += spot >= 0
+            if spot >= 0:
+                wait(durations.pick - 1)
+                emit({doer: Action(doer, ActionKind.PICK, cell(spot))})
+            wait(durations.longest - 1)
+            robot_of[part], robot_of[extra] = doer, other
+            continue
+        done += 1
+        tick = len(ticks) + 1
+        for a in by_tick.pop(done, ()):
+            task_of[a.robot] = a
+            picked.discard(a.robot)
+            assignments.append(replace(a, tick=tick, robot=robot_of[a.robot]))
+        actions: dict[int, Action] = {}
+        for action in next(fixed):
+            if action.kind is ActionKind.PICK:
+                picked.add(action.robot)
+            if action.kind is not ActionKind.WAIT:
+                actions[robot_of[action.robot]] = replace(action, robot=robot_of[action.robot])
+        if step is _Step.HAND_OVER:
+            # Neither moves: the extra robot carries on with the part, the mover idles.
+            mover = robot_of[part]
+            del actions[mover]
+            robot_of[part], robot_of[extra] = doer, mover
+            if part not in picked:
+                reassign(part, doer, tick + 1)
+        elif to != position[doer]:
+            actions[doer] = Action(doer, ActionKind.MOVE, cell(to))
+        emit(actions)
+    for left in by_tick.values():  # assignments after the last tick, if any: as they are
+        assignments += [replace(a, robot=robot_of[a.robot]) for a in left]
+    assignments.sort(key=lambda a: (a.tick, a.robot))
+    return (
+        replace(scheduling, ticks=tuple(ticks), assignments=tuple(assignments), relays=relays),
+        (*starts, start),
+    )
 
 
 def with_parked(
@@ -155,40 +442,55 @@ def with_parked(
     robots: int,
     starts: Sequence[int],
     candidates: Sequence[Sequence[int]],
+    slack: int = 0,
+    durations: Durations = UNIT_DURATIONS,
+    relays: bool = True,
 ) -> Parked | None:
     """``scheduling`` (robots on ``starts``) as a schedule for ``robots`` robots: the acting
     robot ``i`` becomes robot ``acting[i]``, and every other robot (in id order) is parked,
-    starting on the first cell of its ``candidates`` it can park from (one cell when its
-    start is given). ``None`` when a robot cannot be parked."""
-    idle = [r for r in range(robots) if r not in set(acting)]
-    timeline = _Timeline(problem, scheduling.ticks, starts)
-    tracks: dict[int, list[int]] = {}
-    for robot, options in zip(idle, candidates, strict=True):
-        track = None
+    starting on the first of its ``candidates`` it can park from with the others' actions
+    as they are, else on the one it needs the fewest ticks inserted from (the first of
+    those; one cell when its start is given), with at most ``slack`` ticks inserted in all;
+    a tile is put down for an extra robot to take over only if ``relays``. ``None`` when a
+    robot cannot be parked so."""
+    current, current_starts = scheduling, tuple(starts)
+    pauses = 0
+    for options in candidates:
+        timeline = _Timeline(problem, current.ticks, current_starts)
+        found: tuple[int, Steps, int] | None = None
         for start in options:
-            track = _park_one(timeline, problem, start)
-            if track is not None:
+            way = _park_one(timeline, problem, start, 0, durations, trades=False)
+            if way is not None:
+                found = (0, way[0], start)
                 break
-        if track is None:
+        for start in options if found is None else ():
+            limit = slack - pauses if found is None else found[0] - 1
+            if limit < 0:
+                break
+            way = _park_one(timeline, problem, start, limit, durations, relays=relays)
+            if way is not None:
+                found = (way[1], way[0], start)
+        if found is None:
             return None
-        timeline.add(track)
-        tracks[robot] = track
-    all_starts = [0] * robots
-    for i, robot in enumerate(acting):
-        all_starts[robot] = starts[i]
-    for robot, track in tracks.items():
-        all_starts[robot] = track[0]
-    cell = problem.workspace.cell
+        pauses += found[0]
+        current, current_starts = _embed(
+            problem, current, current_starts, found[2], found[1], durations
+        )
+    # The schedule's robots so far are the acting ones, then the extra ones in turn.
+    ids = [*acting, *(r for r in range(robots) if r not in set(acting))]
     ticks = []
-    for t, tick in enumerate(scheduling.ticks, start=1):
-        actions = {acting[a.robot]: replace(a, robot=acting[a.robot]) for a in tick}
-        for robot, track in tracks.items():
-            if t < len(track) and track[t] != track[t - 1]:
-                actions[robot] = Action(robot, ActionKind.MOVE, cell(track[t]))
-        ticks.append(tuple(actions.get(r, Action.wait(r)) for r in range(robots)))
-    assignments = tuple(replace(a, robot=acting[a.robot]) for a in scheduling.assignments)
-    widened = replace(scheduling, ticks=tuple(ticks), assignments=assignments)
-    return Parked(widened, tuple(all_starts), tuple(idle))
+    for tick in current.ticks:
+        renamed = {ids[a.robot]: replace(a, robot=ids[a.robot]) for a in tick}
+        ticks.append(tuple(renamed[r] for r in range(robots)))
+    assignments = tuple(replace(a, robot=ids[a.robot]) for a in current.assignments)
+    all_starts = [0] * robots
+    for robot, start in enumerate(current_starts):
+        all_starts[ids[robot]] = start
+    kinds = (ActionKind.PICK, ActionKind.PLACE)
+    working = {a.robot for tick in ticks for a in tick if a.kind in kinds}
+    widened = replace(current, ticks=tuple(ticks), assignments=assignments)
+    idle = tuple(r for r in range(robots) if r not in working)
+    return Parked(widened, tuple(all_starts), idle, pauses)
 
 
 def parking_candidates(

@@ -55,7 +55,9 @@ CRAMPED_MOVES = (
 )
 
 NO_STALL_SEARCH = SchedulerSettings(stall_search=0)
-NO_JOINT = ExecutionSettings(joint_budget=0, scheduler=NO_STALL_SEARCH)
+# The scheduler by itself: no joint search, and no portfolio (whose parking, with pauses and
+# exchanges, gets the cramped instance below through in 21 ticks on its own).
+NO_JOINT = ExecutionSettings(joint_budget=0, scheduler=NO_STALL_SEARCH, portfolio=False)
 
 
 def finished_jointly(text, pairs, robots):

@@ -1,16 +1,26 @@
 """Parking: a schedule for fewer robots becomes one for more, the others walking off every
-route in time and waiting; and the front door's guarantee that comes of it: more robots are
-never slower than fewer where the surplus can be parked."""
+route in time and waiting (with ticks inserted, or taking over from an acting robot, where a
+line leaves no room); and the front door's guarantee that comes of it: more robots are never
+slower than fewer where the surplus can be parked."""
 
 from __future__ import annotations
 
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
-from tilebots.executor.parking import parking_candidates, with_parked
+from itertools import pairwise
+
+from tilebots.executor.execution import (
+    ExecutionSettings,
+    ExecutionStatus,
+    goal_cells,
+    plan_schedule,
+    world_of,
+)
+from tilebots.executor.parking import exchange_ticks, parking_candidates, with_parked
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler
+from tilebots.executor.simulator import replay
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
-from tilebots.robots.model import ActionKind
+from tilebots.robots.model import ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
@@ -56,7 +66,137 @@ def test_a_robot_that_cannot_get_off_the_line_cannot_be_parked():
     problem = make_problem("sbbbbg")
     at = problem.workspace.index
     alone = Scheduler(problem, (Move(at((0, 0)), at((0, 5))),), (at((0, 1)),)).run()
-    assert with_parked(problem, alone, [0], 2, (at((0, 1)),), [[at((0, 3))]]) is None
+    # Nowhere to step aside, and nowhere beside the carrier to put its tile down for it.
+    for slack in (0, 100):
+        assert with_parked(problem, alone, [0], 2, (at((0, 1)),), [[at((0, 3))]], slack) is None
+
+
+def checked(problem, parked):
+    """The parked schedule, checked by the simulator's replay and the independent checker."""
+    cells = tuple(problem.workspace.cell(c) for c in parked.starts)
+    schedule = Schedule(problem.name, cells, parked.scheduling.ticks)
+    replay(world_of(problem, cells), schedule, goal_cells(problem))
+    assert problems_of(problem, schedule) == []
+    return schedule
+
+
+def moves_of(schedule, robot):
+    return [
+        (t, a.kind, a.cell)
+        for t, tick in enumerate(schedule.ticks, 1)
+        for a in tick
+        if a.robot == robot and a.kind is not ActionKind.WAIT
+    ]
+
+
+# The carrier starts beside its pickup; the robot at the far end of the line needs three
+# steps to reach the pocket and has two before the carrier is there.
+FAR_FROM_THE_POCKET = """
+#######
+#sbbbbg
+###b###
+#######
+"""
+
+
+def test_a_robot_too_far_from_the_pocket_is_parked_with_a_pause():
+    problem = make_problem(FAR_FROM_THE_POCKET)
+    at = problem.workspace.index
+    plan = (Move(at((1, 1)), at((1, 6))),)
+    alone = Scheduler(problem, plan, (at((1, 2)),)).run()
+    assert len(alone.ticks) == 5
+    start, far = (at((1, 2)),), [[at((1, 5))]]
+    assert with_parked(problem, alone, [0], 2, start, far) is None  # not without a pause
+    parked = with_parked(problem, alone, [0], 2, start, far, slack=1)
+    assert parked is not None and parked.pauses == 1 and parked.parked == (1,)
+    schedule = checked(problem, parked)
+    assert schedule.makespan == 6
+    # The inserted tick: the carrier waits while the other robot steps towards the pocket.
+    assert schedule.ticks[0][0].kind is ActionKind.WAIT
+    assert moves_of(schedule, 1) == [
+        (1, ActionKind.MOVE, (1, 4)),
+        (2, ActionKind.MOVE, (1, 3)),
+        (3, ActionKind.MOVE, (2, 3)),
+    ]
+    assert [a for _, *a in moves_of(schedule, 0)] == [
+        [a.kind, a.cell] for tick in alone.ticks for a in tick
+    ]
+
+
+def test_an_acting_robot_walking_onto_the_extra_one_hands_its_part_over():
+    problem = make_problem(
+        """
+        bbbbs
+        ...g.
+        """
+    )
+    at = problem.workspace.index
+    plan = (Move(at((0, 4)), at((1, 3))),)
+    alone = Scheduler(problem, plan, (at((0, 0)),)).run()
+    parked = with_parked(problem, alone, [0], 2, (at((0, 0)),), [[at((0, 2))]])
+    # No tick more: where robot 0 would step onto robot 1, robot 1 goes on in its place.
+    assert parked is not None and parked.pauses == 0 and parked.parked == (0,)
+    schedule = checked(problem, parked)
+    assert schedule.makespan == len(alone.ticks)
+    # Robot 0 walks to [0, 1], where at tick 2 it would step onto robot 1: robot 1 goes on
+    # from there with its task (assigned again), robot 0 steps back out of the way.
+    assert moves_of(schedule, 0) == [(1, ActionKind.MOVE, (0, 1)), (3, ActionKind.MOVE, (0, 0))]
+    assert moves_of(schedule, 1) == [
+        (3, ActionKind.MOVE, (0, 3)),
+        (4, ActionKind.PICK, (0, 4)),
+        (5, ActionKind.PLACE, (1, 3)),
+    ]
+    assert [(a.tick, a.robot) for a in parked.scheduling.assignments] == [(1, 0), (3, 1)]
+
+
+def test_a_carrier_hands_its_tile_to_the_robot_in_its_way():
+    problem = make_problem(
+        """
+        sbbbbg
+        ......
+        """
+    )
+    at = problem.workspace.index
+    alone = Scheduler(problem, (Move(at((0, 0)), at((0, 5))),), (at((0, 1)),)).run()
+    start, blocking = (at((0, 1)),), [[at((0, 3))]]
+    relay = exchange_ticks(Durations(), carrying=True)
+    assert relay == 3  # the tile down, the two steps, the tile up
+    assert with_parked(problem, alone, [0], 2, start, blocking, slack=relay - 1) is None
+    parked = with_parked(problem, alone, [0], 2, start, blocking, slack=relay)
+    assert parked is not None and parked.pauses == relay
+    schedule = checked(problem, parked)
+    assert schedule.makespan == len(alone.ticks) + relay
+    assert parked.scheduling.relays == 1
+    # Robot 0 puts the tile down below the line and steps back; robot 1 carries it on.
+    assert moves_of(schedule, 0)[-2:] == [
+        (3, ActionKind.PLACE, (1, 2)),
+        (4, ActionKind.MOVE, (0, 1)),
+    ]
+    assert moves_of(schedule, 1)[-1] == (8, ActionKind.PLACE, (0, 5))
+    assert [(a.tick, a.robot) for a in parked.scheduling.assignments] == [(1, 0), (5, 1)]
+
+
+def test_a_relay_for_the_extra_robot_waits_out_longer_actions():
+    problem = make_problem(
+        """
+        sbbbbg
+        ......
+        """
+    )
+    at = problem.workspace.index
+    slow = Durations(move=2, pick=3, place=2)
+    alone = Scheduler(problem, (Move(at((0, 0)), at((0, 5))),), (at((0, 1)),), slow).run()
+    parked = with_parked(problem, alone, [0], 2, (at((0, 1)),), [[at((0, 3))]], 100, slow)
+    assert parked is not None and parked.pauses == exchange_ticks(slow, carrying=True)
+    cells = tuple(problem.workspace.cell(c) for c in parked.starts)
+    schedule = Schedule(problem.name, cells, parked.scheduling.ticks)
+    replay(world_of(problem, cells), schedule, goal_cells(problem), slow)
+    assert problems_of(problem, schedule) == []
+    for robot in (0, 1):
+        # Every action after the first has at least its duration's waits before it.
+        acted = [(t, kind) for t, kind, _ in moves_of(schedule, robot)]
+        for (before, _), (t, kind) in pairwise(acted):
+            assert t - before >= slow.of(kind), (robot, t, kind)
 
 
 def test_a_line_crossed_by_a_carrier_with_robots_on_it_is_never_slower_than_one_robot():
