@@ -8,8 +8,8 @@ to the end (a tile that is there from then on, never picked, and that no robot s
 later), and waits there. Standing on no tile an acting robot needs, it bars no walk, no pick
 and no place (a robot picks and places from the tile it stands on).
 
-Two things let an extra robot through where the acting robots pass along a one-tile-wide
-line (docs/executor.md, "Never slower"):
+Where the acting robots pass along a one-tile-wide line that leaves no such tile, these let
+an extra robot through (docs/executor.md, "Never slower"):
 
 - *pauses*: a tick inserted into the schedule in which every other robot waits and only the
   extra robot moves (a wait more before an action is always allowed: an action of ``d``
@@ -17,10 +17,15 @@ line (docs/executor.md, "Never slower"):
 - *hand-overs*: the robots are alike, so where an acting robot that carries nothing would
   step onto the extra robot's tile, neither moves: the extra robot goes on with the acting
   robot's actions from there, and the acting robot becomes the extra one (ids swap from that
-  tick on; a task it was walking to is assigned again to the robot that takes over).
+  tick on; a task it was walking to is assigned again to the robot that takes over); where
+  one beside it waits, it steps aside instead while the extra robot steps onto its cell to
+  go on for it (a stand-in);
+- *exchanges*: inserted ticks in which an acting robot beside the extra robot steps aside
+  while the extra robot steps onto its cell to go on for it; one carrying a tile first puts
+  it down beside it, and the extra robot picks it up (a relay).
 
-The search is a breadth-first sweep over the ticks of the fixed schedule per number of
-pauses (fewest first), so the robot leaves its start before a robot or a pick needs it and
+The search is a breadth-first sweep over the ticks of the fixed schedule per number of ticks
+inserted (fewest first), so the robot leaves its start before a robot or a pick needs it and
 the schedule grows by as few ticks as possible; the extra robots are parked one after the
 other, each over the schedule with the ones before. The executor checks the result rule by
 rule like any other.
@@ -67,6 +72,11 @@ class _Step(enum.Enum):
     HAND_OVER = "hand over"
     """A tick of the fixed schedule in which an acting robot carrying nothing would step
     onto the extra robot's cell: neither moves, the extra robot takes over its actions."""
+    STAND_IN = "stand in"
+    """A tick of the fixed schedule in which an acting robot beside the extra robot, carrying
+    nothing, waits: it steps aside onto a free tile instead while the extra robot steps onto
+    its cell and takes over its actions (with actions of one tick only: a wait may be the
+    first tick of a longer action)."""
     EXCHANGE = "exchange"
     """Inserted ticks in which an acting robot beside the extra robot steps aside onto a
     free tile while the extra robot steps onto its cell and takes over its actions (one
@@ -92,8 +102,10 @@ class _Timeline:
         self.places: list[frozenset[int]] = [frozenset()]
         # empty[t]: cell -> the robot carrying nothing that steps onto it in tick t.
         self.empty: list[dict[int, int]] = [{}]
-        # carrying[t]: the robots carrying a tile at the end of tick t.
+        # carrying[t]: the robots carrying a tile at the end of tick t; busy[t]: the robots
+        # that do more than wait in tick t.
         self.carrying: list[frozenset[int]] = [frozenset()]
+        self.busy: list[frozenset[int]] = [frozenset()]
         self.last_stand = dict.fromkeys(cells, 0)
         self.last_pick: dict[int, int] = {}
         for t, tick in enumerate(ticks, start=1):
@@ -120,6 +132,7 @@ class _Timeline:
             self.places.append(frozenset(places))
             self.empty.append(empty)
             self.carrying.append(frozenset(r for r, load in enumerate(loaded) if load))
+            self.busy.append(frozenset(a.robot for a in tick if a.cell is not None))
         self.picks.append(frozenset())  # nothing is picked after the last tick
 
     def stays(self, cell: int, t: int) -> bool:
@@ -166,6 +179,7 @@ def _park_one(
     tick it reaches the parking tile, and the ticks inserted."""
     neighbours = problem.workspace.neighbours
     ready = durations.move - 1  # the waits a move needs before it
+    stand_in = durations.longest == 1  # no wait is the first tick of a longer action
     if start in timeline.at[0] or start not in problem.start.cells or start in timeline.picks[1]:
         return None
     goal = problem.goal.bits
@@ -214,7 +228,7 @@ def _park_one(
                     seeds.setdefault(pauses + cost, {}).setdefault(t, {}).setdefault(option, parent)
             if t == timeline.makespan:
                 break
-            following = _along(timeline, neighbours, tiles, t, layer, ready, trades)
+            following = _along(timeline, neighbours, tiles, t, layer, ready, trades, stand_in)
             t += 1
             tiles = (tiles - timeline.picks[t]) | timeline.places[t]
             layer = set()
@@ -283,12 +297,14 @@ def _along(
     layer: set[State],
     ready: int,
     trades: bool,
+    stand_in: bool,
 ) -> dict[State, Parent]:
     """The states an extra robot can reach from ``layer`` (at the end of tick ``t``) by tick
     ``t + 1`` of the fixed schedule: waiting, moving, or (with ``trades``) taking over from
-    an acting robot carrying nothing that would step onto its cell."""
+    an acting robot carrying nothing that would step onto its cell, or (also ``stand_in``)
+    that waits beside it."""
     picked, at_before, at_now = timeline.picks[t + 1], timeline.at[t], timeline.at[t + 1]
-    ahead = timeline.picks[t + 2]
+    ahead, carrying, busy = timeline.picks[t + 2], timeline.carrying[t], timeline.busy[t + 1]
     following: dict[State, Parent] = {}
     for state in sorted(layer):
         cell, waited = state
@@ -317,6 +333,18 @@ def _along(
             if coming is not None and at_now.get(cell) == coming:
                 continue  # a swap with the robot coming the other way
             following.setdefault((nb, 0), (t, state, _Step.ALONG, -1, -1))
+        if trades and stand_in:
+            for nb in neighbours[cell]:
+                robot = at_before.get(nb)
+                if robot is None or robot in busy or robot in carrying:
+                    continue  # not a robot waiting there with nothing in hand
+                for aside in neighbours[nb]:
+                    if aside == cell or aside not in tiles or aside in at_before:
+                        continue
+                    if aside in picked or aside in at_now or aside in ahead:
+                        continue
+                    parent = (t, state, _Step.STAND_IN, robot, -1)
+                    following.setdefault((aside, 0), parent)  # type: ignore[arg-type]
     return following
 
 
@@ -421,6 +449,14 @@ def _embed(
             mover = robot_of[part]
             del actions[mover]
             robot_of[part], robot_of[extra] = doer, mover
+            if part not in picked:
+                reassign(part, doer, tick + 1)
+        elif step is _Step.STAND_IN:
+            # The waiting robot steps aside, the extra robot onto its cell, for its part.
+            waiting = robot_of[part]
+            actions[waiting] = Action(waiting, ActionKind.MOVE, cell(to))
+            actions[doer] = Action(doer, ActionKind.MOVE, cell(position[waiting]))
+            robot_of[part], robot_of[extra] = doer, waiting
             if part not in picked:
                 reassign(part, doer, tick + 1)
         elif to != position[doer]:

@@ -16,11 +16,11 @@ from tilebots.executor.execution import (
 )
 from tilebots.executor.parking import exchange_ticks, parking_candidates, with_parked
 from tilebots.executor.schedule import Schedule
-from tilebots.executor.scheduler import Scheduler
-from tilebots.executor.simulator import replay
+from tilebots.executor.scheduler import Scheduler, Scheduling, SchedulingStatus
+from tilebots.executor.simulator import Assignment, replay
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
-from tilebots.robots.model import ActionKind, Durations
+from tilebots.robots.model import Action, ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
@@ -147,6 +147,36 @@ def test_an_acting_robot_walking_onto_the_extra_one_hands_its_part_over():
         (5, ActionKind.PLACE, (1, 3)),
     ]
     assert [(a.tick, a.robot) for a in parked.scheduling.assignments] == [(1, 0), (3, 1)]
+
+
+def test_an_acting_robot_that_waits_beside_the_extra_one_lets_it_stand_in():
+    problem = make_problem(
+        """
+        bbs
+        .bg
+        """
+    )
+    at = problem.workspace.index
+    # Robot 0 waits a tick on [0, 1], then picks [0, 2], where the extra robot starts: the
+    # extra robot can go nowhere, and there is no time for a tick inserted.
+    ticks = (
+        (Action.wait(0),),
+        (Action(0, ActionKind.PICK, (0, 2)),),
+        (Action(0, ActionKind.MOVE, (1, 1)),),
+        (Action(0, ActionKind.PLACE, (1, 2)),),
+    )
+    task = Assignment(1, 0, 0, (0, 2), (1, 2))
+    waiting = Scheduling(SchedulingStatus.FINISHED, ticks, (task,), "", 0)
+    parked = with_parked(problem, waiting, [0], 2, (at((0, 1)),), [[at((0, 2))]])
+    assert parked is not None and parked.pauses == 0 and parked.parked == (0,)
+    schedule = checked(problem, parked)
+    # Instead of waiting, robot 0 steps aside and robot 1 onto its cell, to go on for it.
+    assert moves_of(schedule, 0) == [(1, ActionKind.MOVE, (0, 0))]
+    assert moves_of(schedule, 1) == [
+        (1, ActionKind.MOVE, (0, 1)),
+        *((t, a.kind, a.cell) for t, tick in enumerate(ticks, 1) for a in tick if a.cell),
+    ]
+    assert [(a.tick, a.robot) for a in parked.scheduling.assignments] == [(1, 0), (2, 1)]
 
 
 def test_a_carrier_hands_its_tile_to_the_robot_in_its_way():
