@@ -44,6 +44,10 @@ class Relays:
         self.handovers: dict[int, int] = {}
         self.count = 0
         self.relayed: set[int] = set()  # tasks relayed at least once
+        # Relay tiles meant for a robot still placing its own tile when they were put down:
+        # that robot and the tick, by task. The robot that put the tile down holds the task
+        # meanwhile (so the tile stays in flight) and hands it over once the other is free.
+        self.promised: dict[int, tuple[int, int]] = {}
 
     def _taken(self) -> set[int]:
         """Cells where a tile in flight or resting lands, or rests."""
@@ -195,13 +199,41 @@ class Relays:
         for other in self.runners:
             if other.meeting is not None and other.meeting.task == index:
                 other.meeting = None
-        if not wanted.may_take:
+        if not wanted.may_take and self.will_take(wanted):
+            self.promised[index] = (wanted.robot, tick)
+            wanted = runner
+        elif not wanted.may_take:
             free = [r for r in self.runners if r is not runner and r.may_take]
             around = tile_distances(ground.workspace, ground.walkable | 1 << cell, cell)
             wanted = min(free, key=lambda r: (around.get(r.cell, FAR), r.robot), default=runner)
         # The place took effect on ``tick``, where the robot taking over may have placed its
         # own tile too: it holds this task from the next tick on.
         self._give(wanted, index, Phase.COLLECTING, tick + 1)
+
+    def keep_promise(self, runner: Runner, tick: int) -> bool:
+        """``runner``, collecting the relay tile it put down itself, hands the task to the
+        robot the tile was meant for once that one has placed its own (within the patience:
+        later, ``runner`` has long been on its own way)."""
+        assert runner.task is not None
+        promise = self.promised.get(runner.task)
+        if promise is None:
+            return False
+        robot, since = promise
+        if tick - since > self.patience:
+            del self.promised[runner.task]
+            return False
+        wanted = self.runners[robot]
+        if not wanted.may_take:
+            return False
+        del self.promised[runner.task]
+        index, runner.task = runner.task, None
+        runner.phase, runner.blocked = Phase.IDLE, 0
+        self._give(wanted, index, Phase.COLLECTING, tick)
+        # Out of its way at once, or the other robot finds the way barred this tick.
+        way = self.ground.walk(wanted.cell, self.ground.stands(self.book.tasks[index].pickup))
+        if way is not None and runner.cell in way:
+            self.traffic.step_aside(runner, tick, set(way), self.traffic.kept_clear())
+        return True
 
     def _give(self, runner: Runner, index: int, phase: Phase, tick: int) -> None:
         self.book.give(runner, index, phase, tick, self.ground, self.traffic.stop)

@@ -322,6 +322,8 @@ class Scheduler:
     def _decide_pick(self, runner: Runner, tick: int) -> None:
         assert runner.task is not None
         ground, book, traffic = self.ground, self.book, self.traffic
+        if runner.phase is Phase.COLLECTING and self.relays.keep_promise(runner, tick):
+            return
         task = book.tasks[runner.task]
         stands = book.pick_stands(task, ground)
         step = self.durations.move

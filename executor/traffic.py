@@ -250,7 +250,9 @@ class Traffic:
         with at most two walkable neighbours) that a robot carrying a tile still has to cross.
 
         Robots cannot pass each other there; a robot fetching its next tile waits outside
-        until the carrier is through, rather than meet it head-on in the passage.
+        until the carrier is through, rather than meet it head-on in the passage. A robot
+        that waits on the way of a carrier with less urgent work (which may not send it off,
+        :meth:`clear_route`) steps off that way first: the two would wait for each other.
         """
         carriers = [r for r in self.runners if r.in_flight and r is not runner]
         if not carriers:
@@ -265,6 +267,8 @@ class Traffic:
             cache[key] = narrow
         if not narrow:
             return False
+        crossed = False
+        rank = self.priority(runner)
         for carrier in carriers:
             assert carrier.task is not None
             dropoff = self.book.tasks[carrier.task].dropoff
@@ -274,5 +278,8 @@ class Traffic:
             else:
                 ahead = ground.walk(carrier.cell, ground.stands(dropoff)) or []
             if narrow.intersection(ahead):
-                return True
-        return False
+                crossed = True
+                if runner.cell in ahead and self.priority(carrier) > rank:
+                    self.step_aside(runner, tick, set(ahead), self.kept_clear())
+                    break
+        return crossed

@@ -117,3 +117,31 @@ def test_a_carrier_whose_dropoff_hangs_on_a_tile_in_flight_heads_beside_that_til
         runner.phase, runner.task = Phase.CARRYING, task
     assert traffic.dropoff_stands(at((0, 4))) == [at((0, 3))]
     assert traffic.dropoff_stands(at((0, 5))) == [at((0, 3))]
+
+
+# A corridor with a side tile below its middle.
+CORRIDOR_WITH_SIDING = """
+bbbbbbb
+...b...
+"""
+
+
+def test_a_robot_waiting_for_a_carrier_on_that_carriers_way_steps_off_it():
+    traffic, (waiting, carrier), at = traffic_on(CORRIDOR_WITH_SIDING, (0, 3), (0, 5))
+    # Robot 0 collects a relay tile at the east end (task 0); robot 1 carries a later tile
+    # (task 1) west, through robot 0's cell. Robot 1 may not send robot 0 off (it is more
+    # urgent), and robot 0 waits for the carrier to pass the corridor: it must not wait on
+    # the carrier's way, or each waits for the other for good.
+    traffic.book = TaskBook((Move(at((1, 6)), at((1, 1))), Move(at((0, 6)), at((1, 0)))))
+    waiting.phase, waiting.task = Phase.COLLECTING, 0
+    carrier.phase, carrier.task = Phase.CARRYING, 1
+    assert traffic.crosses_carriers(waiting, 1, [at((0, 6))])
+    assert waiting.track.final == at((1, 3))  # the siding, off the carrier's way
+    # A robot with less urgent work than the carrier waits where it is: the carrier may
+    # send it off itself, where it is in the way.
+    traffic, (waiting, carrier), at = traffic_on(CORRIDOR_WITH_SIDING, (0, 3), (0, 5))
+    traffic.book = TaskBook((Move(at((1, 6)), at((1, 1))), Move(at((0, 6)), at((1, 0)))))
+    waiting.phase, waiting.task = Phase.FETCHING, 1
+    carrier.phase, carrier.task = Phase.CARRYING, 0
+    assert traffic.crosses_carriers(waiting, 1, [at((0, 6))])
+    assert waiting.track.final == at((0, 3))
