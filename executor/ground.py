@@ -32,6 +32,12 @@ class Ground:
         self.mask = bytearray(self.workspace.size)
         for cell in start.cells:
             self.mask[cell] = 1
+        mask = self.mask
+        self.adjacent = [tuple(nb for nb in around if mask[nb]) for around in self.neighbours]
+        """Each cell's walkable neighbours (in ``neighbours`` order), for the searches: they
+        skip the cells no robot may enter. Kept up to date as tiles stop or start being
+        walkable; inside :meth:`without` it holds the lifted cell too, so the searches still
+        check the mask."""
         self.connected = is_connected_bits(self.workspace, start.bits, start.cells)
         """Whether the walkable tiles are one piece: if the start is, they stay so, since
         a pick must leave them connected and a place lands next to them (pick_rules.py)."""
@@ -61,10 +67,13 @@ class Ground:
         """Task ``task`` starts picking the tile on ``cell``: no longer walkable."""
         self.pending_picks[cell] = task
         self.resting.pop(task, None)
+        self.version += 1
+        if not self.mask[cell]:
+            return  # a relay tile: never walkable, so the walks and tables stand
         self.walkable &= ~(1 << cell)
         self.mask[cell] = 0
-        self.version += 1
         self.mask_version += 1
+        self._adjacent_to(cell)
         self._carry_over(cell)
 
     def end_pick(self, cell: int) -> None:
@@ -80,7 +89,14 @@ class Ground:
         self.mask[cell] = 1
         self.version += 1
         self.mask_version += 1
+        self._adjacent_to(cell)
         self._carry_over(cell)
+
+    def _adjacent_to(self, cell: int) -> None:
+        """:attr:`adjacent` after ``cell`` stopped or started being walkable."""
+        neighbours, mask, adjacent = self.neighbours, self.mask, self.adjacent
+        for nb in neighbours[cell]:
+            adjacent[nb] = tuple(c for c in neighbours[nb] if mask[c])
 
     def rest(self, cell: int) -> None:
         """A relay tile lands on ``cell``: on the ground, but not walkable (it is in flight)."""
@@ -108,11 +124,11 @@ class Ground:
 
     def stands(self, cell: int) -> list[int]:
         """The walkable tiles next to ``cell``, where a robot picks or places there."""
-        return [c for c in self.neighbours[cell] if self.mask[c]]
+        return [c for c in self.adjacent[cell] if self.mask[c]]
 
     def degree(self, cell: int) -> int:
         """How many walkable tiles touch ``cell``."""
-        return sum(self.mask[nb] for nb in self.neighbours[cell])
+        return sum(self.mask[nb] for nb in self.adjacent[cell])
 
     def cached(self) -> dict[object, Any]:
         """The tables computed since the walkable tiles last changed."""
@@ -136,7 +152,7 @@ class Ground:
         key = ("walk", start, tuple(targets), held, self.lifted)
         cache = self.cached_walks()
         if key not in cache:
-            cache[key] = walk(self.neighbours, self.mask, start, targets, held)
+            cache[key] = walk(self.adjacent, self.mask, start, targets, held)
         return cache[key]
 
     def table(
@@ -149,7 +165,7 @@ class Ground:
             lasting_key = (key, step)
             entry = self._lasting.pop(lasting_key, None)
             if entry is None:
-                entry = (goals, step, distances_to(self.neighbours, self.mask, goals, step))
+                entry = (goals, step, distances_to(self.adjacent, self.mask, goals, step))
             self._lasting[lasting_key] = entry  # the most recently used last
             if len(self._lasting) > LASTING_TABLES:
                 del self._lasting[next(iter(self._lasting))]
@@ -158,7 +174,7 @@ class Ground:
         key = ("table", key, self.lifted)
         table = cache.get(key)
         if table is None:
-            table = cache[key] = distances_to(self.neighbours, self.mask, goals, step)
+            table = cache[key] = distances_to(self.adjacent, self.mask, goals, step)
         return table
 
     def _carry_over(self, cell: int) -> None:
@@ -169,7 +185,7 @@ class Ground:
             return
         kept = {}
         for key, (goals, step, table) in self._lasting.items():
-            updated = changed_distances(self.neighbours, self.mask, goals, step, table, cell)
+            updated = changed_distances(self.adjacent, self.mask, goals, step, table, cell)
             if updated is not None:
                 kept[key] = (goals, step, updated)
         self._lasting = kept
@@ -195,7 +211,7 @@ class Ground:
         with self.without(pickup):
             targets = self.stands(dropoff)
             goals = dict.fromkeys(targets, 0)
-            ahead = distances_to(self.neighbours, self.mask, goals, step, stands)
+            ahead = distances_to(self.adjacent, self.mask, goals, step, stands)
         costs = {s: ahead[s] for s in stands if s in ahead} or dict.fromkeys(stands, 0)
         cache[key] = costs
         return costs

@@ -60,14 +60,19 @@ class Reservations:
         self._at: dict[tuple[int, int], int] = {}
         self.final: dict[int, int] = {}
         self.last_use: dict[int, int] = {}
+        at, last_use = self._at, self.last_use
         for owner, track in enumerate(tracks):
-            self.horizon = max(self.horizon, track.end)
-            for tick in range(max(track.start, now), track.end + 1):
-                cell = track.at(tick)
-                self._at[tick, cell] = owner
-                self.last_use[cell] = max(self.last_use.get(cell, -1), tick)
-            self.final[track.final] = track.end
-            self.last_use[track.final] = FOREVER
+            end = track.end
+            if end > self.horizon:
+                self.horizon = end
+            first = max(track.start, now)
+            # The cells from ``first`` on, in tick order (a track's cells are its ticks).
+            for tick, cell in enumerate(track.cells[first - track.start :], first):
+                at[tick, cell] = owner
+                if last_use.get(cell, -1) < tick:
+                    last_use[cell] = tick
+            self.final[track.final] = end
+            last_use[track.final] = FOREVER
 
     def occupied(self, cell: int, tick: int) -> bool:
         if (tick, cell) in self._at:
@@ -159,13 +164,14 @@ def _levels(
             if not missing:
                 break
         cost += step
-        following = []
+        following: list[int] = []
+        reach = following.append
         for cell in frontier:
             for nb in neighbours[cell]:
                 if open_[nb]:
                     open_[nb] = 0
                     found[nb] = cost
-                    following.append(nb)
+                    reach(nb)
         frontier = following
     return found
 
@@ -235,7 +241,8 @@ def walk(
     parent: dict[int, int] = {}
     frontier = [start]
     while frontier:
-        following = []
+        following: list[int] = []
+        reach = following.append
         for cell in frontier:
             for nb in neighbours[cell]:
                 if open_[nb]:
@@ -246,7 +253,7 @@ def walk(
                         while route[-1] != start:
                             route.append(parent[route[-1]])
                         return route[::-1]
-                    following.append(nb)
+                    reach(nb)
         frontier = following
     return None
 

@@ -137,7 +137,7 @@ class Traffic:
         step = self.durations.move
         heuristic = None if key is None else self.ground.table(key, goals, step, lasting)
         return plan_path(
-            self.ground.neighbours,
+            self.ground.adjacent,
             self.ground.mask,
             runner.cell,
             tick - 1,
@@ -158,7 +158,7 @@ class Traffic:
         key = ("carry", runner.cell, task.pickup, task.dropoff, held, stuck, ground.lifted)
         cache = ground.cached_walks()
         if key not in cache:
-            neighbours, mask = ground.neighbours, ground.mask
+            neighbours, mask = ground.adjacent, ground.mask
             with ground.without(task.pickup):
                 targets = self.dropoff_stands(task.dropoff)
                 clear = walk(neighbours, mask, runner.cell, targets, held) is not None
@@ -208,7 +208,7 @@ class Traffic:
         ground = self.ground
         held = {r.track.final for r in self.runners if r is not runner and r is not blocked}
         outside = [c for c in ground.walkable_cells() if c not in avoid]
-        escape = walk(ground.neighbours, ground.mask, blocked.cell, outside, held)
+        escape = walk(ground.adjacent, ground.mask, blocked.cell, outside, held)
         if escape is None or not runner.free(tick):
             return
         if self.step_aside(runner, tick, set(escape), set()):
@@ -232,9 +232,14 @@ class Traffic:
             # Dead ends and passages trap robots (and dead ends are the leaves picked next):
             # a few steps more to wait where the tiles are wide are worth it.
             narrow = 6 * self.durations.move
+            costs = cache.get(("narrow costs", narrow, ground.lifted))
+            if costs is None:
+                costs = cache["narrow costs", narrow, ground.lifted] = {
+                    c: narrow * max(3 - ground.degree(c), 0) for c in ground.walkable_cells()
+                }
             goals = cache[key] = {
-                c: (penalty if c in rather else 0) + narrow * max(3 - ground.degree(c), 0)
-                for c in ground.walkable_cells()
+                c: cost + penalty if c in rather else cost
+                for c, cost in costs.items()
                 if c not in avoid
             }
         others = [r for r in self.runners if r is not runner]
