@@ -184,7 +184,9 @@ def _park_one(
         return None
     goal = problem.goal.bits
     n = len(problem.start)
-    parents: dict[tuple[int, State], Parent] = {(0, (start, ready)): None}
+    # Its first move waits out its duration too: a move of d ticks comes at tick d at the
+    # earliest.
+    parents: dict[tuple[int, State], Parent] = {(0, (start, 0)): None}
     # seeds[pauses]: tick -> the states first reached with that many ticks inserted.
     seeds: dict[int, dict[int, dict[State, Parent]]] = {0: {0: {}}}
     visited = 0
@@ -194,7 +196,7 @@ def _park_one(
             continue
         t = min(level)
         tiles = timeline.tiles_after(problem.start.cells, t)
-        layer: set[State] = {(start, ready)} if pauses == 0 else set()
+        layer: set[State] = {(start, 0)} if pauses == 0 else set()
         # The first parking tile found is kept only if no dead end of the goal is found in a
         # few more ticks: a robot parked deep in a dead end leaves the way to others open.
         best: tuple[int, int, int, State] | None = None  # (goal neighbours, tick, cell, state)

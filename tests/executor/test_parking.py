@@ -123,6 +123,23 @@ def test_a_robot_too_far_from_the_pocket_is_parked_with_a_pause():
     ]
 
 
+def test_with_longer_moves_the_robot_far_from_the_pocket_needs_more_pauses():
+    problem = make_problem(FAR_FROM_THE_POCKET)
+    at = problem.workspace.index
+    slow = Durations(move=2, pick=3, place=1)
+    plan = (Move(at((1, 1)), at((1, 6))),)
+    alone = Scheduler(problem, plan, (at((1, 2)),), slow).run()
+    start, far = (at((1, 2)),), [[at((1, 5))]]
+    parked = with_parked(problem, alone, [0], 2, start, far, 10, slow)
+    # Its moves take two ticks each, the first one too: it is on [1, 3] until tick 6, the
+    # carrier steps there in tick 5 but for a tick inserted.
+    assert parked is not None and parked.pauses == 1
+    cells = tuple(problem.workspace.cell(c) for c in parked.starts)
+    schedule = Schedule(problem.name, cells, parked.scheduling.ticks)
+    replay(world_of(problem, cells), schedule, goal_cells(problem), slow)
+    assert [t for t, *_ in moves_of(schedule, 1)] == [2, 4, 6]
+
+
 def test_an_acting_robot_walking_onto_the_extra_one_hands_its_part_over():
     problem = make_problem(
         """
@@ -223,8 +240,8 @@ def test_a_relay_for_the_extra_robot_waits_out_longer_actions():
     replay(world_of(problem, cells), schedule, goal_cells(problem), slow)
     assert problems_of(problem, schedule) == []
     for robot in (0, 1):
-        # Every action after the first has at least its duration's waits before it.
-        acted = [(t, kind) for t, kind, _ in moves_of(schedule, robot)]
+        # Every action has at least its duration's waits before it, the first one too.
+        acted = [(0, None), *((t, kind) for t, kind, _ in moves_of(schedule, robot))]
         for (before, _), (t, kind) in pairwise(acted):
             assert t - before >= slow.of(kind), (robot, t, kind)
 
