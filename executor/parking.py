@@ -50,6 +50,9 @@ NEVER = -1
 SEARCH_BUDGET = 200_000
 """The most (cell, tick) states one parking search visits before it gives up."""
 
+SNAPSHOT_TICKS = 256
+"""How often the tiles of a fixed schedule are kept, to find those of any tick quickly."""
+
 
 @dataclass(frozen=True)
 class Parked:
@@ -83,9 +86,20 @@ class _Step(enum.Enum):
     carrying a tile puts it down beside it first, and the extra robot picks it up)."""
 
 
-State = tuple[int, int]
-"""An extra robot's cell and how many ticks it has waited since it last moved (at most the
-waits a move needs before it)."""
+class Outcome(enum.Enum):
+    """How a parking search ended."""
+
+    FOUND = "found"
+    NONE = "none"
+    """The robot cannot survive the schedule with the ticks allowed."""
+    BUDGET = "budget"
+    """The search visited :data:`SEARCH_BUDGET` states first."""
+
+
+State = int
+"""An extra robot's cell and how many ticks ``w`` it has waited since it last moved, at most
+the waits ``m - 1`` a move of ``m`` ticks needs before it, as ``cell * m + w`` (the cell
+with moves of one tick)."""
 
 
 class _Timeline:
@@ -108,11 +122,15 @@ class _Timeline:
         self.busy: list[frozenset[int]] = [frozenset()]
         self.last_stand = dict.fromkeys(cells, 0)
         self.last_pick: dict[int, int] = {}
+        nothing: frozenset[int] = frozenset()
+        holding = nothing
         for t, tick in enumerate(ticks, start=1):
             picks, places, empty = set(), set(), {}
+            busy = []
             for action in tick:
                 if action.cell is None:
                     continue
+                busy.append(action.robot)
                 cell = index(action.cell)
                 if action.kind is ActionKind.MOVE:
                     cells[action.robot] = cell
@@ -128,28 +146,38 @@ class _Timeline:
             self.at.append({c: r for r, c in enumerate(cells)})
             for c in cells:
                 self.last_stand[c] = t
-            self.picks.append(frozenset(picks))
-            self.places.append(frozenset(places))
+            self.picks.append(frozenset(picks) if picks else nothing)
+            self.places.append(frozenset(places) if places else nothing)
             self.empty.append(empty)
-            self.carrying.append(frozenset(r for r, load in enumerate(loaded) if load))
-            self.busy.append(frozenset(a.robot for a in tick if a.cell is not None))
-        self.picks.append(frozenset())  # nothing is picked after the last tick
-
-    def stays(self, cell: int, t: int) -> bool:
-        """Whether a robot on ``cell`` at the end of tick ``t`` may stay there to the end."""
-        return self.last_stand.get(cell, NEVER) <= t and self.last_pick.get(cell, NEVER) <= t
+            if picks or places:  # what the robots carry changes only there
+                holding = frozenset(r for r, load in enumerate(loaded) if load)
+            self.carrying.append(holding)
+            self.busy.append(frozenset(busy))
+        self.picks.append(nothing)  # nothing is picked after the last tick
+        self._snapshots: dict[frozenset[int], list[frozenset[int]]] = {}
 
     def tiles_after(self, start: frozenset[int], t: int) -> set[int]:
-        """The tiles at the end of tick ``t``."""
-        tiles = set(start)
-        for k in range(1, t + 1):
+        """The tiles at the end of tick ``t`` (``start`` at tick 0), from the last of the
+        snapshots kept every :data:`SNAPSHOT_TICKS` ticks (each search per number of ticks
+        inserted starts at another tick)."""
+        snapshots = self._snapshots.setdefault(start, [start])
+        while len(snapshots) <= t // SNAPSHOT_TICKS:
+            base = (len(snapshots) - 1) * SNAPSHOT_TICKS
+            snapshots.append(frozenset(self._applied(set(snapshots[-1]), base, SNAPSHOT_TICKS)))
+        base = t // SNAPSHOT_TICKS * SNAPSHOT_TICKS
+        return self._applied(set(snapshots[t // SNAPSHOT_TICKS]), base, t - base)
+
+    def _applied(self, tiles: set[int], after: int, ticks: int) -> set[int]:
+        """``tiles`` at the end of tick ``after``, changed by the next ``ticks`` ticks."""
+        for k in range(after + 1, min(after + ticks, self.makespan) + 1):
             tiles = (tiles - self.picks[k]) | self.places[k]
         return tiles
 
 
-Parent = tuple[int, State, _Step, int, int] | None
-"""Where a search state came from: the tick and state before, the step, the robot taken
-over (else -1) and where its tile is put down for the extra robot (else -1)."""
+Parent = State | tuple[int, State, _Step, int, int] | None
+"""Where a search state came from: the state before it at the tick before (a plain step
+along the fixed schedule), or the tick and state before, the step, the robot taken over
+(else -1) and where its tile is put down for the extra robot (else -1)."""
 
 Steps = list[tuple[_Step, int, int, int]]
 """An extra robot's way: per step its cell at the end, the robot taken over and where that
@@ -164,6 +192,26 @@ def exchange_ticks(durations: Durations, carrying: bool) -> int:
     return handling + durations.move + durations.longest - 1
 
 
+@dataclass(frozen=True)
+class _Rules:
+    """What one parking search allows: hand-overs, stand-ins and exchanges (``trades``),
+    relays among the exchanges, stand-ins at all (not where a wait may be the first tick of
+    a longer action), and the durations."""
+
+    trades: bool
+    relays: bool
+    durations: Durations
+
+    @property
+    def span(self) -> int:
+        """States per cell: the waits a move needs before it, and none."""
+        return self.durations.move
+
+    @property
+    def stand_ins(self) -> bool:
+        return self.trades and self.durations.longest == 1
+
+
 def _park_one(
     timeline: _Timeline,
     problem: Problem,
@@ -172,21 +220,24 @@ def _park_one(
     durations: Durations,
     trades: bool = True,
     relays: bool = True,
-) -> tuple[Steps, int] | None:
+) -> tuple[Outcome, Steps, int]:
     """The way of a robot starting on ``start`` to a parking tile, with at most ``slack``
     ticks inserted, and hand-overs and exchanges if ``trades`` (with robots carrying a tile
-    too if ``relays``; ``None``: it cannot survive the schedule so), as its steps up to the
-    tick it reaches the parking tile, and the ticks inserted."""
-    neighbours = problem.workspace.neighbours
-    ready = durations.move - 1  # the waits a move needs before it
-    stand_in = durations.longest == 1  # no wait is the first tick of a longer action
+    too if ``relays``): how the search ended, the steps up to the tick it reaches the
+    parking tile, and the ticks inserted."""
     if start in timeline.at[0] or start not in problem.start.cells or start in timeline.picks[1]:
-        return None
+        return Outcome.NONE, [], 0
+    rules = _Rules(trades, relays, durations)
+    span = rules.span
+    neighbours = problem.workspace.neighbours
+    last_stand, last_pick = timeline.last_stand, timeline.last_pick
     goal = problem.goal.bits
     n = len(problem.start)
-    # Its first move waits out its duration too: a move of d ticks comes at tick d at the
-    # earliest.
-    parents: dict[tuple[int, State], Parent] = {(0, (start, 0)): None}
+    # reached[t]: state -> where it came from, for the states reached at the end of tick t
+    # (each at its fewest ticks inserted). Its first move waits out its duration too: a move
+    # of d ticks comes at tick d at the earliest.
+    reached: list[dict[State, Parent] | None] = [None] * (timeline.makespan + 1)
+    reached[0] = {start * span: None}
     # seeds[pauses]: tick -> the states first reached with that many ticks inserted.
     seeds: dict[int, dict[int, dict[State, Parent]]] = {0: {0: {}}}
     visited = 0
@@ -196,19 +247,25 @@ def _park_one(
             continue
         t = min(level)
         tiles = timeline.tiles_after(problem.start.cells, t)
-        layer: set[State] = {(start, 0)} if pauses == 0 else set()
+        layer: set[State] = {start * span} if pauses == 0 else set()
         # The first parking tile found is kept only if no dead end of the goal is found in a
         # few more ticks: a robot parked deep in a dead end leaves the way to others open.
         best: tuple[int, int, int, State] | None = None  # (goal neighbours, tick, cell, state)
         deadline = timeline.makespan
         while True:
-            for state, parent in level.pop(t, {}).items():
-                if (t, state) not in parents:
-                    parents[(t, state)] = parent
-                    layer.add(state)
-            for state in sorted(layer):
-                cell = state[0]
-                if timeline.stays(cell, t):
+            seeded = level.pop(t, None)
+            if seeded:
+                known = reached[t]
+                if known is None:
+                    known = reached[t] = {}
+                for state, parent in seeded.items():
+                    if state not in known:
+                        known[state] = parent
+                        layer.add(state)
+            for state in layer:
+                cell = state // span
+                # A tile no robot stands on and no pick takes after tick t: it may stay.
+                if last_stand.get(cell, NEVER) <= t and last_pick.get(cell, NEVER) <= t:
                     key = (sum(goal >> nb & 1 for nb in neighbours[cell]), t, cell, state)
                     if best is None:
                         deadline = min(deadline, t + n)
@@ -220,23 +277,24 @@ def _park_one(
             visited += len(layer)
             if visited > SEARCH_BUDGET:
                 break
-            inserted = (
-                _inserted(timeline, neighbours, tiles, t, layer, durations, relays)
-                if trades
-                else []
-            )
-            for option, parent, cost in inserted:
-                if pauses + cost <= slack and (t, option) not in parents:
-                    seeds.setdefault(pauses + cost, {}).setdefault(t, {}).setdefault(option, parent)
+            if trades and pauses < slack:  # a tick inserted costs one at least
+                known = reached[t] or {}
+                for option, parent, cost in _inserted(timeline, neighbours, tiles, t, layer, rules):
+                    if pauses + cost <= slack and option not in known:
+                        later = seeds.setdefault(pauses + cost, {}).setdefault(t, {})
+                        later.setdefault(option, parent)
             if t == timeline.makespan:
                 break
-            following = _along(timeline, neighbours, tiles, t, layer, ready, trades, stand_in)
+            following = _along(timeline, neighbours, tiles, t, layer, rules)
             t += 1
             tiles = (tiles - timeline.picks[t]) | timeline.places[t]
+            known = reached[t]
+            if known is None:
+                known = reached[t] = {}
             layer = set()
-            for state, parent in sorted(following.items()):
-                if (t, state) not in parents:
-                    parents[(t, state)] = parent
+            for state, parent in following.items():
+                if state not in known:
+                    known[state] = parent
                     layer.add(state)
             if not layer:
                 if not level:
@@ -245,10 +303,10 @@ def _park_one(
                 t = min(level)
                 tiles = timeline.tiles_after(problem.start.cells, t)
         if best is not None:
-            return _steps(parents, best[1], best[3]), pauses
+            return Outcome.FOUND, _steps(reached, span, best[1], best[3]), pauses
         if visited > SEARCH_BUDGET:
-            break
-    return None
+            return Outcome.BUDGET, [], 0
+    return Outcome.NONE, [], 0
 
 
 def _inserted(
@@ -257,37 +315,40 @@ def _inserted(
     tiles: set[int],
     t: int,
     layer: set[State],
-    durations: Durations,
-    relays: bool,
+    rules: _Rules,
 ) -> list[tuple[State, Parent, int]]:
     """The states an extra robot can reach from ``layer`` (at the end of tick ``t``) with
     ticks inserted after it, and how many: a pause (it moves onto a free tile, the others
-    wait) or an exchange with an acting robot beside it (carrying a tile: if ``relays``)."""
+    wait) or an exchange with an acting robot beside it (carrying a tile: with relays)."""
     at, ahead, carrying = timeline.at[t], timeline.picks[t + 1], timeline.carrying[t]
-    ready = durations.move - 1
+    span = rules.span
+    ready = span - 1
     options: list[tuple[State, Parent, int]] = []
     for state in sorted(layer):
-        cell, waited = state
+        cell, waited = divmod(state, span)
+        pause = (t, state, _Step.PAUSE, -1, -1)
         if waited < ready:
-            options.append(((cell, waited + 1), (t, state, _Step.PAUSE, -1, -1), 1))
+            options.append((state + 1, pause, 1))
             continue
         for nb in neighbours[cell]:
             if nb not in tiles or nb in ahead:
                 continue
             robot = at.get(nb)
             if robot is None:
-                options.append(((nb, 0), (t, state, _Step.PAUSE, -1, -1), 1))
+                options.append((nb * span, pause, 1))
                 continue
             # The robot on ``nb`` steps aside onto a free tile, the extra robot onto ``nb``.
             spot = -1
             if robot in carrying:
-                spot = next((c for c in neighbours[nb] if c not in tiles), -1) if relays else -1
+                if rules.relays:
+                    spot = next((c for c in neighbours[nb] if c not in tiles), -1)
                 if spot < 0:
                     continue  # nowhere to put its tile down
-            cost = exchange_ticks(durations, spot >= 0)
+            cost = exchange_ticks(rules.durations, spot >= 0)
+            exchange = (t, state, _Step.EXCHANGE, robot, spot)
             for aside in neighbours[nb]:
                 if aside != cell and aside in tiles and aside not in at and aside not in ahead:
-                    options.append(((aside, ready), (t, state, _Step.EXCHANGE, robot, spot), cost))
+                    options.append((aside * span + ready, exchange, cost))
     return options
 
 
@@ -297,21 +358,23 @@ def _along(
     tiles: set[int],
     t: int,
     layer: set[State],
-    ready: int,
-    trades: bool,
-    stand_in: bool,
+    rules: _Rules,
 ) -> dict[State, Parent]:
     """The states an extra robot can reach from ``layer`` (at the end of tick ``t``) by tick
-    ``t + 1`` of the fixed schedule: waiting, moving, or (with ``trades``) taking over from
-    an acting robot carrying nothing that would step onto its cell, or (also ``stand_in``)
-    that waits beside it."""
+    ``t + 1`` of the fixed schedule: waiting, moving, or (with trades) taking over from an
+    acting robot carrying nothing that would step onto its cell, or that waits beside it
+    (a stand-in)."""
     picked, at_before, at_now = timeline.picks[t + 1], timeline.at[t], timeline.at[t + 1]
     ahead, carrying, busy = timeline.picks[t + 2], timeline.carrying[t], timeline.busy[t + 1]
+    span, trades, stand_ins = rules.span, rules.trades, rules.stand_ins
+    ready = span - 1
     following: dict[State, Parent] = {}
+    # Every robot ends on a tile not picked, on a cell no robot ends on, and not on one
+    # picked next tick (a pick needs its tile free at the start of the tick).
+    barred = at_now.keys() | picked | ahead
     for state in sorted(layer):
-        cell, waited = state
-        # Every robot ends on a tile not picked, on a cell no robot ends on, and not on one
-        # picked next tick (a pick needs its tile free at the start of the tick).
+        cell, waited = divmod(state, span)
+        along = state  # the plainest parent: one tick on from this state
         if cell in at_now:
             # It cannot stay: a robot steps onto its cell.
             mover = timeline.empty[t + 1].get(cell)
@@ -321,21 +384,21 @@ def _along(
                 # The mover stays on its cell and the extra robot carries on for it; the
                 # mover had waited out its move's duration.
                 parent = (t, state, _Step.HAND_OVER, mover, -1)
-                following.setdefault((source, ready), parent)  # type: ignore[arg-type]
+                following.setdefault(source * span + ready, parent)  # type: ignore[operator]
         elif cell not in ahead:
-            parent = (t, state, _Step.ALONG, -1, -1)
-            following.setdefault((cell, min(waited + 1, ready)), parent)
+            following.setdefault(state + (waited < ready), along)
         if waited < ready:
             continue
         for nb in neighbours[cell]:
             # A move goes onto a tile of the tick's start.
-            if nb not in tiles or nb in picked or nb in ahead or nb in at_now:
+            moved = nb * span
+            if moved in following or nb not in tiles or nb in barred:
                 continue
             coming = at_before.get(nb)
             if coming is not None and at_now.get(cell) == coming:
                 continue  # a swap with the robot coming the other way
-            following.setdefault((nb, 0), (t, state, _Step.ALONG, -1, -1))
-        if trades and stand_in:
+            following[moved] = along
+        if stand_ins:
             for nb in neighbours[cell]:
                 robot = at_before.get(nb)
                 if robot is None or robot in busy or robot in carrying:
@@ -345,18 +408,19 @@ def _along(
                         continue
                     if aside in picked or aside in at_now or aside in ahead:
                         continue
-                    parent = (t, state, _Step.STAND_IN, robot, -1)
-                    following.setdefault((aside, 0), parent)  # type: ignore[arg-type]
+                    following.setdefault(aside * span, (t, state, _Step.STAND_IN, robot, -1))
     return following
 
 
-def _steps(parents: dict[tuple[int, State], Parent], t: int, state: State) -> Steps:
+def _steps(reached: list[dict[State, Parent] | None], span: int, t: int, state: State) -> Steps:
     steps = []
-    parent = parents[(t, state)]
+    parent = reached[t][state]  # type: ignore[index]
     while parent is not None:
-        steps.append((parent[2], state[0], parent[3], parent[4]))
+        if isinstance(parent, int):
+            parent = (t - 1, parent, _Step.ALONG, -1, -1)
+        steps.append((parent[2], state // span, parent[3], parent[4]))
         t, state = parent[0], parent[1]
-        parent = parents[(t, state)]
+        parent = reached[t][state]  # type: ignore[index]
     return steps[::-1]
 
 
@@ -496,18 +560,24 @@ def with_parked(
     for options in candidates:
         timeline = _Timeline(problem, current.ticks, current_starts)
         found: tuple[int, Steps, int] | None = None
+        # Where the plain search runs out of budget, the one with more steps does too.
+        hopeful = []
         for start in options:
-            way = _park_one(timeline, problem, start, 0, durations, trades=False)
-            if way is not None:
-                found = (0, way[0], start)
+            outcome, steps, _ = _park_one(timeline, problem, start, 0, durations, trades=False)
+            if outcome is Outcome.FOUND:
+                found = (0, steps, start)
                 break
-        for start in options if found is None else ():
+            if outcome is Outcome.NONE:
+                hopeful.append(start)
+        for start in hopeful if found is None else ():
             limit = slack - pauses if found is None else found[0] - 1
             if limit < 0:
                 break
-            way = _park_one(timeline, problem, start, limit, durations, relays=relays)
-            if way is not None:
-                found = (way[1], way[0], start)
+            outcome, steps, ticks = _park_one(
+                timeline, problem, start, limit, durations, relays=relays
+            )
+            if outcome is Outcome.FOUND:
+                found = (ticks, steps, start)
         if found is None:
             return None
         pauses += found[0]

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from itertools import pairwise
 
+from tilebots.executor import parking
 from tilebots.executor.execution import (
     ExecutionSettings,
     ExecutionStatus,
@@ -256,3 +257,20 @@ def test_a_line_crossed_by_a_carrier_with_robots_on_it_is_never_slower_than_one_
         assert result.schedule.makespan <= one.makespan
         assert result.parked and "parked" in result.message
         assert set(result.parked) <= set(result.metrics.idle)
+
+
+def test_the_tiles_of_any_tick_come_from_the_snapshots_as_from_a_replay(monkeypatch):
+    problem = make_problem(FAR_FROM_THE_POCKET)
+    at = problem.workspace.index
+    plan = (Move(at((1, 1)), at((1, 6))),)
+    alone = Scheduler(problem, plan, (at((1, 2)),)).run()
+    monkeypatch.setattr(parking, "SNAPSHOT_TICKS", 2)
+    timeline = parking._Timeline(problem, alone.ticks, (at((1, 2)),))
+    tiles = set(problem.start.cells)
+    expected = [set(tiles)]
+    for t in range(1, len(alone.ticks) + 1):
+        tiles = (tiles - timeline.picks[t]) | timeline.places[t]
+        expected.append(set(tiles))
+    for t in (5, 0, 3, 4, 1, 2):  # in any order
+        assert timeline.tiles_after(problem.start.cells, t) == expected[t]
+    assert expected[-1] == set(problem.goal.cells)
