@@ -127,10 +127,13 @@ def finished_share(maker, robots: int, seeds: range) -> float:
     return done / len(seeds)
 
 
-def test_roomy_structures_finish():
+@pytest.mark.parametrize(
+    ("maker", "robots"),
+    [(block_instance, 2), (block_instance, 4), (rooms_instance, 2), (rooms_instance, 4)],
+    ids=["block-2", "block-4", "rooms-2", "rooms-4"],
+)
+def test_roomy_structures_finish(maker, robots: int):
     # On fixed seeds: a full block of tiles, and two full rooms joined by a one-tile corridor,
     # leave room for relays beside the tiles (without relays: 40/40, 37/40, 39/40, 29/40).
-    assert finished_share(block_instance, 2, range(40)) == 1.0
-    assert finished_share(block_instance, 4, range(40)) == 1.0
-    assert finished_share(rooms_instance, 2, range(40)) == 1.0
-    assert finished_share(rooms_instance, 4, range(40)) == 1.0
+    # One case per test, so that the test workers share them out.
+    assert finished_share(maker, robots, range(40)) == 1.0
