@@ -15,7 +15,8 @@ from tilebots.executor.execution import (
     plan_schedule,
     world_of,
 )
-from tilebots.executor.parking import exchange_ticks, parking_candidates, with_parked
+from tilebots.executor.extra_robot import exchange_ticks
+from tilebots.executor.parking import parking_candidates, with_parked
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler, Scheduling, SchedulingStatus
 from tilebots.executor.simulator import Assignment, replay
