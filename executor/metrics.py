@@ -113,25 +113,26 @@ def measure(
 ) -> Metrics:
     """The figures of ``schedule``; ``moves``, the plan's move count, gives the relays."""
     makespan = schedule.makespan
+    move, pick, place, wait = ActionKind.MOVE, ActionKind.PICK, ActionKind.PLACE, ActionKind.WAIT
     robots = []
     for robot in range(schedule.robots):
         column = [tick[robot] for tick in schedule.ticks]
-        busy = busy_ticks(column, durations)
-        steps = carry = picks = places = waiting = 0
-        carrying = False
-        for action, was_busy in zip(column, busy, strict=True):
-            kind = action.kind
-            if kind is ActionKind.MOVE:
-                steps += 1
-                carry += carrying
-            elif kind is ActionKind.PICK:
-                picks += 1
-                carrying = True
-            elif kind is ActionKind.PLACE:
-                places += 1
-                carrying = False
-            elif not was_busy:
-                waiting += 1
+        kinds = [action.kind for action in column]
+        # Counted by kind over the whole column (long schedules: most ticks are moves).
+        steps, picks, places = kinds.count(move), kinds.count(pick), kinds.count(place)
+        waiting = kinds.count(wait)
+        if durations.longest > 1:
+            waiting -= sum(busy_ticks(column, durations))
+        carry = 0
+        since: int | None = None  # the tick index of the pick of the tile carried
+        for index, kind in enumerate(kinds):
+            if kind is pick and since is None:
+                since = index
+            elif kind is place and since is not None:
+                carry += kinds[since + 1 : index].count(move)
+                since = None
+        if since is not None:
+            carry += kinds[since + 1 :].count(move)
         share = (makespan - waiting) / makespan if makespan else 1.0
         robots.append(RobotMetrics(robot, steps, carry, picks, places, waiting, share))
     relays = None if moves is None else sum(r.places for r in robots) - moves

@@ -35,7 +35,6 @@ from tilebots.robots.model import (
     ActionKind,
     Durations,
     RobotState,
-    adjacent,
 )
 from tilebots.robots.port import PortFleet, RobotError, RobotFleet, RobotPort
 
@@ -129,53 +128,64 @@ class _Rules:
 
     def apply(self, tick: int, actions: Sequence[Action], connected: bool) -> None:
         """Carry out one tick's actions, or raise :class:`ScheduleViolation`."""
-        by_robot = {a.robot: a for a in actions}
+        robots = self.robots
+        if [a.robot for a in actions] != robots:
+            # Not one action per robot in robot order (a file may leave waits out).
+            by_robot = {a.robot: a for a in actions}
+            actions = [by_robot.get(r) or Action.wait(r) for r in robots]
         tiles = self.tiles
         before = self.cells
         cells = list(before)
         picked: set[Cell] = set()
         placed: set[Cell] = set()
         standing: set[Cell] | None = None
-        moved = 0
-        for index, robot in enumerate(self.robots):
-            action = by_robot.get(robot)
-            if action is None or action.kind is ActionKind.WAIT:
+        moved: list[int] = []
+        move, pick, wait = ActionKind.MOVE, ActionKind.PICK, ActionKind.WAIT
+        for index, action in enumerate(actions):
+            kind = action.kind
+            if kind is wait:
                 continue
-            kind, cell = action.kind, action.cell
+            cell = action.cell
             assert cell is not None
-            if not adjacent(before[index], cell):
-                raise self._broken(tick, robot, kind, cell, "not edge-adjacent to its cell")
+            here = before[index]
+            # robots.model.adjacent, inline: this runs for every action of every tick.
+            if abs(here[0] - cell[0]) + abs(here[1] - cell[1]) != 1:
+                raise self._broken(tick, action.robot, kind, cell, "not edge-adjacent to its cell")
             self.states[index] = None
-            if kind is ActionKind.MOVE:
+            if kind is move:
                 if cell not in tiles:
-                    raise self._broken(tick, robot, kind, cell, "no tile there")
+                    raise self._broken(tick, action.robot, kind, cell, "no tile there")
                 cells[index] = cell
-                moved += 1
-            elif kind is ActionKind.PICK:
+                moved.append(index)
+            elif kind is pick:
                 if self.carrying[index]:
-                    raise self._broken(tick, robot, kind, cell, "already carries a tile")
+                    raise self._broken(tick, action.robot, kind, cell, "already carries a tile")
                 if standing is None:
                     standing = set(before)
                 if cell not in tiles or cell in standing or cell in picked:
-                    raise self._broken(tick, robot, kind, cell, "no free tile to pick")
+                    raise self._broken(tick, action.robot, kind, cell, "no free tile to pick")
                 picked.add(cell)
                 self.carrying[index] = True
             else:
                 if not self.carrying[index]:
-                    raise self._broken(tick, robot, kind, cell, "carries no tile")
+                    raise self._broken(tick, action.robot, kind, cell, "carries no tile")
                 if not self._free(cell) or cell in placed:
-                    raise self._broken(tick, robot, kind, cell, "the cell is not free")
+                    raise self._broken(tick, action.robot, kind, cell, "the cell is not free")
                 placed.add(cell)
                 self.carrying[index] = False
-        if len(set(cells)) != len(cells):
-            raise ScheduleViolation(f"tick {tick}: two robots share a cell")
-        if moved > 1:  # a swap moves two robots
-            at_start = dict(zip(self.robots, before, strict=True))
-            where_now = dict(zip(cells, self.robots, strict=True))
-            for robot, cell in zip(self.robots, cells, strict=True):
-                other = where_now.get(at_start[robot])
-                if other is not None and other != robot and at_start[other] == cell:
-                    raise ScheduleViolation(f"tick {tick}: robots {robot} and {other} swap cells")
+        if moved:
+            if len(set(cells)) != len(cells):
+                raise ScheduleViolation(f"tick {tick}: two robots share a cell")
+            if len(moved) > 1:  # a swap moves two robots
+                for index in moved:
+                    target = cells[index]
+                    # The robots are few: a look along the cells beats building an index.
+                    other = before.index(target) if target in before else index
+                    if other != index and cells[other] == before[index]:
+                        # The first robot of a swap in robot order comes first.
+                        raise ScheduleViolation(
+                            f"tick {tick}: robots {robots[index]} and {robots[other]} swap cells"
+                        )
         self.cells = cells
         if not picked and not placed:
             return  # moves alone leave the tiles (one piece) and every robot on one

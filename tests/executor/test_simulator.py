@@ -105,3 +105,27 @@ def test_a_replay_ends_where_the_steps_end():
     assert [(r.cell, r.carrying) for r in world.robots] == [((0, 1), False), ((0, 2), False)]
     with pytest.raises(ScheduleViolation, match="after tick 2: 1 goal cells are empty, a robot"):
         replay(fresh, Schedule("line", starts, ticks[:2]), goal)
+
+
+def test_a_tick_out_of_robot_order_or_leaving_a_robot_out_is_read_by_robot():
+    starts = ((0, 0), (0, 3))
+    in_order = ((wait(0), move(1, (0, 2))), (move(0, (0, 1)), wait(1)))
+    loose = ((move(1, (0, 2)), wait(0)), (move(0, (0, 1)),))
+    ends = [
+        replay(start_world(2, 5, frozenset(), LINE, starts), Schedule("line", starts, t), LINE)
+        for t in (in_order, loose)
+    ]
+    assert ends[0] == ends[1]
+    assert [r.cell for r in ends[0].robots] == [(0, 1), (0, 2)]
+
+
+def test_a_swap_is_named_by_the_two_robots_that_swap_while_a_third_moves():
+    starts = ((0, 0), (0, 2), (0, 3))
+    swap = ((move(0, (0, 1)), move(1, (0, 3)), move(2, (0, 2))),)
+    start = start_world(2, 5, frozenset(), LINE, starts)
+    with pytest.raises(ScheduleViolation, match=re.escape("tick 1: robots 1 and 2 swap cells")):
+        replay(start, Schedule("line", starts, swap), LINE)
+    # Moving on into cells just left is no swap: the three robots shift along the line.
+    shift = ((wait(0), move(1, (0, 1)), move(2, (0, 2))),)
+    ended = replay(start, Schedule("line", starts, shift), LINE)
+    assert [r.cell for r in ended.robots] == [(0, 0), (0, 1), (0, 2)]
