@@ -18,6 +18,7 @@ from tilebots.executor.joint_rescue import jointly
 from tilebots.executor.metrics import Metrics, measure
 from tilebots.executor.parking import Parked, parking_candidates, with_parked
 from tilebots.executor.portfolio import Search, reorders, second_choices, with_eager_relays
+from tilebots.executor.retiming import retimed
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler, SchedulerSettings, Scheduling, SchedulingStatus
 from tilebots.executor.simulator import (
@@ -79,6 +80,9 @@ class ExecutionSettings:
     reorder_moves: int = 500
     """Plans of at most this many moves are also scheduled in other valid orders (reorder.py:
     by list scheduling, spread out) when several robots act, and the fastest order is kept."""
+    retime_moves: int = 500
+    """Several robots' schedules of plans of at most this many moves are retimed (retiming.py:
+    each action as early as the actions it depends on allow) where that shortens them."""
     fewer_robots_moves: int = 500
     """Plans of at most this many moves are scheduled for every smaller robot count too, to
     park the surplus robots (never slower than fewer robots); longer ones for one robot only
@@ -185,6 +189,7 @@ def _plan_schedule(
     chosen = settings.starts is None
     began = time.perf_counter()
     scheduling, starts, attempts, used = _own_scheduling(problem, plan, starts, settings, search)
+    scheduling = _compacted(problem, plan, starts, settings, scheduling)
     executed = Plan(tuple(used.moves[i] for i in scheduling.order))
     parked: tuple[int, ...] = ()
     fewer_acting = False  # the schedule is one for fewer robots with the others parked
@@ -399,7 +404,12 @@ def _with_fewer_acting(
         embedded = with_parked(
             problem, sub, range(count), robots, sub_starts, candidates, slack, durations, relays
         )
-        if embedded is not None:
+        if embedded is None:
+            continue
+        # The ticks inserted for the parked robots delay only the robots that meet them.
+        shorter = _compacted(problem, plan, embedded.starts, settings, embedded.scheduling, False)
+        embedded = replace(embedded, scheduling=shorter)
+        if bar is None or len(shorter.ticks) < bar:
             best = (embedded, result.executed)
     return attempts, best
 
@@ -478,6 +488,32 @@ def _best_scheduling(
     if blocked is None:
         raise RuntimeError("every schedule broke a rule: this is a scheduler bug")
     return blocked, attempts
+
+
+def _compacted(
+    problem: Problem,
+    plan: Plan,
+    starts: tuple[int, ...],
+    settings: ExecutionSettings,
+    scheduling: Scheduling,
+    check: bool = True,
+) -> Scheduling:
+    """``scheduling`` retimed (retiming.py: every action as early as the actions it depends
+    on allow) where that shortens it and the simulator accepts it (unless ``check`` is
+    false: the caller checks), for several robots and a plan of at most
+    ``settings.retime_moves`` moves; else as it is."""
+    if (
+        settings.robots == 1
+        or scheduling.status is not SchedulingStatus.FINISHED
+        or len(plan.moves) > settings.retime_moves
+    ):
+        return scheduling
+    again = retimed(problem, scheduling, starts, settings.durations)
+    if len(again.ticks) < len(scheduling.ticks) and (
+        not check or _accepted(problem, starts, settings, again)
+    ):
+        return again
+    return scheduling
 
 
 def _accepted(

@@ -252,7 +252,10 @@ def test_a_line_crossed_by_a_carrier_with_robots_on_it_is_never_slower_than_one_
     problem, plan, _ = line_with_pocket()
     one = plan_schedule(problem, plan, ExecutionSettings(robots=1)).schedule
     for robots, starts in ((2, None), (3, None), (2, ((0, 1), (0, 3)))):
-        result = plan_schedule(problem, plan, ExecutionSettings(robots=robots, starts=starts))
+        # Without retiming (which makes the two robots' own schedule as short as one robot's
+        # here), the robots' own schedule is slower and the parked one wins.
+        unretimed = ExecutionSettings(robots=robots, starts=starts, retime_moves=0)
+        result = plan_schedule(problem, plan, unretimed)
         assert result.status is ExecutionStatus.FINISHED, result.message
         assert problems_of(problem, result.schedule) == []
         assert result.schedule.makespan <= one.makespan

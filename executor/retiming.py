@@ -1,0 +1,123 @@
+"""Retiming: the same actions of a checked schedule, each as early as what it depends on allows.
+
+Every robot keeps its own actions in their order; only its waits change. An action waits for
+what came before it where it matters, as in the schedule it comes from: the robot's action
+before it (at least the new action's duration later, or as much as before where that was
+less), the action before it on each cell it touches (a move touches the cell it leaves and the
+one it enters, a pick or place its tile's cell), and, for picks and places, the pick or place
+before it anywhere (the tiles go through the same configurations, so they stay one piece).
+Actions that came in the same tick and depend on each other stay in one tick; one that came
+later stays later. So every cell sees the same events in the same order as before (no robot
+meets another, swaps with it, walks off the tiles or picks under a robot), the tiles the same
+configurations, and no action comes later than it did: the schedule gets no longer, and shorter
+wherever some robot waited for nothing (docs/executor.md, "Retiming"). Parking inserts ticks in
+which every acting robot waits; here only the robots that meet the parked one keep waiting.
+
+Cells are the workspace's flat indices; the schedule's actions use ``(row, col)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+from tilebots.executor.scheduler import Scheduling
+from tilebots.executor.simulator import Assignment
+from tilebots.planner.problem import Problem
+from tilebots.robots.model import Action, ActionKind, Durations
+
+
+def retimed(
+    problem: Problem, scheduling: Scheduling, starts: Sequence[int], durations: Durations
+) -> Scheduling:
+    """``scheduling`` (robots on ``starts``) with every action as early as the actions it
+    depends on allow (module docstring); its assignments move with the robots' actions."""
+    index = problem.workspace.index
+    robots = len(starts)
+    # The actions, in tick order: (tick, action).
+    events = [(t, a) for t, tick in enumerate(scheduling.ticks, 1) for a in tick if a.cell]
+    # Actions of one tick that depend on each other share one new tick: one group each.
+    group = list(range(len(events)))
+
+    def root(e: int) -> int:
+        while group[e] != e:
+            group[e] = group[group[e]]
+            e = group[e]
+        return e
+
+    after: list[list[tuple[int, int]]] = [[] for _ in events]  # e -> (earlier event, gap)
+    earliest = [1] * len(events)  # the least new tick of each event, from its robot's start
+    last_on: dict[int, int] = {}  # cell -> the last event that touched it
+    last_tiles = -1  # the last pick or place
+    last_of = [-1] * robots  # robot -> its last event
+    position = list(starts)
+
+    def depends(before: int, e: int) -> None:
+        if events[before][0] == events[e][0]:
+            group[root(before)] = root(e)
+        else:
+            after[e].append((before, 1))
+
+    for e, (t, action) in enumerate(events):
+        cell = index(action.cell)  # type: ignore[arg-type]
+        robot = action.robot
+        touched = [cell]
+        if action.kind is ActionKind.MOVE:
+            touched.append(position[robot])
+            position[robot] = cell
+        else:
+            if last_tiles >= 0:
+                depends(last_tiles, e)
+            last_tiles = e
+        for c in touched:
+            if c in last_on:
+                depends(last_on[c], e)
+            last_on[c] = e
+        # Its own action before it: at least its duration earlier (or as much as it was).
+        duration = durations.of(action.kind)
+        before = last_of[robot]
+        if before < 0:
+            earliest[e] = min(t, duration)
+        else:
+            after[e].append((before, min(t - events[before][0], duration)))
+        last_of[robot] = e
+    # Every dependency points back in ticks: the events in tick order are in order.
+    new_tick: dict[int, int] = {}
+    members: dict[int, list[int]] = {}
+    for e in range(len(events)):
+        members.setdefault(root(e), []).append(e)
+    for e in range(len(events)):
+        g = root(e)
+        if g in new_tick:
+            continue
+        new_tick[g] = max(
+            [earliest[m] for m in members[g]]
+            + [new_tick[root(b)] + gap for m in members[g] for b, gap in after[m]]
+        )
+    makespan = max(new_tick.values(), default=0)
+    ticks = [[Action.wait(r) for r in range(robots)] for _ in range(makespan)]
+    moved: list[list[tuple[int, int]]] = [[] for _ in range(robots)]  # robot -> (old, new)
+    for e, (t, action) in enumerate(events):
+        tick = new_tick[root(e)]
+        ticks[tick - 1][action.robot] = action
+        moved[action.robot].append((t, tick))
+    assignments = tuple(
+        sorted(
+            (_moved(a, moved[a.robot]) for a in scheduling.assignments),
+            key=lambda a: (a.tick, a.robot),
+        )
+    )
+    return replace(scheduling, ticks=tuple(map(tuple, ticks)), assignments=assignments)
+
+
+def _moved(assignment: Assignment, ticks: Sequence[tuple[int, int]]) -> Assignment:
+    """``assignment`` at the new tick of its robot: as far before the robot's next action as
+    it was (right after its last one when none follows), after its action before."""
+    tick = assignment.tick
+    earlier = [new for old, new in ticks if old < tick]
+    later = [(old, new) for old, new in ticks if old >= tick]
+    least = earlier[-1] + 1 if earlier else 1
+    if not later:
+        return replace(assignment, tick=least)
+    old, new = later[0]
+    return replace(assignment, tick=max(least, min(tick, new - (old - tick))))
