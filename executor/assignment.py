@@ -15,16 +15,23 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from tilebots.executor.ground import Ground
-from tilebots.executor.paths import distances_to
+from tilebots.executor.paths import changed_distances, distances_to
 from tilebots.executor.pick_rules import valid_in_order
 from tilebots.executor.runners import Phase, Runner
 from tilebots.executor.simulator import Assignment
 from tilebots.executor.tasks import Task, tasks_of
-from tilebots.planner.configuration import Configuration
+from tilebots.planner.configuration import Configuration, cells_of
 from tilebots.planner.move import Move
 
 FAR = 1 << 30
 """The distance of a robot that cannot reach a pickup."""
+
+AROUND_TABLES = 16
+"""How many pickups' tile distances the assignment keeps across changes of the tiles."""
+
+AROUND_CHANGES = 8
+"""A kept table of tile distances is brought up to date cell by cell over at most this many
+changed cells; past that it is computed afresh."""
 
 
 class TaskBook:
@@ -43,6 +50,9 @@ class TaskBook:
         """The tasks in the order they were picked: a valid move sequence (the invariant)."""
         self.reassign = True
         self._reorder_cache: dict[tuple[int, int], bool] = {}
+        # Tile distances from pickups (``_around``) by pickup: the cells they were computed
+        # over, as bits, and the table; the most recently used last.
+        self._around_tables: dict[int, tuple[int, dict[int, int]]] = {}
 
     def __len__(self) -> int:
         return len(self.tasks)
@@ -178,17 +188,7 @@ class TaskBook:
             if len(candidates) == 1:
                 best = candidates[0]  # no distances needed to choose
             else:
-                pickup = self.tasks[index].pickup
-                cells = tuple(r.cell for r in candidates)
-                cache = ground.cached()
-                around = cache.get(("around", pickup, cells))
-                if around is None:
-                    walkable = bytearray(ground.mask)
-                    for cell in (*landing, pickup):
-                        walkable[cell] = 1
-                    # Tile distances (one per step) from the pickup, as far as the robots.
-                    around = distances_to(ground.neighbours, walkable, {pickup: 0}, 1, cells)
-                    cache["around", pickup, cells] = around
+                around = self._around(self.tasks[index].pickup, ground, landing)
                 best = min(candidates, key=self._cost(index, around))
             candidates.remove(best)
             chosen[best.robot] = index
@@ -204,6 +204,43 @@ class TaskBook:
                 self._log(tick, runner, task, ground)
             if runner.action is None and runner.track.end >= tick:
                 stop(runner, tick)  # its walk led to the old task
+
+    def _around(self, pickup: int, ground: Ground, landing: Sequence[int]) -> dict[int, int]:
+        """Tile distances (one per step) from ``pickup`` over the walkable tiles, the cells
+        the tiles in flight land on and the pickup: kept across the changes of those cells
+        while they are local (``paths.changed_distances``; a place leaves them as they
+        are: its cell was a landing one)."""
+        bits = ground.walkable | 1 << pickup
+        for cell in landing:
+            bits |= 1 << cell
+        walkable = bytearray(ground.mask)
+        for cell in (*landing, pickup):
+            walkable[cell] = 1
+        kept = self._around_tables.pop(pickup, None)
+        table = None
+        if kept is not None:
+            before, table = kept
+            changed = cells_of(before ^ bits)
+            if len(changed) > AROUND_CHANGES:
+                table = None
+            elif changed:
+                # Cell by cell from the cells before to the cells now.
+                for cell in changed:
+                    walkable[cell] ^= 1
+                goals = {pickup: 0}
+                for cell in changed:
+                    walkable[cell] ^= 1
+                    table = changed_distances(ground.neighbours, walkable, goals, 1, table, cell)
+                    if table is None:
+                        break
+                for cell in changed:
+                    walkable[cell] = bits >> cell & 1  # the cells now, where it broke off
+        if table is None:
+            table = distances_to(ground.neighbours, walkable, {pickup: 0}, 1)
+        self._around_tables[pickup] = (bits, table)  # the most recently used last
+        if len(self._around_tables) > AROUND_TABLES:
+            del self._around_tables[next(iter(self._around_tables))]
+        return table
 
     def _cost(
         self, index: int, around: dict[int, int]

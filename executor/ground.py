@@ -12,7 +12,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from tilebots.executor.paths import changed_distances, distances_to, walk
+from tilebots.executor.paths import changed_distances, descends, distances_to, walk
 from tilebots.planner.configuration import Configuration, cells_of, is_connected_bits
 
 LASTING_TABLES = 16
@@ -58,7 +58,7 @@ class Ground:
         self._walks_version = 0
         # Distance tables whose key names their goals, kept up to date as single tiles stop
         # or start being walkable (most changes leave them as they are, or nearly): goals,
-        # step and table by key, the most recently used last.
+        # step and table by key, step and lifted cells, the most recently used last.
         self._lasting: dict[object, tuple[dict[int, int], int, dict[int, int]]] = {}
 
     # Changes -------------------------------------------------------------------------------
@@ -155,14 +155,36 @@ class Ground:
             cache[key] = walk(self.adjacent, self.mask, start, targets, held)
         return cache[key]
 
+    def reaches(
+        self,
+        start: int,
+        goals: dict[int, int],
+        held: frozenset[int],
+        table: dict[int, int],
+        step: int,
+    ) -> bool:
+        """Whether :meth:`walk` from ``start`` to a goal around ``held`` finds one, where
+        ``table`` is :meth:`table` of ``goals`` with ``step``: mostly settled by the table
+        alone (a cell it lacks reaches no goal; a way down it avoiding ``held`` is a walk)."""
+        if start in goals:
+            return True
+        if start not in table:
+            return False
+        if descends(self.adjacent, table, goals, start, step, held):
+            return True
+        return self.walk(start, sorted(goals), held) is not None
+
     def table(
         self, key: object, goals: dict[int, int], step: int, lasting: bool = False
     ) -> dict[int, int]:
         """:func:`distances_to` ``goals`` over the walkable tiles, cached until they change;
         ``lasting``: ``key`` names the goals themselves (they do not depend on the walkable
-        tiles), so the table is carried over to the next walkable tiles."""
-        if lasting and not self.lifted:
-            lasting_key = (key, step)
+        tiles), so the table is carried over to the next walkable tiles (a table over the
+        tiles without the lifted ones, :meth:`without`, too: once those leave the walkable
+        tiles for good, as a carried tile's does when its pick begins, it is the table over
+        the walkable tiles)."""
+        if lasting:
+            lasting_key = (key, step, self.lifted)
             entry = self._lasting.pop(lasting_key, None)
             if entry is None:
                 entry = (goals, step, distances_to(self.adjacent, self.mask, goals, step))
@@ -183,11 +205,24 @@ class Ground:
         if self.lifted:
             self._lasting.clear()
             return
-        kept = {}
-        for key, (goals, step, table) in self._lasting.items():
-            updated = changed_distances(self.adjacent, self.mask, goals, step, table, cell)
+        mask = self.mask
+        kept: dict[object, tuple[dict[int, int], int, dict[int, int]]] = {}
+        for lasting_key, entry in self._lasting.items():
+            key, step, lifted = lasting_key
+            if cell in lifted:
+                if not mask[cell]:
+                    # Gone as the table assumed: now a table over the walkable tiles less
+                    # the other lifted ones (a tile placed on a lifted cell: never).
+                    kept[key, step, tuple(c for c in lifted if c != cell)] = entry
+                continue
+            goals, _, table = entry
+            for lifted_cell in lifted:
+                mask[lifted_cell] = 0
+            updated = changed_distances(self.adjacent, mask, goals, step, table, cell)
+            for lifted_cell in lifted:
+                mask[lifted_cell] = self.walkable >> lifted_cell & 1
             if updated is not None:
-                kept[key] = (goals, step, updated)
+                kept[lasting_key] = (goals, step, updated)
         self._lasting = kept
 
     def walkable_cells(self) -> tuple[int, ...]:
@@ -209,9 +244,9 @@ class Ground:
         if cached is not None:
             return cached
         with self.without(pickup):
-            targets = self.stands(dropoff)
-            goals = dict.fromkeys(targets, 0)
-            ahead = distances_to(self.adjacent, self.mask, goals, step, stands)
+            goals = dict.fromkeys(self.stands(dropoff), 0)
+            # Lasting: the same table guides the carry once the tile is picked.
+            ahead = self.table(tuple(sorted(goals.items())), goals, step, lasting=True)
         costs = {s: ahead[s] for s in stands if s in ahead} or dict.fromkeys(stands, 0)
         cache[key] = costs
         return costs

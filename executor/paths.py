@@ -51,16 +51,23 @@ class Track:
         return cell in self.cells[first:] or (first >= len(self.cells) and cell == self.final)
 
 
+TICK_BITS = 32
+"""A state of the searches is one integer, ``cell << TICK_BITS | tick`` (ticks stay below
+``2 ** TICK_BITS``): cheaper to hash and compare than a pair."""
+TICKS = (1 << TICK_BITS) - 1
+
+
 class Reservations:
     """The other robots' tracks from tick ``now`` on, indexed for the planner's questions."""
 
     def __init__(self, tracks: Iterable[Track], now: int) -> None:
         self.now = now
         self.horizon = now
-        self._at: dict[tuple[int, int], int] = {}
+        self.at: dict[int, int] = {}
+        """The robot on a cell at a tick, by state (``cell << TICK_BITS | tick``)."""
         self.final: dict[int, int] = {}
         self.last_use: dict[int, int] = {}
-        at, last_use = self._at, self.last_use
+        at, last_use = self.at, self.last_use
         for owner, track in enumerate(tracks):
             end = track.end
             if end > self.horizon:
@@ -68,22 +75,22 @@ class Reservations:
             first = max(track.start, now)
             # The cells from ``first`` on, in tick order (a track's cells are its ticks).
             for tick, cell in enumerate(track.cells[first - track.start :], first):
-                at[tick, cell] = owner
+                at[cell << TICK_BITS | tick] = owner
                 if last_use.get(cell, -1) < tick:
                     last_use[cell] = tick
             self.final[track.final] = end
             last_use[track.final] = FOREVER
 
     def occupied(self, cell: int, tick: int) -> bool:
-        if (tick, cell) in self._at:
+        if cell << TICK_BITS | tick in self.at:
             return True
         since = self.final.get(cell)
         return since is not None and tick >= since
 
     def swapped(self, source: int, target: int, tick: int) -> bool:
         """Whether some robot moves ``target -> source`` on ``tick`` (a swap with ours)."""
-        owner = self._at.get((tick - 1, target))
-        return owner is not None and self._at.get((tick, source)) == owner
+        owner = self.at.get(target << TICK_BITS | tick - 1)
+        return owner is not None and self.at.get(source << TICK_BITS | tick) == owner
 
     def free_after(self, cell: int, tick: int) -> bool:
         """Whether no other robot stands on ``cell`` at ``tick`` or later."""
@@ -258,6 +265,33 @@ def walk(
     return None
 
 
+def descends(
+    neighbours: Sequence[tuple[int, ...]],
+    table: Mapping[int, int],
+    goals: Mapping[int, int],
+    start: int,
+    step: int,
+    blocked: Collection[int] = frozenset(),
+) -> bool:
+    """Whether some walk from ``start`` down ``table`` (:func:`distances_to` ``goals``), one
+    ``step`` closer to them each move, reaches a goal and avoids ``blocked``: proof that
+    :func:`walk` finds a walk there (``False`` proves nothing)."""
+    # Each cell's distance is its goal's cost there or one step more than a neighbour's, so
+    # going down always ends on a goal; depth first, since any one walk will do.
+    pending, seen = [start], {start}
+    while pending:
+        cell = pending.pop()
+        value = table[cell]
+        if goals.get(cell) == value:
+            return True
+        closer = value - step
+        for nb in neighbours[cell]:
+            if nb not in seen and table.get(nb) == closer and nb not in blocked:
+                seen.add(nb)
+                pending.append(nb)
+    return False
+
+
 def plan_path(
     neighbours: Sequence[tuple[int, ...]],
     walkable: Sequence[int],
@@ -286,50 +320,73 @@ def plan_path(
         if dived is not None:
             return dived
     horizon = reservations.horizon
-    # Heap entries: (f, h, sequence, tick, cell, done); `done` marks a reached goal.
-    heap: list[tuple[int, int, int, int, int, bool]] = [
-        (heuristic[start], heuristic[start], 0, start_tick, start, False)
-    ]
-    parent: dict[tuple[int, int], tuple[int, int] | None] = {(start, start_tick): None}
-    closed: set[tuple[int, int]] = set()
+    at, final, last_use = reservations.at, reservations.final, reservations.last_use
+    # A state is ``cell << TICK_BITS | tick``; the closed states past the horizon merge into
+    # the tick after it. A heap entry is one integer ordered as (f, h, sequence) would be;
+    # the sequence (the push's number) indexes ``pushed``: the state, or its complement for a
+    # reached goal.
+    bits, ticks = TICK_BITS, TICKS
+    merged = horizon + 1
+    first = start << bits | start_tick
+    h = heuristic[start]
+    heap = [(h << bits | h) << bits]
+    pushed = [first]
+    parent: dict[int, int] = {first: -1}
+    closed: set[int] = set()
     sequence = 0
     expanded = 0
+    pop, push = heapq.heappop, heapq.heappush
     while heap:
-        _, _, _, tick, cell, done = heapq.heappop(heap)
-        if done:
-            return _track(parent, cell, tick, start_tick, move_ticks)
-        key = (cell, min(tick, horizon + 1))
+        state = pushed[pop(heap) & ticks]
+        if state < 0:
+            return _track(parent, ~state, start_tick, move_ticks)
+        cell, tick = state >> bits, state & ticks
+        key = state if tick <= merged else cell << bits | merged
         if key in closed:
             continue
         closed.add(key)
         expanded += 1
         if budget is not None and expanded > budget:
             return None
-        spent = tick - start_tick
-        if cell in goals and reservations.free_after(cell, tick + 1):
-            total = spent + goals[cell]
+        cost = goals.get(cell)
+        if cost is not None and last_use.get(cell, -1) <= tick:
             sequence += 1
-            heapq.heappush(heap, (total, 0, sequence, tick, cell, True))
-        following: list[tuple[int, int]] = []
-        if tick <= horizon and not reservations.occupied(cell, tick + 1):
-            following.append((cell, tick + 1))
+            push(heap, (tick - start_tick + cost) << 2 * bits | sequence)
+            pushed.append(~state)
+        # The states that follow, in order: waiting a tick, then each neighbour.
+        following = []
+        since = final.get(cell)
+        if tick <= horizon and not (state + 1 in at or (since is not None and tick + 1 >= since)):
+            following.append(state + 1)
         arrive = tick + move_ticks
-        if all(not reservations.occupied(cell, tick + k) for k in range(1, move_ticks)):
+        if move_ticks == 1 or all(
+            not (state + k in at or (since is not None and tick + k >= since))
+            for k in range(1, move_ticks)
+        ):
             for nb in neighbours[cell]:
                 if nb not in heuristic:
                     continue
-                if reservations.occupied(nb, arrive) or reservations.swapped(cell, nb, arrive):
+                there = nb << bits | arrive
+                if there in at:
                     continue
-                following.append((nb, arrive))
-        for nb, when in following:
-            nb_key = (nb, min(when, horizon + 1))
-            if nb_key in closed:
+                since_nb = final.get(nb)
+                if since_nb is not None and arrive >= since_nb:
+                    continue
+                # A swap: the robot on our cell at the arrival was on ``nb`` the tick before.
+                owner = at.get(there - 1)
+                if owner is not None and at.get(cell << bits | arrive) == owner:
+                    continue
+                following.append(there)
+        for there in following:
+            nb, when = there >> bits, there & ticks
+            if (there if when <= merged else nb << bits | merged) in closed:
                 continue
-            if (nb, when) not in parent:
-                parent[nb, when] = (cell, tick)
+            if there not in parent:
+                parent[there] = state
             h = heuristic[nb]
             sequence += 1
-            heapq.heappush(heap, (when - start_tick + h, h, sequence, when, nb, False))
+            push(heap, ((when - start_tick + h) << bits | h) << bits | sequence)
+            pushed.append(there)
     return None
 
 
@@ -350,6 +407,8 @@ def _dive(
     one step closer that is free when it gets there, down to the first goal it may hold that
     costs what the estimate promised. Any other case goes to the search.
     """
+    at, final, last_use = reservations.at, reservations.final, reservations.last_use
+    bits = TICK_BITS
     best = heuristic[start]
     cell, tick, cells = start, start_tick, [start]
     # The search expands every cell of the dive, and before it returns at most one state more
@@ -358,15 +417,22 @@ def _dive(
     while budget is None or len(cells) + 4 <= budget:
         spent = len(cells) - 1
         cost = goals.get(cell)
-        if cost is not None and spent + cost == best and reservations.free_after(cell, tick + 1):
+        if cost is not None and spent + cost == best and last_use.get(cell, -1) <= tick:
             return Track(start_tick, cells)
         closer = heuristic[cell] - 1
         tick += 1
         for nb in neighbours[cell]:
             if heuristic.get(nb) != closer:
                 continue
-            if reservations.occupied(nb, tick) or reservations.swapped(cell, nb, tick):
+            there = nb << bits | tick
+            if there in at:
                 continue
+            since = final.get(nb)
+            if since is not None and tick >= since:
+                continue
+            owner = at.get(there - 1)
+            if owner is not None and at.get(cell << bits | tick) == owner:
+                continue  # a swap
             cell = nb
             break
         else:
@@ -375,20 +441,15 @@ def _dive(
     return None
 
 
-def _track(
-    parent: dict[tuple[int, int], tuple[int, int] | None],
-    cell: int,
-    tick: int,
-    start_tick: int,
-    move_ticks: int,
-) -> Track:
-    states = [(cell, tick)]
-    while (step := parent[states[-1]]) is not None:
+def _track(parent: dict[int, int], state: int, start_tick: int, move_ticks: int) -> Track:
+    """The track of the states that lead to ``state`` (``parent``: each state's origin)."""
+    states = [state]
+    while (step := parent[states[-1]]) != -1:
         states.append(step)
     states.reverse()
-    cells = [states[0][0]]
-    for (_, before), (here, when) in pairwise(states):
+    cells = [states[0] >> TICK_BITS]
+    for before, here in pairwise(states):
         # A move of `move_ticks` ticks keeps the robot on its cell until the last one.
-        cells.extend([cells[-1]] * (when - before - 1))
-        cells.append(here)
+        cells.extend([cells[-1]] * ((here & TICKS) - (before & TICKS) - 1))
+        cells.append(here >> TICK_BITS)
     return Track(start_tick, cells)

@@ -113,10 +113,12 @@ class Traffic:
         held = frozenset(r.track.final for r in others)
         # Past every other track the other robots stand still: if the goal cannot be reached
         # around their last cells, no timing helps, and the robots in the way must move.
-        if self.ground.walk(runner.cell, sorted(goals), held) is None:
+        key = tuple(sorted(goals.items()))
+        table = self.ground.table(key, goals, self.durations.move, lasting=True)
+        if not self.ground.reaches(runner.cell, goals, held, table, self.durations.move):
             self.clear_way(runner, tick, goals)
             return False
-        track = self.search(runner, tick, goals, others, tuple(sorted(goals.items())), True)
+        track = self.search(runner, tick, goals, others, key, True)
         if track is not None:
             runner.track = track
             self.claims.pop(runner.robot, None)
@@ -158,14 +160,17 @@ class Traffic:
         key = ("carry", runner.cell, task.pickup, task.dropoff, held, stuck, ground.lifted)
         cache = ground.cached_walks()
         if key not in cache:
-            neighbours, mask = ground.adjacent, ground.mask
+            step = self.durations.move
             with ground.without(task.pickup):
                 targets = self.dropoff_stands(task.dropoff)
-                clear = walk(neighbours, mask, runner.cell, targets, held) is not None
+                goals = dict.fromkeys(targets, 0)
+                # Mostly the table of the carry's cost (Ground.carry_costs) settles it.
+                table = ground.table(tuple(sorted(goals.items())), goals, step, lasting=True)
+                clear = ground.reaches(runner.cell, goals, held, table, step)
                 route = None
                 if not clear:
-                    route = walk(neighbours, mask, runner.cell, targets, stuck) or walk(
-                        neighbours, mask, runner.cell, targets
+                    route = ground.walk(runner.cell, targets, stuck) or ground.walk(
+                        runner.cell, targets
                     )
             cache[key] = (clear, route)
         clear, route = cache[key]

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from tilebots.executor.assignment import TaskBook
 from tilebots.executor.ground import Ground
+from tilebots.executor.paths import distances_to
 from tilebots.executor.runners import Phase, Runner, stop
 from tilebots.planner.move import Move
 
@@ -91,3 +92,25 @@ def test_a_task_may_jump_the_order_only_when_the_moves_stay_valid():
     assert not book.may_jump(book.tasks[2], ground, runners)
     # Only as many earlier tasks as there are robots may be jumped.
     assert not book.may_jump(book.tasks[2], ground, [])
+
+
+def test_the_distances_to_a_pickup_kept_across_picks_and_places_are_the_fresh_ones():
+    # Tile distances over the walkable tiles, the landing cells and the pickup, from the
+    # pickup of the last task, while the first tasks' tiles are picked and placed.
+    ground, book, at = setup(((0, 0), (1, 0)), ((0, 1), (1, 1)), ((0, 5), (1, 5)))
+    pickup = book.tasks[2].pickup
+
+    def fresh(landing):
+        walkable = bytearray(ground.mask)
+        for cell in (*landing, pickup):
+            walkable[cell] = 1
+        return distances_to(ground.workspace.neighbours, walkable, {pickup: 0}, 1)
+
+    assert book._around(pickup, ground, []) == fresh([])
+    for task in book.tasks[:2]:
+        ground.begin_pick(task.pickup, task.index)
+        assert book._around(pickup, ground, [task.dropoff]) == fresh([task.dropoff])
+        ground.end_pick(task.pickup)
+        ground.place(task.dropoff)
+        assert book._around(pickup, ground, []) == fresh([])
+    assert book._around(pickup, ground, [])[at((0, 2))] == 3

@@ -3,7 +3,10 @@ the scheduler needs, ``without`` restores the mask, and cached tables last until
 
 from __future__ import annotations
 
+import random
+
 import pytest
+from tilebots.executor import paths
 from tilebots.executor.ground import Ground
 
 from tests.conftest import make_problem
@@ -76,3 +79,51 @@ def test_carry_costs_count_the_carry_without_the_tile_carried():
     costs = ground.carry_costs(0, at((0, 1)), at((0, 3)), stands, step=1)
     assert costs == {at((0, 0)): 6, at((0, 2)): 0}
     assert ground.mask[at((0, 1))]
+
+
+def test_reaches_agrees_with_the_walk_around_held_cells():
+    problem = make_problem(
+        """
+        bbbbb
+        b.b.b
+        bbbbb
+        """
+    )
+    ground, at = Ground(problem.start), problem.workspace.index
+    cells = list(problem.start.cells)
+    rng = random.Random(3)
+    answers = set()
+    for _ in range(200):
+        start, *rest = rng.sample(cells, 6)
+        goals = dict.fromkeys(rest[:2], 0)
+        held = frozenset(rest[2:])
+        table = ground.table(tuple(sorted(goals.items())), goals, 1, lasting=True)
+        found = ground.reaches(start, goals, held, table, 1)
+        assert found == (paths.walk(ground.adjacent, ground.mask, start, goals, held) is not None)
+        answers.add(found)
+    assert answers == {True, False}
+    assert ground.reaches(at((0, 0)), {at((0, 0)): 3}, frozenset(), {}, 1)
+
+
+def test_a_table_without_the_carried_tile_lasts_into_the_carry():
+    # The carry's table is computed before the pick, over the tiles without the one carried;
+    # once the pick begins it is the table over the walkable tiles, and stays up to date.
+    problem = make_problem(
+        """
+        bbbb.
+        b..b.
+        bbbbb
+        """
+    )
+    ground, at = Ground(problem.start), problem.workspace.index
+    pickup, dropoff = at((0, 1)), at((1, 4))
+    stands = ground.stands(pickup)
+    costs = ground.carry_costs(0, pickup, dropoff, stands, step=1)
+    assert costs == {at((0, 0)): 6, at((0, 2)): 2}
+    ground.place(at((1, 1)))  # before the pick: kept up to date without the tile carried
+    ground.begin_pick(pickup, task=0)
+    ground.place(at((1, 2)))  # after it: over the walkable tiles
+    goals = dict.fromkeys(ground.stands(dropoff), 0)
+    kept = ground.table(tuple(sorted(goals.items())), goals, 1, lasting=True)
+    assert kept == paths.distances_to(ground.adjacent, ground.mask, goals, 1)
+    assert kept[at((0, 0))] == 4 and pickup not in kept

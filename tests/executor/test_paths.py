@@ -102,3 +102,22 @@ def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monke
         None if t is None else (t.start, t.cells) for t in searched
     ]
     assert sum(t is not None for t in found) > 40
+
+
+def test_a_way_down_the_distances_proves_a_walk_and_a_blocked_one_proves_nothing():
+    goals = {at(1, 4): 0}
+    table = distances_to(NB, MASK, goals, 1)
+    assert paths.descends(NB, table, goals, at(1, 0), 1)
+    # Held in the corridor: no way down, and indeed no walk; held off it: a way down.
+    assert not paths.descends(NB, table, goals, at(1, 0), 1, frozenset({at(1, 2)}))
+    assert walk(NB, MASK, at(1, 0), list(goals), frozenset({at(1, 2)})) is None
+    assert paths.descends(NB, table, goals, at(1, 0), 1, frozenset({at(0, 2)}))
+    # Around (1, 2) by the side cell is no way down (it is no shorter): that proves nothing.
+    ring = Workspace(3, 3, frozenset({(1, 1)}))
+    ring_mask = bytes(1 if ok else 0 for ok in ring.free)
+    target = {ring.index((2, 2)): 0}
+    ring_table = distances_to(ring.neighbours, ring_mask, target, 1)
+    held = frozenset({ring.index((0, 1)), ring.index((1, 0))})
+    assert not paths.descends(ring.neighbours, ring_table, target, ring.index((0, 0)), 1, held)
+    held = frozenset({ring.index((0, 1))})
+    assert paths.descends(ring.neighbours, ring_table, target, ring.index((0, 0)), 1, held)
