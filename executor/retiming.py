@@ -18,6 +18,7 @@ Cells are the workspace's flat indices; the schedule's actions use ``(row, col)`
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -95,7 +96,8 @@ def retimed(
             + [new_tick[root(b)] + gap for m in members[g] for b, gap in after[m]]
         )
     makespan = max(new_tick.values(), default=0)
-    ticks = [[Action.wait(r) for r in range(robots)] for _ in range(makespan)]
+    waits = [Action.wait(r) for r in range(robots)]  # values: one per robot serves every tick
+    ticks = [list(waits) for _ in range(makespan)]
     moved: list[list[tuple[int, int]]] = [[] for _ in range(robots)]  # robot -> (old, new)
     for e, (t, action) in enumerate(events):
         tick = new_tick[root(e)]
@@ -112,12 +114,14 @@ def retimed(
 
 def _moved(assignment: Assignment, ticks: Sequence[tuple[int, int]]) -> Assignment:
     """``assignment`` at the new tick of its robot: as far before the robot's next action as
-    it was (right after its last one when none follows), after its action before."""
+    it was (right after its last one when none follows), after its action before; ``ticks``
+    are the robot's actions' (old, new) ticks in order."""
     tick = assignment.tick
-    earlier = [new for old, new in ticks if old < tick]
-    later = [(old, new) for old, new in ticks if old >= tick]
-    least = earlier[-1] + 1 if earlier else 1
-    if not later:
+    # The robot's first action at or after the assignment's tick (a long schedule has
+    # thousands per robot: a bisection, not a look along them).
+    later = bisect_left(ticks, tick, key=lambda pair: pair[0])
+    least = ticks[later - 1][1] + 1 if later else 1
+    if later == len(ticks):
         return replace(assignment, tick=least)
-    old, new = later[0]
+    old, new = ticks[later]
     return replace(assignment, tick=max(least, min(tick, new - (old - tick))))
