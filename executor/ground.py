@@ -8,12 +8,13 @@ tiles are also kept as a byte mask for the path searches (paths.py).
 
 from __future__ import annotations
 
+from bisect import bisect_left, insort
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from tilebots.executor.paths import changed_distances, descends, distances_to, walk
-from tilebots.planner.configuration import Configuration, cells_of, is_connected_bits
+from tilebots.executor.paths import changed_distances, connects, descends, distances_to, walk
+from tilebots.planner.configuration import Configuration, is_connected_bits
 
 LASTING_TABLES = 16
 """How many distance tables the ground keeps up to date across changes of the walkable tiles."""
@@ -33,6 +34,7 @@ class Ground:
         for cell in start.cells:
             self.mask[cell] = 1
         mask = self.mask
+        self._cells = sorted(start.cells)  # the walkable tiles, ascending
         self.adjacent = [tuple(nb for nb in around if mask[nb]) for around in self.neighbours]
         """Each cell's walkable neighbours (in ``neighbours`` order), for the searches: they
         skip the cells no robot may enter. Kept up to date as tiles stop or start being
@@ -72,6 +74,7 @@ class Ground:
             return  # a relay tile: never walkable, so the walks and tables stand
         self.walkable &= ~(1 << cell)
         self.mask[cell] = 0
+        del self._cells[bisect_left(self._cells, cell)]
         self.mask_version += 1
         self._adjacent_to(cell)
         self._carry_over(cell)
@@ -87,6 +90,7 @@ class Ground:
         self.bits |= 1 << cell
         self.walkable |= 1 << cell
         self.mask[cell] = 1
+        insort(self._cells, cell)
         self.version += 1
         self.mask_version += 1
         self._adjacent_to(cell)
@@ -128,6 +132,8 @@ class Ground:
 
     def degree(self, cell: int) -> int:
         """How many walkable tiles touch ``cell``."""
+        if not self.lifted:
+            return len(self.adjacent[cell])  # exactly the walkable neighbours
         return sum(self.mask[nb] for nb in self.adjacent[cell])
 
     def cached(self) -> dict[object, Any]:
@@ -172,7 +178,12 @@ class Ground:
             return False
         if descends(self.adjacent, table, goals, start, step, held):
             return True
-        return self.walk(start, sorted(goals), held) is not None
+        key = ("connects", start, tuple(goals), held, self.lifted)
+        cache = self.cached_walks()
+        found = cache.get(key)
+        if found is None:
+            found = cache[key] = connects(self.adjacent, self.mask, start, goals, held)
+        return found
 
     def table(
         self, key: object, goals: dict[int, int], step: int, lasting: bool = False
@@ -226,10 +237,10 @@ class Ground:
         self._lasting = kept
 
     def walkable_cells(self) -> tuple[int, ...]:
-        """The walkable tiles, cached until they change."""
+        """The walkable tiles, ascending (lifted ones too), cached until they change."""
         cache = self.cached_walks()
         if "cells" not in cache:
-            cache["cells"] = cells_of(self.walkable)
+            cache["cells"] = tuple(self._cells)
         return cache["cells"]
 
     def carry_costs(

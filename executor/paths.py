@@ -265,6 +265,46 @@ def walk(
     return None
 
 
+def connects(
+    neighbours: Sequence[tuple[int, ...]],
+    walkable: Sequence[int],
+    start: int,
+    targets: Iterable[int],
+    blocked: Collection[int] = frozenset(),
+) -> bool:
+    """Whether :func:`walk` finds a walk (the same question, answered by searching from both
+    ends, the smaller side first: a robot cut off from its goals by a robot standing on
+    the way mostly has few cells on one side)."""
+    goal = set(targets)
+    if start in goal:
+        return True
+    open_ = bytearray(walkable)
+    for cell in blocked:
+        open_[cell] = 0
+    open_[start] = 0
+    # Cells reached from the start side (1) and from the targets side (2), and each side's
+    # last level.
+    side = bytearray(len(open_))
+    side[start] = 1
+    levels = [[], [start], [cell for cell in goal if open_[cell]]]
+    for cell in levels[2]:
+        side[cell] = 2
+    while levels[1] and levels[2]:
+        mine = 1 if len(levels[1]) <= len(levels[2]) else 2
+        other = 3 - mine
+        following: list[int] = []
+        for cell in levels[mine]:
+            for nb in neighbours[cell]:
+                seen = side[nb]
+                if seen == other:
+                    return True
+                if not seen and open_[nb]:
+                    side[nb] = mine
+                    following.append(nb)
+        levels[mine] = following
+    return False
+
+
 def descends(
     neighbours: Sequence[tuple[int, ...]],
     table: Mapping[int, int],
@@ -273,23 +313,23 @@ def descends(
     step: int,
     blocked: Collection[int] = frozenset(),
 ) -> bool:
-    """Whether some walk from ``start`` down ``table`` (:func:`distances_to` ``goals``), one
-    ``step`` closer to them each move, reaches a goal and avoids ``blocked``: proof that
-    :func:`walk` finds a walk there (``False`` proves nothing)."""
+    """Whether the walk from ``start`` down ``table`` (:func:`distances_to` ``goals``), to
+    the first neighbour one ``step`` closer each move, reaches a goal and avoids ``blocked``:
+    proof that :func:`walk` finds a walk there (``False`` proves nothing)."""
     # Each cell's distance is its goal's cost there or one step more than a neighbour's, so
-    # going down always ends on a goal; depth first, since any one walk will do.
-    pending, seen = [start], {start}
-    while pending:
-        cell = pending.pop()
+    # going down always ends on a goal.
+    cell = start
+    while True:
         value = table[cell]
         if goals.get(cell) == value:
             return True
         closer = value - step
         for nb in neighbours[cell]:
-            if nb not in seen and table.get(nb) == closer and nb not in blocked:
-                seen.add(nb)
-                pending.append(nb)
-    return False
+            if table.get(nb) == closer and nb not in blocked:
+                cell = nb
+                break
+        else:
+            return False
 
 
 def plan_path(
@@ -335,16 +375,21 @@ def plan_path(
     closed: set[int] = set()
     sequence = 0
     expanded = 0
-    pop, push = heapq.heappop, heapq.heappush
+    pop, push, record = heapq.heappop, heapq.heappush, pushed.append
     while heap:
-        state = pushed[pop(heap) & ticks]
+        entry = pop(heap)
+        state = pushed[entry & ticks]
         if state < 0:
             return _track(parent, ~state, start_tick, move_ticks)
         cell, tick = state >> bits, state & ticks
-        key = state if tick <= merged else cell << bits | merged
-        if key in closed:
+        if tick > merged:
+            if (cell << bits | merged) in closed:
+                continue
+            closed.add(cell << bits | merged)
+        elif state in closed:
             continue
-        closed.add(key)
+        else:
+            closed.add(state)
         expanded += 1
         if budget is not None and expanded > budget:
             return None
@@ -352,41 +397,47 @@ def plan_path(
         if cost is not None and last_use.get(cell, -1) <= tick:
             sequence += 1
             push(heap, (tick - start_tick + cost) << 2 * bits | sequence)
-            pushed.append(~state)
+            record(~state)
         # The states that follow, in order: waiting a tick, then each neighbour.
-        following = []
         since = final.get(cell)
-        if tick <= horizon and not (state + 1 in at or (since is not None and tick + 1 >= since)):
-            following.append(state + 1)
+        if tick <= horizon and not (state + 1 in at or (since is not None and tick >= since - 1)):
+            waited = state + 1  # never past ``merged``
+            # A state pushed before comes off the heap before this push would (the same
+            # cost and estimate, an earlier sequence), so this one would find it closed.
+            if waited not in parent and waited not in closed:
+                parent[waited] = state
+                h = entry >> bits & ticks  # the cell's own estimate
+                sequence += 1
+                push(heap, ((tick + 1 - start_tick + h) << bits | h) << bits | sequence)
+                record(waited)
         arrive = tick + move_ticks
-        if move_ticks == 1 or all(
-            not (state + k in at or (since is not None and tick + k >= since))
+        if move_ticks > 1 and any(
+            state + k in at or (since is not None and tick + k >= since)
             for k in range(1, move_ticks)
         ):
-            for nb in neighbours[cell]:
-                if nb not in heuristic:
-                    continue
-                there = nb << bits | arrive
-                if there in at:
-                    continue
-                since_nb = final.get(nb)
-                if since_nb is not None and arrive >= since_nb:
-                    continue
-                # A swap: the robot on our cell at the arrival was on ``nb`` the tick before.
-                owner = at.get(there - 1)
-                if owner is not None and at.get(cell << bits | arrive) == owner:
-                    continue
-                following.append(there)
-        for there in following:
-            nb, when = there >> bits, there & ticks
-            if (there if when <= merged else nb << bits | merged) in closed:
+            continue  # it must stay on its cell for the move's first ticks
+        here = cell << bits | arrive
+        spent = arrive - start_tick
+        for nb in neighbours[cell]:
+            h = heuristic.get(nb)
+            if h is None:
                 continue
-            if there not in parent:
-                parent[there] = state
-            h = heuristic[nb]
+            there = nb << bits | arrive
+            if there in at:
+                continue
+            since = final.get(nb)
+            if since is not None and arrive >= since:
+                continue
+            # A swap: the robot on ``nb`` the tick before is on our cell at the arrival.
+            owner = at.get(there - 1)
+            if owner is not None and at.get(here) == owner:
+                continue
+            if there in parent or (there if arrive <= merged else nb << bits | merged) in closed:
+                continue
+            parent[there] = state
             sequence += 1
-            push(heap, ((when - start_tick + h) << bits | h) << bits | sequence)
-            pushed.append(there)
+            push(heap, ((spent + h) << bits | h) << bits | sequence)
+            record(there)
     return None
 
 

@@ -82,10 +82,15 @@ class Relays:
                 if not free[cell] or ground.has_tile(cell) or cell in taken:
                     continue
                 around = [c for c in neighbours[cell] if mask[c]]
-                way = ground.walk(ahead.track.final, around, held | {spot})
+                # Its way with the spot taken is its way with the spot free, where that one
+                # does not cross the spot (a cell taken off a walk's way leaves it as it is).
+                free_way = ground.walk(ahead.track.final, around, held)
+                way = free_way
+                if way is not None and spot in way:
+                    way = ground.walk(ahead.track.final, around, held | {spot})
                 backs = way is None  # only by the spot itself: ``runner`` must step back
                 if backs:
-                    way = ground.walk(ahead.track.final, around, held)
+                    way = free_way
                     if way is None or not any(
                         mask[c] and c not in way and c not in held for c in neighbours[spot]
                     ):
@@ -276,6 +281,8 @@ class Relays:
         step = self.traffic.durations.move
         goals = {c: (len(route) - j) * step for j, c in enumerate(route) if j > at}
         others = [r for r in self.runners if r is not ahead]
-        track = self.traffic.search(ahead, tick, goals, others) if goals else None
+        # The goals name the key of their distance table: the same push, tick after tick.
+        key = ("push", tuple(goals.items()))
+        track = self.traffic.search(ahead, tick, goals, others, key) if goals else None
         if track is not None and track.final != ahead.cell:
             ahead.track = track

@@ -121,3 +121,20 @@ def test_a_way_down_the_distances_proves_a_walk_and_a_blocked_one_proves_nothing
     assert not paths.descends(ring.neighbours, ring_table, target, ring.index((0, 0)), 1, held)
     held = frozenset({ring.index((0, 1))})
     assert paths.descends(ring.neighbours, ring_table, target, ring.index((0, 0)), 1, held)
+
+
+def test_connects_answers_whether_walk_finds_a_walk():
+    # Random grids, starts (walkable or not), targets and blocked cells: both ends agree.
+    rng = random.Random(11)
+    space = Workspace(6, 7, frozenset())
+    answers = []
+    for _ in range(300):
+        mask = bytes(1 if rng.random() < 0.6 else 0 for _ in range(space.size))
+        adjacent = [tuple(nb for nb in around if mask[nb]) for around in space.neighbours]
+        start = rng.randrange(space.size)
+        targets = rng.sample(range(space.size), rng.randint(0, 3))
+        blocked = frozenset(rng.sample(range(space.size), rng.randint(0, 4)))
+        found = paths.connects(adjacent, mask, start, targets, blocked)
+        assert found == (walk(adjacent, mask, start, targets, blocked) is not None)
+        answers.append(found)
+    assert 30 < sum(answers) < 270
