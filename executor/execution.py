@@ -196,23 +196,28 @@ def _plan_schedule(
     # A schedule with robots parked is at least as long as the one for fewer robots it is
     # built on, so only a shorter one is worth the parking.
     bar = None if scheduling.status is SchedulingStatus.BLOCKED else len(scheduling.ticks)
-    more, fewer = _with_fewer_acting(problem, plan, settings, starts, search, bar)
+    more, fewer, quickest = _with_fewer_acting(problem, plan, settings, starts, search, bar)
     attempts += more
+    own, own_starts = scheduling, starts  # the robots' own best schedule
     if fewer is not None:
         embedded, fewer_executed = fewer
         # The parked robots' waits are new ticks of the schedule: checked like any other.
         if _accepted(problem, embedded.starts, settings, embedded.scheduling):
+            if own.status is SchedulingStatus.FINISHED:
+                search.own[key] = (own, own_starts, executed)
             scheduling, starts, parked = embedded.scheduling, embedded.starts, embedded.parked
             executed, fewer_acting = fewer_executed, True
-    if settings.joint_budget and (
-        scheduling.status is SchedulingStatus.BLOCKED or scheduling.rescues
-    ):
+    # A parking as fast as the fastest schedule for fewer robots leaves nothing to gain.
+    slower = quickest is None or not fewer_acting or len(scheduling.ticks) > quickest
+    stuck = own.status is SchedulingStatus.BLOCKED or own.rescues
+    if settings.joint_budget and stuck and slower:
         # The scheduler's verdict is no proof, and where it needed the joint search at a
-        # stall a search over the whole plan may do better (joint.py).
+        # stall a search over the whole plan may do better (joint.py); where robots were
+        # parked at a cost, it may beat them too.
         budget, durations = settings.joint_budget, settings.durations
-        joint, found = jointly(problem, plan.moves, starts, durations, budget, scheduling, chosen)
+        joint, found = jointly(problem, plan.moves, own_starts, durations, budget, own, chosen)
         attempts += 1
-        found_starts = found.starts or starts
+        found_starts = found.starts or own_starts
         better = joint.status is SchedulingStatus.FINISHED and (
             scheduling.status is SchedulingStatus.BLOCKED
             or len(joint.ticks) < len(scheduling.ticks)
@@ -348,18 +353,19 @@ def _with_fewer_acting(
     starts: tuple[int, ...],
     search: Search,
     shorter_than: int | None,
-) -> tuple[int, tuple[Parked, Plan] | None]:
+) -> tuple[int, tuple[Parked, Plan] | None, int | None]:
     """How many schedules were built for fewer robots, and the fastest of the best schedules
     for fewer robots (each the best with at most that many acting) in which the other robots
     can be parked out of the way (parking.py; the ticks it inserts counted), so that more
     robots are never slower than fewer where the surplus can be parked without ticks
     inserted, with the order of the moves it used: ``None`` when there is none shorter than
-    ``shorter_than`` ticks (``None``: any length)."""
+    ``shorter_than`` ticks (``None``: any length); and the makespan of the fastest schedule
+    for fewer robots (``None``: none was built)."""
     robots = settings.robots
     if robots == 1 or not settings.portfolio:
-        return 0, None
+        return 0, None, None
     if shorter_than is not None and shorter_than <= search.floor(problem, plan, settings):
-        return 0, None  # nothing beats a schedule at the lower bound
+        return 0, None, None  # nothing beats a schedule at the lower bound
     workspace = problem.workspace
     fewer: list[ExecutionResult] = []
     for count in range(robots - 1, 0, -1):
@@ -376,17 +382,11 @@ def _with_fewer_acting(
         if result.schedule is not None:
             fewer.append(result)
     attempts = sum(r.attempts for r in fewer)
-    best: tuple[Parked, Plan] | None = None
-    for result in sorted(fewer, key=lambda r: (r.schedule.makespan, -len(r.starts))):  # type: ignore[union-attr]
+    # What to park the other robots into: the best schedule for each smaller count, and
+    # where that one has robots parked itself, also those robots' own best schedule.
+    bases: list[tuple[Scheduling, tuple[int, ...], Plan]] = []
+    for result in fewer:
         assert result.schedule is not None and result.executed is not None
-        # Pauses inserted for the parked robots lengthen the schedule: worth it only while it
-        # stays shorter than the best so far.
-        bar = shorter_than if best is None else len(best[0].scheduling.ticks)
-        slack = PAUSES if bar is None else min(PAUSES, bar - 1 - result.schedule.makespan)
-        if slack < 0:
-            break
-        count = len(result.starts)
-        sub_starts = tuple(workspace.index(c) for c in result.starts)
         sub = Scheduling(
             SchedulingStatus.FINISHED,
             result.schedule.ticks,
@@ -395,6 +395,19 @@ def _with_fewer_acting(
             result.fallbacks,
             result.relays,
         )
+        bases.append((sub, tuple(workspace.index(c) for c in result.starts), result.executed))
+        own = _own_of(search, settings, len(result.starts))
+        if own is not None:
+            bases.append(own)
+    best: tuple[Parked, Plan] | None = None
+    for sub, sub_starts, executed in sorted(bases, key=lambda b: (len(b[0].ticks), -len(b[1]))):
+        # Pauses inserted for the parked robots lengthen the schedule: worth it only while it
+        # stays shorter than the best so far.
+        bar = shorter_than if best is None else len(best[0].scheduling.ticks)
+        slack = PAUSES if bar is None else min(PAUSES, bar - 1 - len(sub.ticks))
+        if slack < 0:
+            break
+        count = len(sub_starts)
         if settings.starts is None:
             tries = parking_candidates(problem, sub, sub_starts)[:PARKING_TRIES]
             candidates = [tries] * (robots - count)
@@ -408,10 +421,18 @@ def _with_fewer_acting(
             continue
         # The ticks inserted for the parked robots delay only the robots that meet them.
         shorter = _compacted(problem, plan, embedded.starts, settings, embedded.scheduling, False)
-        embedded = replace(embedded, scheduling=shorter)
         if bar is None or len(shorter.ticks) < bar:
-            best = (embedded, result.executed)
-    return attempts, best
+            best = (replace(embedded, scheduling=shorter), executed)
+    quickest = min((r.schedule.makespan for r in fewer if r.schedule is not None), default=None)
+    return attempts, best, quickest
+
+
+def _own_of(
+    search: Search, settings: ExecutionSettings, count: int
+) -> tuple[Scheduling, tuple[int, ...], Plan] | None:
+    """Where the result for ``count`` robots has robots parked, those robots' own best
+    schedule, its starts and the order of its moves (``None`` otherwise)."""
+    return search.own.get((count, None if settings.starts is None else settings.starts[:count]))
 
 
 def _best_scheduling(

@@ -45,6 +45,12 @@ class Search:
     validated: dict[int, tuple[Plan, Validation]] = field(default_factory=dict)
     """The validation of each plan by its identity (the plan kept, so the id stays its own)."""
     floors: dict[tuple[int, int, Durations], tuple[Plan, int]] = field(default_factory=dict)
+    own: dict[tuple[int, tuple[Cell, ...] | None], tuple[Scheduling, tuple[int, ...], Plan]] = (
+        field(default_factory=dict)
+    )
+    """Where a result is a schedule for fewer robots with the others parked (execution.py),
+    the robots' own best schedule, its starts and the order of its moves, by the result's key:
+    robots parked into it may come out faster than into the result."""
     """The lower bound on the makespan by plan (its identity), robot count (0: one robot
     with its walks, :func:`single_robot_bound`) and durations."""
 

@@ -14,10 +14,19 @@ from collections import Counter
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedules
+from tilebots.executor import execution
+from tilebots.executor.execution import (
+    ExecutionSettings,
+    ExecutionStatus,
+    plan_schedule,
+    plan_schedules,
+)
+from tilebots.planner.move import Move
+from tilebots.planner.plan import Plan
 from tilebots.planner.validator import validate_plan
 from tilebots.robots.model import ActionKind
 
+from tests.conftest import make_problem
 from tests.executor.checker import problems_of
 from tests.executor.test_property import FAMILIES
 
@@ -55,3 +64,56 @@ def test_more_robots_are_never_slower_than_fewer_where_the_others_fit_aside(fami
                     fewer,
                 )
         room[robots] = idle_tiles(problem, plan, result.schedule)
+
+
+# Four robots block each other (every attempt of the scheduler), yet the joint search finds a
+# schedule faster than any for fewer robots, even where robots could be parked instead.
+CROWDED_CORNER = """
+.#.#sb
+...bbb
+.#.#bs
+..#gg#
+"""
+
+
+def test_a_blocked_attempt_gets_its_joint_search_even_where_robots_could_be_parked():
+    problem = make_problem(CROWDED_CORNER)
+    at = problem.workspace.index
+    pairs = [((0, 5), (3, 4)), ((1, 5), (0, 5)), ((2, 5), (1, 5)), ((0, 4), (3, 3))]
+    pairs += [((1, 3), (0, 4)), ((0, 4), (1, 3))]
+    plan = Plan(tuple(Move(at(p), at(d)) for p, d in pairs))
+    fewer = plan_schedules(problem, plan, (1, 2, 3), ExecutionSettings())
+    quickest = min(r.schedule.makespan for r in fewer.values())
+    parked = plan_schedule(problem, plan, ExecutionSettings(robots=4, joint_budget=0))
+    assert parked.status is ExecutionStatus.FINISHED and parked.schedule.makespan >= quickest
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=4))
+    assert result.status is ExecutionStatus.FINISHED, result.message
+    assert problems_of(problem, result.schedule) == []
+    assert result.schedule.makespan < quickest
+    assert result.parked == () and "fewer acting" not in result.message
+
+
+# Three robots do best with one of them parked; a fourth one parked into the three robots' own
+# schedule costs fewer ticks than into that one.
+CORRIDOR_WITH_A_BAY = """
+bbs###...
+.bs###gg.
+bbbbbbb..
+"""
+
+
+def test_robots_are_parked_into_the_own_schedule_too_where_the_best_has_robots_parked(
+    monkeypatch,
+):
+    problem = make_problem(CORRIDOR_WITH_A_BAY)
+    at = problem.workspace.index
+    pairs = [((2, 6), (1, 0)), ((1, 1), (2, 6)), ((2, 6), (1, 1)), ((1, 2), (2, 6))]
+    pairs += [((0, 2), (1, 6)), ((1, 0), (1, 7))]
+    plan = Plan(tuple(Move(at(p), at(d)) for p, d in pairs))
+    results = plan_schedules(problem, plan, (1, 2, 3, 4), ExecutionSettings())
+    assert results[3].parked  # the three robots' best: one parked
+    assert results[4].status is ExecutionStatus.FINISHED, results[4].message
+    assert problems_of(problem, results[4].schedule) == []
+    monkeypatch.setattr(execution, "_own_of", lambda search, settings, count: None)
+    only_best = plan_schedules(problem, plan, (1, 2, 3, 4), ExecutionSettings())
+    assert results[4].schedule.makespan < only_best[4].schedule.makespan
