@@ -96,6 +96,15 @@ class Reservations:
         """Whether no other robot stands on ``cell`` at ``tick`` or later."""
         return self.last_use.get(cell, -1) < tick
 
+    def first_taken(self, cell: int, tick: int) -> int:
+        """The first tick from ``tick`` on that another robot stands on ``cell``
+        (:data:`FOREVER`: none)."""
+        since = self.final.get(cell, FOREVER)
+        for when in range(tick, min(since, self.horizon + 1)):
+            if cell << TICK_BITS | when in self.at:
+                return when
+        return since
+
 
 def distances_to(
     neighbours: Sequence[tuple[int, ...]],
@@ -351,14 +360,31 @@ def plan_path(
     Waiting is only useful while other robots still move, so states after the reservations'
     horizon are merged over time: the search space is finite and the search always ends.
     """
+    args = (neighbours, walkable, start, start_tick, goals, reservations, move_ticks)
+    return find_track(*args, budget, heuristic)[0]
+
+
+def find_track(
+    neighbours: Sequence[tuple[int, ...]],
+    walkable: Sequence[int],
+    start: int,
+    start_tick: int,
+    goals: Mapping[int, int],
+    reservations: Reservations,
+    move_ticks: int = 1,
+    budget: int | None = None,
+    heuristic: Mapping[int, int] | None = None,
+) -> tuple[Track | None, bool]:
+    """:func:`plan_path`, and whether the search settled the question: ``False`` when it
+    found no track before its budget ran out (there may be one)."""
     if heuristic is None:
         heuristic = distances_to(neighbours, walkable, goals, move_ticks)
     if start not in heuristic:
-        return None
+        return None, True
     if move_ticks == 1:
         dived = _dive(neighbours, start, start_tick, goals, reservations, budget, heuristic)
         if dived is not None:
-            return dived
+            return dived, True
     horizon = reservations.horizon
     at, final, last_use = reservations.at, reservations.final, reservations.last_use
     # A state is ``cell << TICK_BITS | tick``; the closed states past the horizon merge into
@@ -380,7 +406,7 @@ def plan_path(
         entry = pop(heap)
         state = pushed[entry & ticks]
         if state < 0:
-            return _track(parent, ~state, start_tick, move_ticks)
+            return _track(parent, ~state, start_tick, move_ticks), True
         cell, tick = state >> bits, state & ticks
         if tick > merged:
             if (cell << bits | merged) in closed:
@@ -392,7 +418,7 @@ def plan_path(
             closed.add(state)
         expanded += 1
         if budget is not None and expanded > budget:
-            return None
+            return None, False
         cost = goals.get(cell)
         if cost is not None and last_use.get(cell, -1) <= tick:
             sequence += 1
@@ -438,7 +464,7 @@ def plan_path(
             sequence += 1
             push(heap, ((spent + h) << bits | h) << bits | sequence)
             record(there)
-    return None
+    return None, True
 
 
 def _dive(

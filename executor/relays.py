@@ -227,6 +227,7 @@ class Relays:
         if tick - since > self.patience:
             del self.promised[runner.task]
             return False
+        self.traffic.until = min(self.traffic.until, since + self.patience + 1)
         wanted = self.runners[robot]
         if not wanted.may_take:
             return False

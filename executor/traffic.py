@@ -20,7 +20,7 @@ from collections.abc import Set as AbstractSet
 
 from tilebots.executor.assignment import TaskBook
 from tilebots.executor.ground import Ground
-from tilebots.executor.paths import Reservations, Track, plan_path, walk
+from tilebots.executor.paths import FOREVER, Reservations, Track, find_track, walk
 from tilebots.executor.runners import Phase, Runner, priority, stop
 from tilebots.executor.tasks import Task
 from tilebots.robots.model import ActionKind, Durations
@@ -45,6 +45,14 @@ class Traffic:
         # Routes robots have asked others to clear, by robot: robots with less urgent work
         # may cross them but not stop on them, or they would be sent off again and again.
         self.claims: dict[int, set[int]] = {}
+        self.claims_version = 0
+        """Counts the changes of ``claims``, for the scheduler's check that nothing changed."""
+        self.searches = 0
+        """Counts the space-time searches (their tracks depend on the tick)."""
+        self.until = FOREVER
+        """The scheduler's deadline for a decision that changed nothing: from this tick on
+        the robots moving along their tracks could make it come out otherwise (lowered by
+        what looks at them, :meth:`crosses_carriers`)."""
 
     def priority(self, runner: Runner) -> tuple[int, int, int]:
         return priority(runner, len(self.book))
@@ -90,7 +98,7 @@ class Traffic:
 
     def start(self, runner: Runner, tick: int, kind: ActionKind, cell: int, phase: Phase) -> None:
         """``runner`` starts an action on ``cell``: it stands still and gives up its claim."""
-        self.claims.pop(runner.robot, None)
+        self._unclaim(runner)
         runner.action = (kind, cell)
         runner.busy_until = tick + self.durations.of(kind) - 1
         runner.phase = phase
@@ -121,8 +129,12 @@ class Traffic:
         track = self.search(runner, tick, goals, others, key, True)
         if track is not None:
             runner.track = track
-            self.claims.pop(runner.robot, None)
+            self._unclaim(runner)
         return True
+
+    def _unclaim(self, runner: Runner) -> None:
+        if self.claims.pop(runner.robot, None) is not None:
+            self.claims_version += 1
 
     def search(
         self,
@@ -134,13 +146,28 @@ class Traffic:
         lasting: bool = False,
     ) -> Track | None:
         """A space-time search; ``key`` names ``goals`` to reuse their distance table
-        (``lasting``: it is made of the goals themselves, see :meth:`Ground.table`)."""
-        reservations = Reservations([r.track for r in others], tick - 1)
+        (``lasting``: it is made of the goals themselves, see :meth:`Ground.table`).
+
+        A search that found for certain that there is no track finds none later either, as
+        long as the tracks, the goals and the walkable tiles stay and the robot could have
+        waited on its cell meanwhile (any track from then on is one from now, after the
+        wait): such a search is not run again."""
+        self.searches += 1
+        ground = self.ground
+        tracks = [r.track for r in others]
+        cache = ground.cached_walks()
+        failed = None
+        if key is not None:
+            failed = ("no track", runner.cell, key, lasting, ground.lifted, *tracks)
+            until = cache.get(failed)
+            if until is not None and tick - 1 < until:
+                return None
+        reservations = Reservations(tracks, tick - 1)
         step = self.durations.move
-        heuristic = None if key is None else self.ground.table(key, goals, step, lasting)
-        return plan_path(
-            self.ground.adjacent,
-            self.ground.mask,
+        heuristic = None if key is None else ground.table(key, goals, step, lasting)
+        track, settled = find_track(
+            ground.adjacent,
+            ground.mask,
             runner.cell,
             tick - 1,
             goals,
@@ -149,6 +176,9 @@ class Traffic:
             self.search_budget,
             heuristic,
         )
+        if track is None and settled and failed is not None:
+            cache[failed] = reservations.first_taken(runner.cell, tick)
+        return track
 
     def carry_is_clear(self, runner: Runner, task: Task, tick: int) -> bool:
         """Whether, once the tile is picked, the other robots leave the carrier a way to the
@@ -194,6 +224,8 @@ class Traffic:
     def clear_route(self, runner: Runner, tick: int, avoid: set[int]) -> None:
         """Robots on ``avoid`` with less urgent work step off it; ``runner`` backs off
         itself to let out one that cannot."""
+        if self.claims.get(runner.robot) != avoid:
+            self.claims_version += 1
         self.claims[runner.robot] = avoid
         rank = self.priority(runner)
         for other in sorted(self.runners, key=self.priority, reverse=True):
@@ -283,12 +315,18 @@ class Traffic:
             assert carrier.task is not None
             dropoff = self.book.tasks[carrier.task].dropoff
             # A carrier on its way follows its track; one still waiting, its shortest walk.
-            if carrier.track.end >= tick:
-                ahead = carrier.track.cells[max(tick - 1 - carrier.track.start, 0) :]
+            track = carrier.track
+            if track.end >= tick:
+                ahead = track.cells[max(tick - 1 - track.start, 0) :]
             else:
                 ahead = ground.walk(carrier.cell, ground.stands(dropoff)) or []
             if narrow.intersection(ahead):
                 crossed = True
+                if track.end >= tick:
+                    # Past its last narrow cell the carrier no longer crosses.
+                    cells = track.cells
+                    last = next(i for i in range(len(cells) - 1, -1, -1) if cells[i] in narrow)
+                    self.until = min(self.until, track.start + last + 2)
                 if runner.cell in ahead and self.priority(carrier) > rank:
                     self.step_aside(runner, tick, set(ahead), self.kept_clear())
                     break

@@ -138,3 +138,13 @@ def test_connects_answers_whether_walk_finds_a_walk():
         assert found == (walk(adjacent, mask, start, targets, blocked) is not None)
         answers.append(found)
     assert 30 < sum(answers) < 270
+
+
+def test_first_taken_is_the_first_tick_another_robot_stands_on_the_cell():
+    passing = Track(0, [at(1, 0), at(1, 1), at(1, 2), at(1, 3)])
+    staying = Track(0, [at(0, 2), at(1, 2)])
+    reservations = Reservations([passing, staying], 0)
+    assert reservations.first_taken(at(1, 1), 0) == 1
+    assert reservations.first_taken(at(1, 1), 2) == paths.FOREVER
+    assert reservations.first_taken(at(1, 2), 0) == 1  # held from tick 1 on
+    assert reservations.first_taken(at(1, 3), 0) == 3

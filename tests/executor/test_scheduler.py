@@ -3,10 +3,15 @@ fewer act on tasks, and a stall with one acting robot ends BLOCKED with no ticks
 
 from __future__ import annotations
 
+from tilebots.executor import traffic
+from tilebots.executor.paths import Reservations
 from tilebots.executor.scheduler import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.executor.starts import choose_starts
+from tilebots.executor.tasks import tasks_of
 from tilebots.planner.move import Move
 
 from tests.conftest import make_problem
+from tests.executor.instances import random_instance, rooms_instance
 
 WIDE = """
 gsbbbbbbbbsg
@@ -47,3 +52,37 @@ def test_a_run_given_longest_stops_there_and_is_unchanged_below_it():
     cut = Scheduler(problem, moves, starts, longest=length).run()
     assert cut.status is SchedulingStatus.LONGER and cut.ticks == ()
     assert Scheduler(problem, moves, starts, longest=length + 1).run() == full
+
+
+def _schedules(cases):
+    """The ticks the scheduler gives each case (problem, plan, robots)."""
+    found = []
+    for problem, plan, robots in cases:
+        starts = choose_starts(problem, robots, tasks_of(plan.moves))
+        found.append(Scheduler(problem, plan.moves, starts).run().ticks)
+    return found
+
+
+def test_robots_that_sleep_and_searches_not_run_again_change_no_tick(monkeypatch):
+    # Rooms joined by a corridor and small random structures, where three robots wait for
+    # each other, relay and back off: the same ticks with and without the shortcuts.
+    cases = [(*rooms_instance(seed, moves=12), 3) for seed in (0, 1, 8)]
+    cases += [(*random_instance(seed, moves=12), 3) for seed in (2, 3, 8)]
+    skipped = []
+    asleep = Scheduler._asleep
+
+    def counted(self, runner, tick):
+        skipped.append(asleep(self, runner, tick))
+        return skipped[-1]
+
+    monkeypatch.setattr(Scheduler, "_asleep", counted)
+    searched = []
+    find_track = traffic.find_track
+    monkeypatch.setattr(traffic, "find_track", lambda *a: searched.append(1) or find_track(*a))
+    shortcuts = _schedules(cases)
+    assert sum(skipped) > 300
+    runs = len(searched)
+    monkeypatch.setattr(Scheduler, "_asleep", lambda self, runner, tick: False)
+    monkeypatch.setattr(Reservations, "first_taken", lambda self, cell, tick: -1)
+    assert _schedules(cases) == shortcuts
+    assert len(searched) - runs > runs
