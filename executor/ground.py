@@ -13,7 +13,15 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from tilebots.executor.paths import changed_distances, connects, descends, distances_to, walk
+from tilebots.executor.paths import (
+    changed_distances,
+    connects,
+    descends,
+    distances_to,
+    spread,
+    walk,
+    walk_back,
+)
 from tilebots.planner.configuration import Configuration, is_connected_bits
 
 LASTING_TABLES = 16
@@ -158,8 +166,21 @@ class Ground:
         key = ("walk", start, tuple(targets), held, self.lifted)
         cache = self.cached_walks()
         if key not in cache:
-            cache[key] = walk(self.adjacent, self.mask, start, targets, held)
+            spread_ = cache.get(("spread", start, held, self.lifted))
+            if spread_ is not None:
+                cache[key] = walk_back(*spread_, start, targets)
+            else:
+                cache[key] = walk(self.adjacent, self.mask, start, targets, held)
         return cache[key]
+
+    def spread(self, start: int, held: frozenset[int] = frozenset()) -> None:
+        """Search every walk from ``start`` around ``held`` at once (:func:`paths.spread`),
+        for the many :meth:`walk` from there to come (until the walkable tiles change)."""
+        key = ("spread", start, held, self.lifted)
+        cache = self.cached_walks()
+        if key not in cache:
+            parent = spread(self.adjacent, self.mask, start, held)
+            cache[key] = (parent, {cell: index for index, cell in enumerate(parent)})
 
     def reaches(
         self,

@@ -244,17 +244,56 @@ def walk(
     targets: Iterable[int],
     blocked: Collection[int] = frozenset(),
 ) -> list[int] | None:
-    """A shortest walk over the ``walkable`` mask minus ``blocked`` from ``start`` to any
-    target (BFS), ignoring time; ``None`` when there is none."""
+    """A shortest walk over the ``walkable`` mask (1 where a robot may stand, else 0) minus
+    ``blocked`` from ``start`` to any target (BFS), ignoring time; ``None`` when there is
+    none."""
     goal = set(targets)
     if start in goal:
         return [start]
-    # One mask of the cells still open: walkable, not blocked, not reached yet.
+    # One mask of the cells still open: walkable, not blocked, not reached yet; 2 marks a
+    # target.
+    open_ = bytearray(walkable)
+    for cell in blocked:
+        open_[cell] = 0
+    for cell in goal:
+        if open_[cell]:
+            open_[cell] = 2
+    open_[start] = 0
+    parent: dict[int, int] = {}
+    frontier = [start]
+    while frontier:
+        following: list[int] = []
+        reach = following.append
+        for cell in frontier:
+            for nb in neighbours[cell]:
+                mark = open_[nb]
+                if mark:
+                    open_[nb] = 0
+                    parent[nb] = cell
+                    if mark == 2:
+                        route = [nb]
+                        while route[-1] != start:
+                            route.append(parent[route[-1]])
+                        return route[::-1]
+                    reach(nb)
+        frontier = following
+    return None
+
+
+def spread(
+    neighbours: Sequence[tuple[int, ...]],
+    walkable: Sequence[int],
+    start: int,
+    blocked: Collection[int] = frozenset(),
+) -> dict[int, int]:
+    """Every cell :func:`walk` from ``start`` can reach, in the order it reaches them, with
+    the cell it reaches each from (``start``'s own: -1): the walk to any targets is the
+    way back from the first of them (:func:`walk_back`)."""
     open_ = bytearray(walkable)
     for cell in blocked:
         open_[cell] = 0
     open_[start] = 0
-    parent: dict[int, int] = {}
+    parent = {start: -1}
     frontier = [start]
     while frontier:
         following: list[int] = []
@@ -264,14 +303,27 @@ def walk(
                 if open_[nb]:
                     open_[nb] = 0
                     parent[nb] = cell
-                    if nb in goal:
-                        route = [nb]
-                        while route[-1] != start:
-                            route.append(parent[route[-1]])
-                        return route[::-1]
                     reach(nb)
         frontier = following
-    return None
+    return parent
+
+
+def walk_back(
+    parent: dict[int, int], order: dict[int, int], start: int, targets: Iterable[int]
+) -> list[int] | None:
+    """:func:`walk` from ``start`` to ``targets``, from its :func:`spread` (``parent``, and
+    ``order``: each cell's place in it): the search reaches the cells in the same order and
+    stops at the first target it reaches."""
+    goal = set(targets)
+    if start in goal:
+        return [start]
+    reached = [cell for cell in goal if cell in order]
+    if not reached:
+        return None
+    route = [min(reached, key=order.__getitem__)]
+    while route[-1] != start:
+        route.append(parent[route[-1]])
+    return route[::-1]
 
 
 def connects(

@@ -77,6 +77,7 @@ class Relays:
         held = frozenset(r.track.final for r in self.runners if r is not runner and r is not ahead)
         best: tuple[tuple[bool, int, int, int, int], Relay] | None = None
         carry = len(route) - 1  # steps from ``runner`` to a tile next to the dropoff
+        ground.spread(ahead.track.final, held)  # for its ways to the cells below
         for step, spot in enumerate(route[:blocker]):
             for cell in neighbours[spot]:
                 if not free[cell] or ground.has_tile(cell) or cell in taken:

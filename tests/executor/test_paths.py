@@ -148,3 +148,19 @@ def test_first_taken_is_the_first_tick_another_robot_stands_on_the_cell():
     assert reservations.first_taken(at(1, 1), 2) == paths.FOREVER
     assert reservations.first_taken(at(1, 2), 0) == 1  # held from tick 1 on
     assert reservations.first_taken(at(1, 3), 0) == 3
+
+
+def test_a_spread_from_a_start_gives_every_walk_from_there():
+    rng = random.Random(5)
+    space = Workspace(6, 7, frozenset({(2, 2), (2, 3), (3, 5)}))
+    mask = bytes(1 if ok else 0 for ok in space.free)
+    free = [i for i in range(space.size) if space.free[i]]
+    for _ in range(20):
+        start = rng.choice(free)
+        blocked = frozenset(rng.sample(free, 3)) - {start}
+        parent = paths.spread(space.neighbours, mask, start, blocked)
+        order = {cell: index for index, cell in enumerate(parent)}
+        for _ in range(10):
+            targets = rng.sample(free, rng.randint(1, 3))
+            expected = walk(space.neighbours, mask, start, targets, blocked)
+            assert paths.walk_back(parent, order, start, targets) == expected
