@@ -401,8 +401,11 @@ class Scheduler:
         step = self.durations.move
         costs = ground.carry_costs(task.index, task.pickup, task.dropoff, stands, step)
         here = costs.get(runner.cell)
-        table = ground.table(tuple(sorted(costs.items())), costs, step, lasting=True)
-        best = table.get(runner.cell, here)
+        if here is not None and self._best_here(runner.cell, here, costs, step):
+            best = here  # no walk to another stand can make up for its carry
+        else:
+            table = ground.table(tuple(sorted(costs.items())), costs, step, lasting=True)
+            best = table.get(runner.cell, here)
         if here is None or (best is not None and best < here):
             # Not next to the pickup yet, or another stand makes walk plus carry shorter.
             if not traffic.crosses_carriers(runner, tick, stands):
@@ -436,6 +439,18 @@ class Scheduler:
             for other in self.runners:
                 if other is not runner and other.track.uses(task.pickup, tick):
                     traffic.stop(other, tick)
+
+    def _best_here(self, cell: int, here: int, costs: dict[int, int], step: int) -> bool:
+        """Whether walk plus carry from the stand ``cell`` (its carry ``here``) is the least
+        from it: each other stand costs at least its carry and the steps over to it."""
+        width = self.workspace.width
+        row, col = divmod(cell, width)
+        for stand, cost in costs.items():
+            if stand != cell:
+                other_row, other_col = divmod(stand, width)
+                if cost + (abs(other_row - row) + abs(other_col - col)) * step < here:
+                    return False
+        return True
 
     def _safe_to_pick(self, task: Task) -> bool:
         """:func:`safe_to_pick` now, cached until a tile is picked or placed."""
