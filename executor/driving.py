@@ -11,14 +11,13 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
+from tilebots.executor.acceptance import goal_cells, world_of
 from tilebots.executor.events import Observer, RunStarted
 from tilebots.executor.execution import (
     ExecutionResult,
     ExecutionSettings,
     ExecutionStatus,
-    goal_cells,
     plan_schedule,
-    world_of,
 )
 from tilebots.executor.observers import Observers
 from tilebots.executor.schedule import Schedule

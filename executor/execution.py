@@ -13,21 +13,16 @@ import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
+from tilebots.executor.acceptance import accepted, compacted
 from tilebots.executor.bounds import makespan_bound
 from tilebots.executor.joint_rescue import jointly
 from tilebots.executor.metrics import Metrics, measure
+from tilebots.executor.own_schedule import own_scheduling
 from tilebots.executor.parking import Parked, parking_candidates, with_parked
-from tilebots.executor.portfolio import Search, reorders, second_choices, with_eager_relays
-from tilebots.executor.retiming import retimed
+from tilebots.executor.portfolio import Search
 from tilebots.executor.schedule import Schedule
-from tilebots.executor.scheduler import Scheduler, SchedulerSettings, Scheduling, SchedulingStatus
-from tilebots.executor.simulator import (
-    Assignment,
-    ScheduleViolation,
-    World,
-    replay,
-    start_world,
-)
+from tilebots.executor.scheduler import SchedulerSettings, Scheduling, SchedulingStatus
+from tilebots.executor.simulator import Assignment
 from tilebots.executor.starts import (
     StartError,
     check_count,
@@ -130,17 +125,6 @@ class ExecutionResult:
         return self.status is ExecutionStatus.FINISHED
 
 
-def world_of(problem: Problem, starts: Sequence[Cell]) -> World:
-    workspace = problem.workspace
-    obstacles = frozenset(workspace.cell(i) for i in range(workspace.size) if not workspace.free[i])
-    tiles = frozenset(workspace.cell(i) for i in problem.start.cells)
-    return start_world(workspace.height, workspace.width, obstacles, tiles, starts)
-
-
-def goal_cells(problem: Problem) -> frozenset[Cell]:
-    return frozenset(problem.workspace.cell(i) for i in problem.goal.cells)
-
-
 def plan_schedule(
     problem: Problem, plan: Plan, settings: ExecutionSettings = ExecutionSettings()
 ) -> ExecutionResult:
@@ -188,8 +172,8 @@ def _plan_schedule(
         return ExecutionResult(status=ExecutionStatus.REFUSED, message=str(error))
     chosen = settings.starts is None
     began = time.perf_counter()
-    scheduling, starts, attempts, used = _own_scheduling(problem, plan, starts, settings, search)
-    scheduling = _compacted(problem, plan, starts, settings, scheduling)
+    scheduling, starts, attempts, used = own_scheduling(problem, plan, starts, settings, search)
+    scheduling = compacted(problem, plan, starts, settings, scheduling)
     executed = Plan(tuple(used.moves[i] for i in scheduling.order))
     parked: tuple[int, ...] = ()
     fewer_acting = False  # the schedule is one for fewer robots with the others parked
@@ -202,7 +186,7 @@ def _plan_schedule(
     if fewer is not None:
         embedded, fewer_executed = fewer
         # The parked robots' waits are new ticks of the schedule: checked like any other.
-        if _accepted(problem, embedded.starts, settings, embedded.scheduling):
+        if accepted(problem, embedded.starts, settings, embedded.scheduling):
             if own.status is SchedulingStatus.FINISHED:
                 search.own[key] = (own, own_starts, executed)
             scheduling, starts, parked = embedded.scheduling, embedded.starts, embedded.parked
@@ -222,7 +206,7 @@ def _plan_schedule(
             scheduling.status is SchedulingStatus.BLOCKED
             or len(joint.ticks) < len(scheduling.ticks)
         )
-        if (better and _accepted(problem, found_starts, settings, joint)) or (
+        if (better and accepted(problem, found_starts, settings, joint)) or (
             joint.status is SchedulingStatus.BLOCKED and scheduling.status is joint.status
         ):
             scheduling, starts, parked, executed = joint, found_starts, (), plan
@@ -281,69 +265,6 @@ def _plan_schedule(
 
 def _robots(ids: Sequence[int]) -> str:
     return ("robot " if len(ids) == 1 else "robots ") + ", ".join(map(str, ids))
-
-
-def _own_scheduling(
-    problem: Problem,
-    plan: Plan,
-    starts: tuple[int, ...],
-    settings: ExecutionSettings,
-    search: Search,
-) -> tuple[Scheduling, tuple[int, ...], int, Plan]:
-    """The best schedule with every robot free to act (fewer acting at once included), the
-    starts it uses, how many schedules were built, and the order of the moves it used: the
-    plan's, or with several robots another valid order (reorder.py) when that is faster."""
-    scheduling, used, attempts = _in_order(problem, plan, starts, settings, search)
-    if settings.robots > 1 and settings.portfolio and len(plan.moves) <= settings.reorder_moves:
-        best: tuple[Scheduling, tuple[int, ...], Plan] = (scheduling, used, plan)
-        tried = {tuple(range(len(plan.moves)))}
-        for order in reorders(problem, plan, starts, settings):
-            if not search.goes_on(problem, plan, settings, best[0]):
-                break
-            if order in tried:
-                continue
-            tried.add(order)
-            moved = Plan(tuple(plan.moves[i] for i in order))
-            other, other_starts, more = _in_order(problem, moved, starts, settings, search)
-            attempts += more
-            if other.status is SchedulingStatus.FINISHED and (
-                best[0].status is SchedulingStatus.BLOCKED or len(other.ticks) < len(best[0].ticks)
-            ):
-                best = (other, other_starts, moved)
-        scheduling, used, plan = best
-    return scheduling, used, attempts, plan
-
-
-def _in_order(
-    problem: Problem,
-    plan: Plan,
-    starts: tuple[int, ...],
-    settings: ExecutionSettings,
-    search: Search,
-) -> tuple[Scheduling, tuple[int, ...], int]:
-    """The best schedule of the moves in the plan's order, and its starts."""
-    scheduling, attempts = _best_scheduling(problem, plan, starts, settings, search)
-    if (
-        scheduling.status is SchedulingStatus.FINISHED
-        and (scheduling.relays or scheduling.fallbacks)
-        and settings.portfolio
-        and len(plan.moves) <= settings.eager_relay_moves
-        and search.goes_on(problem, plan, settings, scheduling)
-    ):
-        # The robots got in each other's way: on a narrow structure eager relays often beat
-        # waiting for the way to clear; a short plan can afford to try both.
-        eager, more = _best_scheduling(problem, plan, starts, with_eager_relays(settings), search)
-        attempts += more
-        if eager.status is SchedulingStatus.FINISHED and len(eager.ticks) < len(scheduling.ticks):
-            scheduling = eager
-    for retry_starts, retry_settings in second_choices(problem, plan, starts, settings):
-        if scheduling.status is not SchedulingStatus.BLOCKED or search.spent():
-            break
-        retry, more = _best_scheduling(problem, plan, retry_starts, retry_settings, search)
-        attempts += more
-        if retry.status is SchedulingStatus.FINISHED:
-            scheduling, starts = retry, retry_starts
-    return scheduling, starts, attempts
 
 
 def _with_fewer_acting(
@@ -420,7 +341,7 @@ def _with_fewer_acting(
         if embedded is None:
             continue
         # The ticks inserted for the parked robots delay only the robots that meet them.
-        shorter = _compacted(problem, plan, embedded.starts, settings, embedded.scheduling, False)
+        shorter = compacted(problem, plan, embedded.starts, settings, embedded.scheduling, False)
         if bar is None or len(shorter.ticks) < bar:
             best = (replace(embedded, scheduling=shorter), executed)
     quickest = min((r.schedule.makespan for r in fewer if r.schedule is not None), default=None)
@@ -433,118 +354,3 @@ def _own_of(
     """Where the result for ``count`` robots has robots parked, those robots' own best
     schedule, its starts and the order of its moves (``None`` otherwise)."""
     return search.own.get((count, None if settings.starts is None else settings.starts[:count]))
-
-
-def _best_scheduling(
-    problem: Problem,
-    plan: Plan,
-    starts: tuple[int, ...],
-    settings: ExecutionSettings,
-    search: Search,
-) -> tuple[Scheduling, int]:
-    """Schedules with ``m`` robots acting at once, ``m`` from all of them down to one.
-
-    Concurrency can lead robots into corners (a BLOCKED attempt) that fewer acting robots
-    avoid, and one acting robot is the last resort. With ``settings.portfolio`` the descent
-    goes on while it shortens the schedule (and the time budget lasts); without, it stops at
-    the first schedule that finishes. The shortest schedule the simulator accepts wins
-    (should one ever break a rule, the descent goes on). Also returns how many schedules
-    were built.
-    """
-    most = min(settings.robots, settings.scheduler.max_active or settings.robots)
-    finished: list[Scheduling] = []
-    blocked: Scheduling | None = None
-    attempts = 0
-    searching = True
-    active = most + 1
-    cut: SchedulerSettings | None = None  # the last resort's, when it stopped as long
-    while active > 1:
-        # Past the budget, after a BLOCKED attempt, only the last resort is left: one acting
-        # robot (stalled attempts are the dear ones: each stall costs every robot a search
-        # per tick).
-        active = 1 if blocked is not None and search.spent() else active - 1
-        attempts += 1
-        scheduler = replace(settings.scheduler, max_active=active)
-        # The descent ends after the last resort whatever it gives, so it only matters if it
-        # is shorter than every schedule found: it stops once it is as long.
-        longest = min((len(f.ticks) for f in finished), default=None) if active == 1 else None
-        began = time.perf_counter()
-        attempt = Scheduler(
-            problem, plan.moves, starts, settings.durations, scheduler, search.out_of_time, longest
-        ).run()
-        search.last_attempt = time.perf_counter() - began
-        if attempt.status is SchedulingStatus.LONGER:
-            cut = scheduler
-            continue
-        if attempt.status is not SchedulingStatus.FINISHED:
-            blocked = blocked or attempt
-            continue
-        shortest = min((len(f.ticks) for f in finished), default=None)
-        finished.append(attempt)
-        helps = shortest is None or len(attempt.ticks) < shortest
-        goes_on = search.goes_on(problem, plan, settings, attempt)
-        # Fewer acting robots help where the robots got in each other's way; on a long plan
-        # an attempt without a stall is not worth the seconds of another.
-        worth = attempt.fallbacks > 0 or len(plan.moves) <= settings.descent_moves
-        if searching and settings.portfolio and helps and goes_on and worth:
-            continue  # fewer acting robots may help further
-        # Checking is as dear as scheduling: check only the best, when it is time to stop.
-        for candidate in sorted(finished, key=lambda f: len(f.ticks)):
-            if _accepted(problem, starts, settings, candidate):
-                return candidate, attempts
-        finished.clear()
-        searching = False  # every schedule so far broke a rule: take the next that does not
-    for candidate in sorted(finished, key=lambda f: len(f.ticks)):
-        if _accepted(problem, starts, settings, candidate):
-            return candidate, attempts
-    if cut is not None:
-        # Every shorter schedule broke a rule after all: the last resort to its end.
-        again = Scheduler(
-            problem, plan.moves, starts, settings.durations, cut, search.out_of_time
-        ).run()
-        if again.status is not SchedulingStatus.FINISHED:
-            blocked = blocked or again
-        elif _accepted(problem, starts, settings, again):
-            return again, attempts
-    if blocked is None:
-        raise RuntimeError("every schedule broke a rule: this is a scheduler bug")
-    return blocked, attempts
-
-
-def _compacted(
-    problem: Problem,
-    plan: Plan,
-    starts: tuple[int, ...],
-    settings: ExecutionSettings,
-    scheduling: Scheduling,
-    check: bool = True,
-) -> Scheduling:
-    """``scheduling`` retimed (retiming.py: every action as early as the actions it depends
-    on allow) where that shortens it and the simulator accepts it (unless ``check`` is
-    false: the caller checks), for several robots and a plan of at most
-    ``settings.retime_moves`` moves; else as it is."""
-    if (
-        settings.robots == 1
-        or scheduling.status is not SchedulingStatus.FINISHED
-        or len(plan.moves) > settings.retime_moves
-    ):
-        return scheduling
-    again = retimed(problem, scheduling, starts, settings.durations)
-    if len(again.ticks) < len(scheduling.ticks) and (
-        not check or _accepted(problem, starts, settings, again)
-    ):
-        return again
-    return scheduling
-
-
-def _accepted(
-    problem: Problem, starts: tuple[int, ...], settings: ExecutionSettings, scheduling: Scheduling
-) -> bool:
-    """Whether the simulator accepts a finished scheduling, rule by rule, tick by tick."""
-    cells = tuple(problem.workspace.cell(c) for c in starts)
-    schedule = Schedule(problem.name, cells, scheduling.ticks)
-    try:
-        replay(world_of(problem, cells), schedule, goal_cells(problem), settings.durations)
-    except ScheduleViolation:
-        return False
-    return True

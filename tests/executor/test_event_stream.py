@@ -9,6 +9,7 @@ import logging
 from pathlib import Path
 
 import pytest
+from tilebots.executor.acceptance import goal_cells, world_of
 from tilebots.executor.driving import execute
 from tilebots.executor.events import (
     EventFormatError,
@@ -22,7 +23,7 @@ from tilebots.executor.events import (
     event_from_json,
     event_to_json,
 )
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, goal_cells, world_of
+from tilebots.executor.execution import ExecutionSettings, ExecutionStatus
 from tilebots.executor.simulator import replay
 from tilebots.robots.model import Durations
 

@@ -8,7 +8,7 @@ from dataclasses import replace
 from types import SimpleNamespace
 
 import pytest
-from tilebots.executor import execution, portfolio
+from tilebots.executor import own_schedule, portfolio
 from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.executor.metrics import measure
 from tilebots.executor.scheduler import SchedulerSettings, SchedulingStatus
@@ -140,7 +140,7 @@ def test_a_schedule_that_breaks_a_rule_is_never_handed_out(monkeypatch):
     problem = make_problem(WIDE)
     plan = moves(problem, ((0, 1), (0, 0)), ((0, 10), (0, 11)))
 
-    class Faulty(execution.Scheduler):
+    class Faulty(own_schedule.Scheduler):
         def run(self):
             scheduling = super().run()
             if self.most_active == 1:
@@ -148,7 +148,7 @@ def test_a_schedule_that_breaks_a_rule_is_never_handed_out(monkeypatch):
             broken = (tuple(Action(a.robot, ActionKind.MOVE, (5, 5)) for a in scheduling.ticks[0]),)
             return replace(scheduling, ticks=broken + scheduling.ticks[1:])
 
-    monkeypatch.setattr(execution, "Scheduler", Faulty)
+    monkeypatch.setattr(own_schedule, "Scheduler", Faulty)
     result = execute_ok(problem, plan, 2)
     assert max(carrying_ticks(result)) == 1
 
@@ -180,9 +180,9 @@ def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
     now = [0.0]
     runs: list[tuple[int, bool]] = []
     clock = SimpleNamespace(perf_counter=lambda: now[0])
-    monkeypatch.setattr(execution, "time", clock)  # times the attempts
+    monkeypatch.setattr(own_schedule, "time", clock)  # times the attempts
     monkeypatch.setattr(portfolio, "time", clock)  # holds the deadline
-    original = execution.Scheduler.run
+    original = own_schedule.Scheduler.run
 
     def slow(self):
         now[0] += 400.0
@@ -190,7 +190,7 @@ def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
         runs.append((len(self.runners), result.status is SchedulingStatus.FINISHED))
         return result
 
-    monkeypatch.setattr(execution.Scheduler, "run", slow)
+    monkeypatch.setattr(own_schedule.Scheduler, "run", slow)
     execute_ok(problem, plan, 4)
     first = runs.index((4, True)) + 1
     assert runs.count((4, True)) + runs.count((4, False)) > first  # more attempts without
@@ -203,7 +203,7 @@ def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
 def test_a_long_plan_stops_the_descent_at_a_schedule_without_a_stall(monkeypatch):
     # descent_moves=0 makes every plan long: the first schedule that finishes without a
     # fallback ends the descent, where the full descent goes on to fewer acting robots.
-    original = execution.Scheduler.run
+    original = own_schedule.Scheduler.run
     runs: list[tuple[int, SchedulingStatus, int]] = []
 
     def logged(self):
@@ -212,7 +212,7 @@ def test_a_long_plan_stops_the_descent_at_a_schedule_without_a_stall(monkeypatch
             runs.append((self.most_active, result.status, result.fallbacks))
         return result
 
-    monkeypatch.setattr(execution.Scheduler, "run", logged)
+    monkeypatch.setattr(own_schedule.Scheduler, "run", logged)
     alone = dict(reorder_moves=0, eager_relay_moves=0, fewer_robots_moves=0, joint_budget=0)
     problem, plan = block_instance(2)
     full = execute_ok(problem, plan, 4, **alone)

@@ -8,13 +8,8 @@ from __future__ import annotations
 from itertools import pairwise
 
 from tilebots.executor import parking
-from tilebots.executor.execution import (
-    ExecutionSettings,
-    ExecutionStatus,
-    goal_cells,
-    plan_schedule,
-    world_of,
-)
+from tilebots.executor.acceptance import goal_cells, world_of
+from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.executor.extra_robot import exchange_ticks
 from tilebots.executor.parking import parking_candidates, with_parked
 from tilebots.executor.schedule import Schedule

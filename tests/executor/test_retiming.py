@@ -4,13 +4,8 @@ does, and picks and places keep their order (so the tiles stay one piece)."""
 
 from __future__ import annotations
 
-from tilebots.executor.execution import (
-    ExecutionSettings,
-    ExecutionStatus,
-    goal_cells,
-    plan_schedule,
-    world_of,
-)
+from tilebots.executor.acceptance import goal_cells, world_of
+from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.executor.retiming import retimed
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler, Scheduling, SchedulingStatus
