@@ -15,11 +15,11 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from tilebots.executor.ground import Ground
-from tilebots.executor.paths import changed_distances, distances_to
 from tilebots.executor.pick_rules import valid_in_order
 from tilebots.executor.runners import Phase, Runner
 from tilebots.executor.simulator import Assignment
 from tilebots.executor.tasks import Task, tasks_of
+from tilebots.executor.walks import changed_distances, distances_to
 from tilebots.planner.configuration import Configuration, cells_of
 from tilebots.planner.move import Move
 
@@ -208,7 +208,7 @@ class TaskBook:
     def _around(self, pickup: int, ground: Ground, landing: Sequence[int]) -> dict[int, int]:
         """Tile distances (one per step) from ``pickup`` over the walkable tiles, the cells
         the tiles in flight land on and the pickup: kept across the changes of those cells
-        while they are local (``paths.changed_distances``; a place leaves them as they
+        while they are local (``walks.changed_distances``; a place leaves them as they
         are: its cell was a landing one)."""
         bits = ground.walkable | 1 << pickup
         for cell in landing:
@@ -242,9 +242,7 @@ class TaskBook:
             del self._around_tables[next(iter(self._around_tables))]
         return table
 
-    def _cost(
-        self, index: int, around: dict[int, int]
-    ) -> Callable[[Runner], tuple[int, int]]:
+    def _cost(self, index: int, around: dict[int, int]) -> Callable[[Runner], tuple[int, int]]:
         """How well a robot suits task ``index`` (``around``: tile distances to its pickup)."""
 
         def cost(runner: Runner) -> tuple[int, int]:

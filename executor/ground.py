@@ -13,7 +13,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from tilebots.executor.paths import (
+from tilebots.executor.walks import (
     changed_distances,
     connects,
     descends,
@@ -174,7 +174,7 @@ class Ground:
         return cache[key]
 
     def spread(self, start: int, held: frozenset[int] = frozenset()) -> None:
-        """Search every walk from ``start`` around ``held`` at once (:func:`paths.spread`),
+        """Search every walk from ``start`` around ``held`` at once (:func:`walks.spread`),
         for the many :meth:`walk` from there to come (until the walkable tiles change)."""
         key = ("spread", start, held, self.lifted)
         cache = self.cached_walks()

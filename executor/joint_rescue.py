@@ -18,7 +18,6 @@ from tilebots.executor.joint import (
     situation_after,
     start_situation,
 )
-from tilebots.executor.paths import walk
 from tilebots.executor.scheduler import (
     ONE_ACTING,
     Scheduler,
@@ -27,6 +26,7 @@ from tilebots.executor.scheduler import (
     blocked_message,
 )
 from tilebots.executor.simulator import Assignment
+from tilebots.executor.walks import walk
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.move import Move
 from tilebots.planner.problem import Problem

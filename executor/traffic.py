@@ -20,9 +20,10 @@ from collections.abc import Set as AbstractSet
 
 from tilebots.executor.assignment import TaskBook
 from tilebots.executor.ground import Ground
-from tilebots.executor.paths import FOREVER, Reservations, Track, find_track, walk
+from tilebots.executor.paths import FOREVER, Reservations, Track, find_track
 from tilebots.executor.runners import Phase, Runner, priority, stop
 from tilebots.executor.tasks import Task
+from tilebots.executor.walks import walk
 from tilebots.robots.model import ActionKind, Durations
 
 
@@ -82,9 +83,7 @@ class Traffic:
         flying = set(self.book.flying_dropoffs(self.runners))
         seen, frontier = {dropoff}, [dropoff]
         while frontier:
-            frontier = [
-                nb for cell in frontier for nb in ground.neighbours[cell] if nb in flying
-            ]
+            frontier = [nb for cell in frontier for nb in ground.neighbours[cell] if nb in flying]
             frontier = [cell for cell in frontier if cell not in seen]
             seen.update(frontier)
             found = sorted({stand for cell in frontier for stand in ground.stands(cell)})

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 from tilebots.executor.assignment import TaskBook
 from tilebots.executor.ground import Ground
-from tilebots.executor.paths import distances_to
 from tilebots.executor.runners import Phase, Runner, stop
+from tilebots.executor.walks import distances_to
 from tilebots.planner.move import Move
 
 from tests.conftest import make_problem

@@ -6,7 +6,7 @@ from __future__ import annotations
 import random
 
 import pytest
-from tilebots.executor import paths
+from tilebots.executor import walks
 from tilebots.executor.ground import Ground
 
 from tests.conftest import make_problem
@@ -99,7 +99,7 @@ def test_reaches_agrees_with_the_walk_around_held_cells():
         held = frozenset(rest[2:])
         table = ground.table(tuple(sorted(goals.items())), goals, 1, lasting=True)
         found = ground.reaches(start, goals, held, table, 1)
-        assert found == (paths.walk(ground.adjacent, ground.mask, start, goals, held) is not None)
+        assert found == (walks.walk(ground.adjacent, ground.mask, start, goals, held) is not None)
         answers.add(found)
     assert answers == {True, False}
     assert ground.reaches(at((0, 0)), {at((0, 0)): 3}, frozenset(), {}, 1)
@@ -125,5 +125,5 @@ def test_a_table_without_the_carried_tile_lasts_into_the_carry():
     ground.place(at((1, 2)))  # after it: over the walkable tiles
     goals = dict.fromkeys(ground.stands(dropoff), 0)
     kept = ground.table(tuple(sorted(goals.items())), goals, 1, lasting=True)
-    assert kept == paths.distances_to(ground.adjacent, ground.mask, goals, 1)
+    assert kept == walks.distances_to(ground.adjacent, ground.mask, goals, 1)
     assert kept[at((0, 0))] == 4 and pickup not in kept
