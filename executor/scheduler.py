@@ -17,6 +17,8 @@ own module:
 - a carrier barred for good by a robot that cannot make way puts its tile down on a free cell
   beside it (a relay tile: in flight, on the ground, never walkable) and that robot picks it
   and carries it on, so robots get past each other on lines of tiles (relays.py);
+- a robot whose decision changed nothing sleeps until something that decision read changes
+  (sleepers.py);
 - when no tile has been picked or placed for a long time the scheduler lets one robot fewer
   act on tasks, down to one; if even one acting robot makes no progress the robots block each
   other physically and the scheduler reports it (no schedule), so it always ends.
@@ -34,11 +36,11 @@ from dataclasses import dataclass, field
 
 from tilebots.executor.assignment import TaskBook
 from tilebots.executor.ground import Ground
-from tilebots.executor.paths import FOREVER
 from tilebots.executor.pick_rules import order_allows, safe_to_pick
 from tilebots.executor.relays import Relays
 from tilebots.executor.runners import Phase, Runner
 from tilebots.executor.simulator import Assignment
+from tilebots.executor.sleepers import Sleepers
 from tilebots.executor.tasks import Task
 from tilebots.executor.traffic import Traffic
 from tilebots.planner.move import Move
@@ -181,14 +183,14 @@ class Scheduler:
         self.ticks: list[tuple[Action, ...]] = []
         self.waits = [Action.wait(r.robot) for r in self.runners]  # values: one per robot
         self.moves_to: dict[tuple[int, int], Action] = {}  # by robot and cell, made once
-        # Robots whose last decision changed nothing, by robot: the state then, the tick it
-        # may come out otherwise from, and the ticks blocked it counted (_decide_once).
-        self._sleeping: dict[int, tuple[tuple, int, int]] = {}
+        self.sleepers = Sleepers(
+            self.ground, self.traffic, self.relays, self.runners, self.relay_patience
+        )
 
     # The tick loop -------------------------------------------------------------------------
 
     def run(self) -> Scheduling:
-        book = self.book
+        book, sleepers = self.book, self.sleepers
         tick = 0
         longest = self.longest
         while not book.finished:
@@ -219,8 +221,8 @@ class Scheduler:
                 book.assign(tick, self.runners, self.active, self.ground, self.traffic.stop)
             if self._has_decisions(tick):
                 for runner in sorted(self.runners, key=self.traffic.priority):
-                    if runner.free(tick) and not self._asleep(runner, tick):
-                        self._decide_once(runner, tick)
+                    if runner.free(tick) and not sleepers.asleep(runner, tick):
+                        sleepers.decide(runner, tick, self._decide)
             self._emit(tick)
         return Scheduling(
             SchedulingStatus.FINISHED,
@@ -287,74 +289,6 @@ class Scheduler:
             if runner.cell in kept:
                 return True
         return False
-
-    def _state(self) -> tuple:
-        """What every decision reads besides the tick and the robots' counts of ticks
-        blocked (each robot's own, counted apart): the tiles (their versions), the claims,
-        the relays and every robot's doings."""
-        relays = self.relays
-        return (
-            self.ground.version,
-            self.ground.mask_version,
-            self.traffic.claims_version,
-            relays.count,
-            len(relays.promised),
-            len(relays.handovers),
-            tuple(
-                (
-                    r.track,
-                    r.phase,
-                    r.task,
-                    r.action,
-                    r.busy_until,
-                    r.relay,
-                    r.meeting,
-                    r.passed,
-                    r.stuck_until,
-                )
-                for r in self.runners
-            ),
-        )
-
-    def _decide_once(self, runner: Runner, tick: int) -> None:
-        """:meth:`_decide`; where it changed nothing (but ``runner``'s count of ticks
-        blocked), ``runner`` sleeps until the state changes or the tick comes from which the
-        same decision could come out otherwise (:meth:`_asleep`)."""
-        traffic = self.traffic
-        before, blocked, searches = self._state(), runner.blocked, traffic.searches
-        traffic.until = FOREVER
-        self._decide(runner, tick)
-        counted = runner.blocked - blocked
-        if traffic.searches != searches or counted not in (0, 1):
-            return  # a search's track depends on the tick
-        if self._state() != before:
-            return
-        wake = traffic.until
-        for other in self.runners:
-            if other.stuck_until > tick:
-                wake = min(wake, other.stuck_until)
-                if other.track.end >= tick:
-                    return  # a robot stuck on its way: the decision looks at where it is
-            if other is not runner and other.action is None and other.track.end >= tick:
-                wake = min(wake, other.track.end + 1)  # free from then on
-        if wake > tick + 1:
-            self._sleeping[runner.robot] = (before, wake, counted)
-
-    def _asleep(self, runner: Runner, tick: int) -> bool:
-        """Whether ``runner``'s last decision stands on ``tick`` (it would change nothing
-        again): nothing it reads changed since, and the tick is before its wake. A decision
-        that counted a tick blocked counts one more, while it stays below the patience."""
-        sleeping = self._sleeping.pop(runner.robot, None)
-        if sleeping is None:
-            return False
-        state, wake, counted = sleeping
-        if tick >= wake or runner.blocked + counted >= self.relay_patience:
-            return False
-        if self._state() != state:
-            return False
-        runner.blocked += counted
-        self._sleeping[runner.robot] = sleeping
-        return True
 
     def _decide(self, runner: Runner, tick: int) -> None:
         if runner.phase is Phase.CARRYING:

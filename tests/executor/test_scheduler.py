@@ -6,6 +6,7 @@ from __future__ import annotations
 from tilebots.executor import traffic
 from tilebots.executor.paths import Reservations
 from tilebots.executor.scheduler import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.executor.sleepers import Sleepers
 from tilebots.executor.starts import choose_starts
 from tilebots.executor.tasks import tasks_of
 from tilebots.planner.move import Move
@@ -69,20 +70,20 @@ def test_robots_that_sleep_and_searches_not_run_again_change_no_tick(monkeypatch
     cases = [(*rooms_instance(seed, moves=12), 3) for seed in (0, 1, 8)]
     cases += [(*random_instance(seed, moves=12), 3) for seed in (2, 3, 8)]
     skipped = []
-    asleep = Scheduler._asleep
+    asleep = Sleepers.asleep
 
     def counted(self, runner, tick):
         skipped.append(asleep(self, runner, tick))
         return skipped[-1]
 
-    monkeypatch.setattr(Scheduler, "_asleep", counted)
+    monkeypatch.setattr(Sleepers, "asleep", counted)
     searched = []
     find_track = traffic.find_track
     monkeypatch.setattr(traffic, "find_track", lambda *a: searched.append(1) or find_track(*a))
     shortcuts = _schedules(cases)
     assert sum(skipped) > 300
     runs = len(searched)
-    monkeypatch.setattr(Scheduler, "_asleep", lambda self, runner, tick: False)
+    monkeypatch.setattr(Sleepers, "asleep", lambda self, runner, tick: False)
     monkeypatch.setattr(Reservations, "first_taken", lambda self, cell, tick: -1)
     assert _schedules(cases) == shortcuts
     assert len(searched) - runs > runs
