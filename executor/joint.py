@@ -249,6 +249,38 @@ def joint_search(
             work += unit[0] + unit[1] * max(near - 2, 0)
         return max(-(-work // len(acting)), longest)
 
+    def options(r, here, carries, ready, tiles, standing, started, dropoffs, resting) -> list:
+        """Robot ``r``'s options this tick, with what each adds to a joint choice: (kind,
+        target, cell it ends on, pick, place, landing, relay tile taken, new move's offset,
+        dropoff added, carries after)."""
+        here_bit = 1 << here
+        own: list[tuple] = [(_WAIT, here, here_bit, 0, 0, 0, 0, 0, 0, carries)]
+        if r in frozen:
+            return own
+        for nb in neighbours[here]:
+            bit = 1 << nb
+            if tiles & bit:
+                if ready >= need_move:
+                    own.append((_MOVE, nb, bit, 0, 0, 0, 0, 0, 0, carries))
+                if carries or standing & bit or ready < need_pick:
+                    continue
+                if resting & bit:
+                    own.append((_PICK_RELAY, nb, here_bit, bit, 0, 0, bit, 0, 0, True))
+                    continue
+                for offset in range(min(robots, goal_started - started)):
+                    move = moves[started + offset]
+                    if move.pickup == nb:
+                        new = 1 << move.dropoff
+                        option = (_PICK_NEW, nb, here_bit, bit, 0, 0, 0, 1 << offset, new)
+                        own.append((*option, True))
+                        break
+            elif carries and free[nb] and ready >= need_place:
+                if dropoffs & bit:
+                    own.append((_PLACE, nb, here_bit, 0, bit, bit, 0, 0, 0, False))
+                elif not later_dropoffs[started] & bit:
+                    own.append((_RELAY, nb, here_bit, 0, bit, 0, 0, 0, 0, False))
+        return own
+
     start = (
         situation.cells,
         situation.carrying,
@@ -318,35 +350,12 @@ def joint_search(
         # moves they start, the dropoffs those add, the cells of carriers at the end, and
         # the choice itself.
         partial = [(0, 0, 0, 0, 0, 0, 0, 0, ())]
-        for r in range(robots):
+        last = robots - 1
+        for r in range(last):
             here = cells[r]
-            here_bit = 1 << here
-            carries = carrying[r]
-            own: list[tuple] = [(_WAIT, here, here_bit, 0, 0, 0, 0, 0, 0, carries)]
-            if r not in frozen:
-                ready = waited[r]
-                for nb in neighbours[here]:
-                    bit = 1 << nb
-                    if tiles & bit:
-                        if ready >= need_move:
-                            own.append((_MOVE, nb, bit, 0, 0, 0, 0, 0, 0, carries))
-                        if carries or standing & bit or ready < need_pick:
-                            continue
-                        if resting & bit:
-                            own.append((_PICK_RELAY, nb, here_bit, bit, 0, 0, bit, 0, 0, True))
-                            continue
-                        for offset in range(min(robots, goal_started - started)):
-                            move = moves[started + offset]
-                            if move.pickup == nb:
-                                new = 1 << move.dropoff
-                                option = (_PICK_NEW, nb, here_bit, bit, 0, 0, 0, 1 << offset, new)
-                                own.append((*option, True))
-                                break
-                    elif carries and free[nb] and ready >= need_place:
-                        if dropoffs & bit:
-                            own.append((_PLACE, nb, here_bit, 0, bit, bit, 0, 0, 0, False))
-                        elif not later_dropoffs[started] & bit:
-                            own.append((_RELAY, nb, here_bit, 0, bit, 0, 0, 0, 0, False))
+            own = options(
+                r, here, carrying[r], waited[r], tiles, standing, started, dropoffs, resting
+            )
             grown = []
             for ends, picks, places, lands, taken, offsets, adds, carried, choice in partial:
                 for kind, target, end, pick, place, land, take, offset, add, after in own:
@@ -370,51 +379,78 @@ def joint_search(
                         )
                     )
             partial = grown
+        # The last robot's options complete the joint choices: each one is checked as it is
+        # made (most lead to a state seen before, so nothing more is built for those).
+        here = cells[last]
+        own = options(
+            last, here, carrying[last], waited[last], tiles, standing, started, dropoffs, resting
+        )
         g = -negative_g + 1
-        for ends, picks, places, lands, taken, offsets, adds, carried, choice in partial:
-            if offsets & (offsets + 1):
-                continue  # the new moves must be the next ones, none left out
-            if ends & picks:
-                continue  # a robot walks onto a tile being picked
-            if not (picks or places or wait_cap) and ends == standing and carried == loaded:
-                continue  # the same state (robots are alike)
-            after_picks = tiles & ~picks
-            after = after_picks | places
-            rest = (
-                after,
-                started + offsets.bit_length(),
-                (dropoffs & ~lands) | adds,
-                (resting & ~taken) | (places & ~lands),
-            )
-            new_cells = tuple(
-                target if kind == _MOVE else cells[r] for r, (kind, target) in enumerate(choice)
-            )
-            if wait_cap:
-                new_waited = tuple(
-                    min(waited[r] + 1, wait_cap) if kind == _WAIT else 0
-                    for r, (kind, _) in enumerate(choice)
+        for ends0, picks0, places0, lands0, taken0, offsets0, adds0, carried0, choice0 in partial:
+            for kind, target, end, pick, place, land, take, offset, add, after in own:
+                if ends0 & end or picks0 & pick or places0 & place or offsets0 & offset:
+                    continue
+                if kind == _MOVE:
+                    other = who.get(target)
+                    if other is not None and other < last and choice0[other] == (_MOVE, here):
+                        continue  # the two would swap cells
+                offsets = offsets0 | offset
+                if offsets & (offsets + 1):
+                    continue  # the new moves must be the next ones, none left out
+                ends, picks = ends0 | end, picks0 | pick
+                if ends & picks:
+                    continue  # a robot walks onto a tile being picked
+                places = places0 | place
+                carried = carried0 | (end if after else 0)
+                if not (picks or places or wait_cap) and ends == standing and carried == loaded:
+                    continue  # the same state (robots are alike)
+                lands = lands0 | land
+                after_picks = tiles & ~picks
+                after_places = after_picks | places
+                if wait_cap:
+                    choice = (*choice0, (kind, target))
+                    new_cells = _cells_after(cells, choice)
+                    new_waited = tuple(
+                        min(waited[r] + 1, wait_cap) if kind == _WAIT else 0
+                        for r, (kind, _) in enumerate(choice)
+                    )
+                    timing = tuple(sorted(zip(new_cells, new_waited, strict=True)))
+                else:
+                    new_waited, timing = waited, ()
+                identity = (
+                    ends,
+                    carried,
+                    timing,
+                    after_places,
+                    started + offsets.bit_length(),
+                    (dropoffs & ~lands) | adds0 | add,
+                    (resting & ~(taken0 | take)) | (places & ~lands),
                 )
-                timing = tuple(sorted(zip(new_cells, new_waited, strict=True)))
-            else:
-                new_waited, timing = waited, ()
-            identity = (ends, carried, timing, *rest)
-            if identity in seen:
-                continue
-            if picks and not grid.connected(after_picks):
-                continue
-            if places and not grid.connected(after):
-                continue
-            if len(seen) >= budget:
-                return JointResult(JointStatus.BUDGET, (), len(seen))
-            seen.add(identity)
-            new_carrying = tuple(bool(carried >> cell & 1) for cell in new_cells)
-            successor = (new_cells, new_carrying, new_waited, *rest)
-            states.append(successor)
-            parents.append(node)
-            actions.append(choice)
-            f = g + WEIGHT * estimate(*_summary(successor))
-            heapq.heappush(heap, (f, -g, next(tie), len(states) - 1))
+                if identity in seen:
+                    continue
+                if picks and not grid.connected(after_picks):
+                    continue
+                if places and not grid.connected(after_places):
+                    continue
+                if len(seen) >= budget:
+                    return JointResult(JointStatus.BUDGET, (), len(seen))
+                seen.add(identity)
+                if not wait_cap:
+                    choice = (*choice0, (kind, target))
+                    new_cells = _cells_after(cells, choice)
+                new_carrying = tuple(bool(carried >> cell & 1) for cell in new_cells)
+                successor = (new_cells, new_carrying, new_waited, *identity[3:])
+                states.append(successor)
+                parents.append(node)
+                actions.append(choice)
+                f = g + WEIGHT * estimate(*_summary(successor))
+                heapq.heappush(heap, (f, -g, next(tie), len(states) - 1))
     return JointResult(JointStatus.NONE, (), len(seen))
+
+
+def _cells_after(cells: tuple[int, ...], choice: tuple) -> tuple[int, ...]:
+    """The robots' cells after a joint choice: a robot that moves ends on its target."""
+    return tuple(target if kind == _MOVE else cells[r] for r, (kind, target) in enumerate(choice))
 
 
 def _summary(state: tuple) -> tuple:

@@ -128,12 +128,19 @@ def finished_share(maker, robots: int, seeds: range) -> float:
 
 
 @pytest.mark.parametrize(
-    ("maker", "robots"),
-    [(block_instance, 2), (block_instance, 4), (rooms_instance, 2), (rooms_instance, 4)],
-    ids=["block-2", "block-4", "rooms-2", "rooms-4"],
+    ("maker", "robots", "seeds"),
+    [
+        (block_instance, 2, range(40)),
+        (block_instance, 4, range(40)),
+        (rooms_instance, 2, range(40)),
+        (rooms_instance, 4, range(0, 40, 2)),
+        (rooms_instance, 4, range(1, 40, 2)),
+    ],
+    ids=["block-2", "block-4", "rooms-2", "rooms-4-even", "rooms-4-odd"],
 )
-def test_roomy_structures_finish(maker, robots: int):
-    # On fixed seeds: a full block of tiles, and two full rooms joined by a one-tile corridor,
-    # leave room for relays beside the tiles (without relays: 40/40, 37/40, 39/40, 29/40).
-    # One case per test, so that the test workers share them out.
-    assert finished_share(maker, robots, range(40)) == 1.0
+def test_roomy_structures_finish(maker, robots: int, seeds: range):
+    # On fixed seeds 0 to 39: a full block of tiles, and two full rooms joined by a one-tile
+    # corridor, leave room for relays beside the tiles (without relays: 40/40, 37/40, 39/40,
+    # 29/40). One case per test, so that the test workers share them out; rooms with four
+    # robots, the slowest, in two halves of about the same time.
+    assert finished_share(maker, robots, seeds) == 1.0
