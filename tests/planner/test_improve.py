@@ -12,13 +12,7 @@ from hypothesis import strategies as st
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.planner.best import BestPlanner, BestSettings, deadline
 from tilebots.planner.exact import ExactSettings, OptimalPlanner
-from tilebots.planner.improve import (
-    Improver,
-    ImproverSettings,
-    WindowStatus,
-    grow,
-    solve_window,
-)
+from tilebots.planner.improve import Improver, ImproverSettings, grow
 from tilebots.planner.interface import PlannerStatus
 from tilebots.planner.iterated import glc_planner
 from tilebots.planner.move import Move
@@ -34,6 +28,7 @@ from tilebots.planner.termination import (
     TimeLimit,
 )
 from tilebots.planner.validator import validate_plan
+from tilebots.planner.window import WindowStatus, solve_window
 
 from tests.conftest import make_problem
 from tests.executor.instances import random_instance
