@@ -199,7 +199,11 @@ def _plan_schedule(
         # stall a search over the whole plan may do better (joint.py); where robots were
         # parked at a cost, it may beat them too.
         budget, durations = settings.joint_budget, settings.durations
-        joint, found = jointly(problem, plan.moves, own_starts, durations, budget, own, chosen)
+        # Only a schedule shorter than the one in hand is of use: the search cuts the rest.
+        in_hand = len(scheduling.ticks) if scheduling.status is SchedulingStatus.FINISHED else None
+        joint, found = jointly(
+            problem, plan.moves, own_starts, durations, budget, own, chosen, in_hand
+        )
         attempts += 1
         found_starts = found.starts or own_starts
         better = joint.status is SchedulingStatus.FINISHED and (

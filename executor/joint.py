@@ -204,11 +204,17 @@ def joint_search(
     frozen: frozenset[int] = frozenset(),
     until: int | None = None,
     starts: Sequence[int] | None = None,
+    shorter_than: int | None = None,
 ) -> JointResult:
     """A schedule from ``situation`` until ``until`` of its moves (``None``: all) have started
     and every tile in flight is placed, with the robots of ``frozen`` only waiting; at most
     ``budget`` distinct states. With ``starts`` (tiles, carrying nothing) the robots may start
-    on any of those instead of the situation's cells."""
+    on any of those instead of the situation's cells.
+
+    With ``shorter_than`` only schedules of fewer ticks are of use (the caller has one that
+    long): a state whose ticks so far plus the estimate (a lower bound of the ticks left)
+    reach it leads to none, so it is not searched on, and ``NONE`` then means "none shorter".
+    A schedule the search finds without the bound it also finds with it."""
     moves = situation.moves
     goal_started = len(moves) if until is None else until
     robots = len(situation.cells)
@@ -440,10 +446,13 @@ def joint_search(
                     new_cells = _cells_after(cells, choice)
                 new_carrying = tuple(bool(carried >> cell & 1) for cell in new_cells)
                 successor = (new_cells, new_carrying, new_waited, *identity[3:])
+                left = estimate(*_summary(successor))
+                if shorter_than is not None and g + left >= shorter_than:
+                    continue  # it stays seen: reached again, it is skipped, as before
                 states.append(successor)
                 parents.append(node)
                 actions.append(choice)
-                f = g + WEIGHT * estimate(*_summary(successor))
+                f = g + WEIGHT * left
                 heapq.heappush(heap, (f, -g, next(tie), len(states) - 1))
     return JointResult(JointStatus.NONE, (), len(seen))
 

@@ -113,12 +113,15 @@ def jointly(
     budget: int,
     blocked: Scheduling,
     chosen: bool,
+    shorter_than: int | None = None,
 ) -> tuple[Scheduling, JointResult]:
     """After every attempt of the scheduler ended ``blocked``: a joint search over the whole
     plan with every robot from ``starts``, or from any start tiles when the starts were
     ``chosen`` (and there are not too many ways to choose them). A FINISHED scheduling (its
     starts are the result's) when it finds a schedule, else ``blocked`` with a message saying
-    what the search proved, or that its budget of states ran out."""
+    what the search proved, or that its budget of states ran out. With ``shorter_than`` (the
+    caller has a schedule that long) only shorter schedules are searched for (joint_search),
+    and a search that finds none proves only that."""
     robots = len(starts)
     index = blocked.stalled if blocked.stalled is not None else 0
     if robots > MOST_ROBOTS:
@@ -128,7 +131,9 @@ def jointly(
     situation = start_situation(problem.start.bits, starts, moves)
     anywhere = chosen and comb(len(problem.start), robots) <= budget // ROOTS_SHARE
     tiles = problem.start.cells if anywhere else None
-    found = joint_search(problem.workspace, situation, durations, budget, starts=tiles)
+    found = joint_search(
+        problem.workspace, situation, durations, budget, starts=tiles, shorter_than=shorter_than
+    )
     if found.status is JointStatus.FOUND:
         labels = Labels(problem.workspace, moves, range(len(moves)))
         assignments = labels.follow(found.ticks, 1)

@@ -157,6 +157,22 @@ def test_the_search_is_deterministic():
     assert first == again
 
 
+def test_a_bound_on_the_ticks_cuts_the_search_and_keeps_the_schedules_below_it():
+    problem = make_problem(CRAMPED)
+    plan = moves(problem, *CRAMPED_MOVES)
+    situation = start_situation(problem.start.bits, (0, 1, 8), plan.moves)
+    free = joint_search(problem.workspace, situation)
+    assert free.status is JointStatus.FOUND
+    ticks = len(free.ticks)
+    # A bound above the schedule keeps it, with no more states; at its length the search
+    # runs dry: no schedule here is shorter than those 14 ticks (NONE: "none shorter").
+    kept = joint_search(problem.workspace, situation, shorter_than=ticks + 1)
+    assert (kept.status, kept.ticks, kept.starts) == (free.status, free.ticks, free.starts)
+    assert kept.states <= free.states
+    assert ticks == 14
+    assert joint_search(problem.workspace, situation, shorter_than=ticks).status is JointStatus.NONE
+
+
 def test_longer_actions_get_their_waits_before_them():
     problem = make_problem(CRAMPED)
     plan = moves(problem, *CRAMPED_MOVES)
