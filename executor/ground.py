@@ -3,7 +3,7 @@ ground minus tiles being picked and relay tiles), the picks under way, the relay
 on the ground, and tables computed over the walkable tiles, kept until those change.
 
 Cells are the workspace's flat indices; sets of cells are ``int`` bit masks, and the walkable
-tiles are also kept as a byte mask for the path searches (paths.py).
+tiles are also kept as a byte mask for the searches (walks.py, paths.py).
 """
 
 from __future__ import annotations
