@@ -17,7 +17,7 @@ from tilebots.executor.scheduler import Scheduler, Scheduling, SchedulingStatus
 from tilebots.executor.simulator import Assignment, replay
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
-from tilebots.robots.model import Action, ActionKind, Durations
+from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
@@ -68,16 +68,23 @@ def test_a_robot_that_cannot_get_off_the_line_cannot_be_parked():
         assert with_parked(problem, alone, [0], 2, (at((0, 1)),), [[at((0, 3))]], slack) is None
 
 
-def checked(problem, parked):
-    """The parked schedule, checked by the simulator's replay and the independent checker."""
-    cells = tuple(problem.workspace.cell(c) for c in parked.starts)
-    schedule = Schedule(problem.name, cells, parked.scheduling.ticks)
-    replay(world_of(problem, cells), schedule, goal_cells(problem))
+def replayed(problem, scheduling, starts, durations=UNIT_DURATIONS):
+    """The schedule of ``scheduling`` (robots on the flat cells ``starts``), checked by the
+    simulator's replay and the independent checker."""
+    cells = tuple(problem.workspace.cell(c) for c in starts)
+    schedule = Schedule(problem.name, cells, scheduling.ticks)
+    replay(world_of(problem, cells), schedule, goal_cells(problem), durations)
     assert problems_of(problem, schedule) == []
     return schedule
 
 
+def checked(problem, parked):
+    """The parked schedule, checked (:func:`replayed`)."""
+    return replayed(problem, parked.scheduling, parked.starts)
+
+
 def moves_of(schedule, robot):
+    """A robot's actions other than waits, with their ticks."""
     return [
         (t, a.kind, a.cell)
         for t, tick in enumerate(schedule.ticks, 1)

@@ -195,13 +195,19 @@ def test_two_robots_on_a_line_hand_over_in_the_middle_and_beat_one():
     assert any(tail_picks[i + 1] < head_places[i] for i in range(3)), (tail_picks, head_places)
 
 
-def test_a_relay_tile_put_down_while_its_robot_still_places_is_handed_over_once_it_has():
+def promised_relay():
+    """A carrier on (0, 3) that has put its tile down on (1, 3) on tick 1 for the robot on
+    (0, 4), which is still busy placing a tile of its own then: the tile is promised."""
     relays, (carrier, ahead), at = relay_parts((0, 3), (0, 4))
     carrier.relay = relays.plan(carrier, at((0, 5)))
     relays.go(carrier, 1)
-    # The robot the tile is meant for is still busy placing a tile of its own on tick 1.
     ahead.phase, ahead.action, ahead.busy_until = Phase.PLACING, (ActionKind.PLACE, 0), 2
     relays.hand_over(carrier, at((1, 3)), 1)
+    return relays, carrier, ahead
+
+
+def test_a_relay_tile_put_down_while_its_robot_still_places_is_handed_over_once_it_has():
+    relays, carrier, ahead = promised_relay()
     # Meanwhile the carrier holds the task, so the tile stays in flight ...
     assert carrier.task == 0 and carrier.phase is Phase.COLLECTING and ahead.task is None
     assert not relays.keep_promise(carrier, 2)
@@ -215,11 +221,7 @@ def test_a_relay_tile_put_down_while_its_robot_still_places_is_handed_over_once_
 
 
 def test_a_promised_relay_tile_stays_with_its_carrier_past_the_patience():
-    relays, (carrier, ahead), at = relay_parts((0, 3), (0, 4))
-    carrier.relay = relays.plan(carrier, at((0, 5)))
-    relays.go(carrier, 1)
-    ahead.phase, ahead.action, ahead.busy_until = Phase.PLACING, (ActionKind.PLACE, 0), 2
-    relays.hand_over(carrier, at((1, 3)), 1)
+    relays, carrier, ahead = promised_relay()
     ahead.phase, ahead.action = Phase.IDLE, None
     assert not relays.keep_promise(carrier, 1 + relays.patience + 1)
     assert carrier.task == 0 and ahead.task is None and relays.promised == {}

@@ -4,17 +4,16 @@ does, and picks and places keep their order (so the tiles stay one piece)."""
 
 from __future__ import annotations
 
-from tilebots.executor.acceptance import goal_cells, world_of
 from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.executor.retiming import retimed
-from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler, Scheduling, SchedulingStatus
-from tilebots.executor.simulator import Assignment, replay
-from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
+from tilebots.executor.simulator import Assignment
+from tilebots.robots.model import Action, ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
 from tests.executor.instances import rooms_instance
+from tests.executor.test_parking import moves_of, replayed
 
 ROW = "bbbbb"
 
@@ -28,24 +27,6 @@ def scheduling_of(rows, assignments=()):
     return Scheduling(SchedulingStatus.FINISHED, ticks, tuple(assignments), "", 0)
 
 
-def checked(problem, scheduling, starts, durations=UNIT_DURATIONS):
-    cells = tuple(problem.workspace.cell(c) for c in starts)
-    schedule = Schedule(problem.name, cells, scheduling.ticks)
-    replay(world_of(problem, cells), schedule, goal_cells(problem), durations)
-    assert problems_of(problem, schedule) == []
-    return schedule
-
-
-def actions_of(scheduling, robot):
-    """A robot's actions other than waits, with their ticks."""
-    return [
-        (t, a.kind, a.cell)
-        for t, tick in enumerate(scheduling.ticks, 1)
-        for a in tick
-        if a.robot == robot and a.kind is not ActionKind.WAIT
-    ]
-
-
 def test_a_robot_that_waited_for_nothing_acts_at_once():
     problem = make_problem(ROW)
     at = problem.workspace.index
@@ -54,11 +35,11 @@ def test_a_robot_that_waited_for_nothing_acts_at_once():
     slow = scheduling_of([(None, None), ((move, (0, 1)), None), (None, (move, (0, 3)))])
     starts = (at((0, 0)), at((0, 4)))
     fast = retimed(problem, slow, starts, Durations())
-    assert [actions_of(fast, r) for r in (0, 1)] == [
+    assert [moves_of(fast, r) for r in (0, 1)] == [
         [(1, move, (0, 1))],
         [(1, move, (0, 3))],
     ]
-    checked(problem, fast, starts)
+    replayed(problem, fast, starts)
 
 
 def test_a_robot_that_follows_another_still_waits_for_it():
@@ -71,9 +52,9 @@ def test_a_robot_that_follows_another_still_waits_for_it():
     rows += [(None, None), ((move, (0, 3)), (move, (0, 2)))]
     starts = (at((0, 1)), at((0, 0)))
     fast = retimed(problem, scheduling_of(rows), starts, Durations())
-    assert actions_of(fast, 0) == [(1, move, (0, 2)), (3, move, (0, 3))]
-    assert actions_of(fast, 1) == [(2, move, (0, 1)), (3, move, (0, 2))]
-    checked(problem, fast, starts)
+    assert moves_of(fast, 0) == [(1, move, (0, 2)), (3, move, (0, 3))]
+    assert moves_of(fast, 1) == [(2, move, (0, 1)), (3, move, (0, 2))]
+    replayed(problem, fast, starts)
 
 
 def test_longer_actions_keep_their_waits_and_assignments_move_with_their_robot():
@@ -86,10 +67,10 @@ def test_longer_actions_keep_their_waits_and_assignments_move_with_their_robot()
     slow = Durations(move=2)
     fast = retimed(problem, scheduling_of(rows, [task]), starts, slow)
     # A move of two ticks: one wait before it at the start too.
-    assert [actions_of(fast, r) for r in (0, 1)] == [[(2, move, (0, 1))], [(2, move, (0, 3))]]
+    assert [moves_of(fast, r) for r in (0, 1)] == [[(2, move, (0, 1))], [(2, move, (0, 3))]]
     # Two ticks before its robot's next action, as before: at the first tick.
     assert fast.assignments == (Assignment(1, 1, 0, (0, 4), (0, 0)),)
-    checked(problem, fast, starts, slow)
+    replayed(problem, fast, starts, slow)
 
 
 def test_a_schedule_of_several_robots_keeps_its_actions_and_the_order_of_picks_and_places():
@@ -103,14 +84,14 @@ def test_a_schedule_of_several_robots_keeps_its_actions_and_the_order_of_picks_a
             fast = retimed(problem, scheduling, starts, Durations())
             assert len(fast.ticks) <= len(scheduling.ticks)
             for robot in range(robots):
-                before, after = actions_of(scheduling, robot), actions_of(fast, robot)
+                before, after = moves_of(scheduling, robot), moves_of(fast, robot)
                 assert [a[1:] for a in after] == [a[1:] for a in before]
                 assert all(new <= old for (new, *_), (old, *_) in zip(after, before, strict=True))
             tiles = (ActionKind.PICK, ActionKind.PLACE)
             order = [[(a.kind, a.cell) for a in tick if a.kind in tiles] for tick in fast.ticks]
             was = [[(a.kind, a.cell) for a in tick if a.kind in tiles] for tick in scheduling.ticks]
             assert [o for o in order if o] == [w for w in was if w]
-            checked(problem, fast, starts)
+            replayed(problem, fast, starts)
 
 
 def test_the_front_door_retimes_several_robots_schedules():
