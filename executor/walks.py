@@ -8,6 +8,7 @@ Every step costs the same, so the searches go level by level rather than with a 
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 from collections.abc import Collection, Iterable, Mapping, Sequence
 
@@ -297,3 +298,17 @@ def descends(
                 break
         else:
             return False
+
+
+REFERENCE = {f.__name__: f for f in (distances_to, walk, spread, connects)}
+"""The Python versions of the searches that executor/_walks.c compiles: the reference its
+versions are tested against (the same results, dict order included)."""
+
+# Not built (no C compiler where it was installed): the Python versions above serve.
+with contextlib.suppress(ImportError):
+    from tilebots.executor._walks import (  # type: ignore[import-not-found]
+        connects,
+        distances_to,
+        spread,
+        walk,
+    )
