@@ -15,6 +15,11 @@ from itertools import pairwise
 
 from tilebots.executor.walks import distances_to
 
+try:
+    from tilebots.executor import _searches  # type: ignore[attr-defined]
+except ImportError:  # not built (no C compiler where it was installed): Python searches
+    _searches = None
+
 FOREVER = 1 << 60
 """``last_use`` of a cell a robot holds for good."""
 
@@ -148,6 +153,37 @@ def find_track(
         heuristic = distances_to(neighbours, walkable, goals, move_ticks)
     if start not in heuristic:
         return None, True
+    if _searches is None:
+        return _find_track(neighbours, start, start_tick, goals, reservations, move_ticks,
+                           budget, heuristic)
+    cells, settled = _searches.search(
+        neighbours,
+        start,
+        start_tick,
+        goals if type(goals) is dict else dict(goals),
+        reservations.at,
+        reservations.final,
+        reservations.last_use,
+        reservations.horizon,
+        move_ticks,
+        -1 if budget is None else budget,
+        heuristic if type(heuristic) is dict else dict(heuristic),
+    )
+    return (None if cells is None else Track(start_tick, cells)), settled
+
+
+def _find_track(
+    neighbours: Sequence[tuple[int, ...]],
+    start: int,
+    start_tick: int,
+    goals: Mapping[int, int],
+    reservations: Reservations,
+    move_ticks: int,
+    budget: int | None,
+    heuristic: Mapping[int, int],
+) -> tuple[Track | None, bool]:
+    """:func:`find_track` once ``start`` has an estimate, in Python: the reference of the
+    compiled search (executor/_searches.c), which gives the same tracks."""
     if move_ticks == 1:
         dived = _dive(neighbours, start, start_tick, goals, reservations, budget, heuristic)
         if dived is not None:

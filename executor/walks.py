@@ -301,12 +301,12 @@ def descends(
 
 
 REFERENCE = {f.__name__: f for f in (distances_to, walk, spread, connects)}
-"""The Python versions of the searches that executor/_walks.c compiles: the reference its
+"""The Python versions of the searches that executor/_searches.c compiles: the reference its
 versions are tested against (the same results, dict order included)."""
 
 # Not built (no C compiler where it was installed): the Python versions above serve.
 with contextlib.suppress(ImportError):
-    from tilebots.executor._walks import (  # type: ignore[import-not-found]
+    from tilebots.executor._searches import (  # type: ignore[import-not-found]
         connects,
         distances_to,
         spread,

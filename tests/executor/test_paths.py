@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import random
 
-from tilebots.executor import paths
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from tilebots.executor import _searches, paths
 from tilebots.executor.paths import Reservations, Track, plan_path
 from tilebots.executor.walks import distances_to, walk
 from tilebots.planner.workspace import Workspace
@@ -90,7 +92,14 @@ def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monke
             others.append(Track(0, route))
         costs = {g: rng.randrange(3) for g in goals}
         cases.append((start, costs, others))
-    found = [plan_path(space.neighbours, mask, s, 0, g, Reservations(o, 0)) for s, g, o in cases]
+
+    def searched(start: int, costs: dict[int, int], others: list[Track]) -> Track | None:
+        # The Python search (the compiled one is held to it below).
+        table = distances_to(space.neighbours, mask, costs, 1)
+        reservations = Reservations(others, 0)
+        return paths._find_track(space.neighbours, start, 0, costs, reservations, 1, None, table)[0]
+
+    found = [searched(s, g, o) for s, g, o in cases]
     dived = 0
     for start, costs, others in cases:
         table = distances_to(space.neighbours, mask, costs, 1)
@@ -98,9 +107,9 @@ def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monke
         dived += track is not None
     assert 10 < dived < len(cases)  # both the dive and the search give the tracks here
     monkeypatch.setattr(paths, "_dive", lambda *args: None)
-    searched = [plan_path(space.neighbours, mask, s, 0, g, Reservations(o, 0)) for s, g, o in cases]
+    without_dive = [searched(s, g, o) for s, g, o in cases]
     assert [None if t is None else (t.start, t.cells) for t in found] == [
-        None if t is None else (t.start, t.cells) for t in searched
+        None if t is None else (t.start, t.cells) for t in without_dive
     ]
     assert sum(t is not None for t in found) > 40
 
@@ -113,3 +122,46 @@ def test_first_taken_is_the_first_tick_another_robot_stands_on_the_cell():
     assert reservations.first_taken(at(1, 1), 2) == paths.FOREVER
     assert reservations.first_taken(at(1, 2), 0) == 1  # held from tick 1 on
     assert reservations.first_taken(at(1, 3), 0) == 3
+
+
+def space_time_search(seed: int) -> tuple:
+    """A grid with random walkable cells, other robots' tracks over them from random ticks,
+    a start with goals of random costs, a move duration and a budget (hypothesis draws the
+    seed: many cheap cases)."""
+    rng = random.Random(seed)
+    space = Workspace(rng.randint(1, 6), rng.randint(1, 6), frozenset())
+    mask = bytes(rng.choice((0, 1, 1, 1)) for _ in range(space.size))
+    free = [cell for cell in range(space.size) if mask[cell]] or [0]
+    adjacent = [tuple(nb for nb in around if mask[nb]) for around in space.neighbours]
+    now = rng.randint(0, 4)
+    others = []
+    for _ in range(rng.randint(0, 3)):
+        route = [rng.choice(free)]
+        for _ in range(rng.randint(0, 8)):
+            route.append(rng.choice((*adjacent[route[-1]], route[-1])))
+        others.append(Track(rng.randint(0, now + 3), route))
+    start = rng.choice(free)
+    goals = {cell: rng.choice((0, 0, 1, 3)) for cell in rng.sample(free, min(3, len(free)))}
+    move_ticks = rng.choice((1, 1, 2))
+    budget = rng.choice((None, None, 3, 10, 50))
+    return adjacent, mask, start, now, goals, Reservations(others, now), move_ticks, budget
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.integers(0, 2**32))
+def test_the_compiled_search_finds_the_python_search_own_track(seed):
+    adjacent, mask, start, now, goals, reservations, move_ticks, budget = space_time_search(seed)
+    table = distances_to(adjacent, mask, goals, move_ticks)
+    assume(start in table)
+    expected, settled = paths._find_track(
+        adjacent, start, now, goals, reservations, move_ticks, budget, table
+    )
+    track, compiled_settled = paths.find_track(
+        adjacent, mask, start, now, goals, reservations, move_ticks, budget, table
+    )
+    assert compiled_settled == settled
+    assert (track and (track.start, track.cells)) == (expected and (expected.start, expected.cells))
+
+
+def test_find_track_uses_the_compiled_search():
+    assert paths._searches is _searches

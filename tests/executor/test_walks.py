@@ -8,7 +8,7 @@ import random
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.executor import _walks, walks
+from tilebots.executor import _searches, walks
 from tilebots.executor.walks import distances_to, walk
 from tilebots.planner.workspace import Workspace
 
@@ -67,71 +67,73 @@ def test_a_spread_from_a_start_gives_every_walk_from_there():
             assert walks.walk_back(parent, order, start, targets) == expected
 
 
-# The compiled searches (executor/_walks.c) against walks.py's own Python versions ------------
+# The compiled searches (executor/_searches.c) against walks.py's own Python versions ------------
 
 
-@st.composite
-def searches(draw: st.DrawFn) -> tuple:
+def searches(seed: int) -> tuple:
     """A grid with random walkable cells, its neighbours (all of them, or only the walkable
     ones as the ground's ``adjacent``), goals with costs, a step, wanted cells, a start,
-    targets and blocked cells."""
-    height, width = draw(st.integers(1, 7)), draw(st.integers(1, 7))
-    space = Workspace(height, width, frozenset())
-    cells = st.integers(0, space.size - 1)
-    size = space.size
-    mask = bytes(draw(st.lists(st.sampled_from((0, 1, 1)), min_size=size, max_size=size)))
+    targets and blocked cells (hypothesis draws the seed: many cheap cases)."""
+    rng = random.Random(seed)
+    space = Workspace(rng.randint(1, 7), rng.randint(1, 7), frozenset())
+    cells = range(space.size)
+    mask = bytes(rng.choice((0, 1, 1)) for _ in cells)
     neighbours = list(space.neighbours)
-    if draw(st.booleans()):
+    if rng.random() < 0.5:
         neighbours = [tuple(nb for nb in around if mask[nb]) for around in neighbours]
-    goals = draw(st.dictionaries(cells, st.sampled_from((0, 0, 1, 2, 5)), max_size=4))
-    step = draw(st.sampled_from((1, 1, 2, 3)))
-    wanted = draw(st.lists(cells, max_size=3))
-    start = draw(cells)
-    targets = draw(st.lists(cells, max_size=3))
-    blocked = frozenset(draw(st.lists(cells, max_size=3)))
+
+    def some(most: int) -> list[int]:
+        return rng.sample(cells, rng.randint(0, min(most, len(cells))))
+
+    goals = {cell: rng.choice((0, 0, 1, 2, 5)) for cell in some(4)}
+    step = rng.choice((1, 1, 2, 3))
+    wanted = some(3)
+    start = rng.choice(cells)
+    targets = some(3)
+    blocked = frozenset(some(3))
     return neighbours, mask, goals, step, wanted, start, targets, blocked
 
 
-@settings(max_examples=300, deadline=None)
-@given(searches())
-def test_the_compiled_searches_give_what_the_python_ones_give(search):
-    neighbours, mask, goals, step, wanted, start, targets, blocked = search
+@settings(max_examples=400, deadline=None)
+@given(st.integers(0, 2**32))
+def test_the_compiled_searches_give_what_the_python_ones_give(seed):
+    neighbours, mask, goals, step, wanted, start, targets, blocked = searches(seed)
     python = walks.REFERENCE
     # Tables in the same order too: callers iterate them, and ties go to the first.
     for asked in ((), wanted):
         expected = python["distances_to"](neighbours, mask, goals, step, asked)
-        found = _walks.distances_to(neighbours, mask, goals, step, asked)
+        found = _searches.distances_to(neighbours, mask, goals, step, asked)
         assert list(found.items()) == list(expected.items())
-    assert _walks.walk(neighbours, mask, start, targets, blocked) == python["walk"](
+    assert _searches.walk(neighbours, mask, start, targets, blocked) == python["walk"](
         neighbours, mask, start, targets, blocked
     )
-    assert _walks.walk(neighbours, mask, start, targets) == python["walk"](
+    assert _searches.walk(neighbours, mask, start, targets) == python["walk"](
         neighbours, mask, start, targets
     )
     expected_spread = python["spread"](neighbours, mask, start, blocked)
-    assert list(_walks.spread(neighbours, mask, start, blocked).items()) == list(
+    assert list(_searches.spread(neighbours, mask, start, blocked).items()) == list(
         expected_spread.items()
     )
-    assert _walks.connects(neighbours, mask, start, targets, blocked) == python["connects"](
+    assert _searches.connects(neighbours, mask, start, targets, blocked) == python["connects"](
         neighbours, mask, start, targets, blocked
     )
 
 
 def test_walks_uses_the_compiled_searches():
-    assert walks.walk is _walks.walk and walks.distances_to is _walks.distances_to
-    assert walks.spread is _walks.spread and walks.connects is _walks.connects
+    assert walks.walk is _searches.walk and walks.distances_to is _searches.distances_to
+    assert walks.spread is _searches.spread and walks.connects is _searches.connects
 
 
 def test_the_compiled_searches_refuse_cells_outside_the_mask():
     # A C search must not read past its arrays: a clear error instead.
     neighbours = [(1,), (0, 2), (1,)]
     with pytest.raises(IndexError, match="outside the mask"):
-        _walks.walk(neighbours, bytes([1, 1]), 0, [2])
+        _searches.walk(neighbours, bytes([1, 1]), 0, [2])
     with pytest.raises(IndexError, match="outside the mask"):
-        _walks.distances_to(neighbours, bytes([1, 1, 1]), {7: 0}, 1)
+        _searches.distances_to(neighbours, bytes([1, 1, 1]), {7: 0}, 1)
     with pytest.raises(IndexError, match="outside the neighbours"):
-        _walks.spread(neighbours[:2], bytes([1, 1, 1]), 0)
+        _searches.spread(neighbours[:2], bytes([1, 1, 1]), 0)
     with pytest.raises(TypeError, match="tuples"):
-        _walks.connects([[1], [0]], bytes([1, 1]), 0, [1])
+        _searches.connects([[1], [0]], bytes([1, 1]), 0, [1])
     with pytest.raises(ValueError, match="step"):
-        _walks.distances_to(neighbours, bytes([1, 1, 1]), {0: 0}, 0)
+        _searches.distances_to(neighbours, bytes([1, 1, 1]), {0: 0}, 0)
