@@ -658,7 +658,7 @@ typedef struct {
     PyObject *goals, *at, *final, *last_use, *heuristic;
 } Space;
 
-/* Whether some robot stands on ``state``'s cell at its tick (a key of ``at``). */
+/* Leaves the function through its clean-up when ``call`` failed (an exception is set). */
 #define CHECK(call)                \
     do {                           \
         if ((call) < 0) goto fail; \
@@ -830,6 +830,13 @@ static PyObject *search(PyObject *self, PyObject *args) {
         PyErr_SetString(PyExc_ValueError, "move_ticks must be at least 1");
         return NULL;
     }
+    long long estimate;
+    int estimated = lookup(space.heuristic, start, &estimate);
+    if (estimated < 0) return NULL;
+    if (!estimated) {
+        PyErr_Format(PyExc_KeyError, "start cell %lld has no estimate", start);
+        return NULL;
+    }
     if (neighbours_open(neighbours, &space.nbs) != 0) return NULL;
     States parent = {0}, closed = {0};
     Queue queue = {NULL, 0, 0};
@@ -850,8 +857,7 @@ static PyObject *search(PyObject *self, PyObject *args) {
     if (states_init(&parent, 1024) != 0 || states_init(&closed, 1024) != 0) goto fail;
     long long merged = horizon + 1;
     long long first = start << TICK_BITS | start_tick;
-    long long h;
-    CHECK(lookup(space.heuristic, start, &h));
+    long long h = estimate;
     long long sequence = 0, expanded = 0;
 #define RECORD(state)                                                                    \
     do {                                                                                 \

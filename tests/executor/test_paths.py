@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import random
 
+import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from tilebots.executor import _searches, paths
@@ -165,3 +166,11 @@ def test_the_compiled_search_finds_the_python_search_own_track(seed):
 
 def test_find_track_uses_the_compiled_search():
     assert paths._searches is _searches
+
+
+def test_the_compiled_search_refuses_a_start_without_an_estimate():
+    reservations = Reservations([], 0)
+    with pytest.raises(KeyError, match="no estimate"):
+        _searches.search(NB, at(1, 0), 0, {at(1, 4): 0}, {}, {}, {}, 0, 1, -1, {})
+    with pytest.raises(ValueError, match="move_ticks"):
+        _searches.search(NB, at(1, 0), 0, {}, reservations.at, {}, {}, 0, 0, -1, {at(1, 0): 1})
