@@ -245,7 +245,8 @@ static PyObject *distances_to(PyObject *self, PyObject *args) {
             Entry entry = {cost, sources.length, cell, key};
             if (entries_push(&sources, entry) != 0) goto fail;
         }
-        qsort(sources.entries, (size_t)sources.length, sizeof(Entry), entry_order);
+        if (sources.length > 1)
+            qsort(sources.entries, (size_t)sources.length, sizeof(Entry), entry_order);
     }
     if (wanted_in != NULL) {
         PyObject *iterator = PyObject_GetIter(wanted_in);
