@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import enum
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 from tilebots.executor.acceptance import accepted, compacted
@@ -20,6 +20,7 @@ from tilebots.executor.metrics import Metrics, measure
 from tilebots.executor.own_schedule import own_scheduling
 from tilebots.executor.parking import Parked, parking_candidates, with_parked
 from tilebots.executor.portfolio import Search
+from tilebots.executor.retiming import retimed
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import SchedulerSettings, Scheduling, SchedulingStatus
 from tilebots.executor.simulator import Assignment
@@ -40,6 +41,10 @@ PARKING_TRIES = 6
 
 PAUSES = 1_000
 """The most ticks inserted into a schedule for fewer robots to park the others (parking.py)."""
+
+REGAINED = 8
+"""Ticks inserted for parked robots beyond those that keep the schedule shorter than the best
+so far, in the hope that retiming wins them back (it delays only the robots that meet them)."""
 
 
 class ExecutionStatus(enum.Enum):
@@ -339,17 +344,54 @@ def _with_fewer_acting(
         else:
             candidates = [[s] for s in starts[count:]]
         durations, relays = settings.durations, settings.scheduler.relays
-        embedded = with_parked(
-            problem, sub, range(count), robots, sub_starts, candidates, slack, durations, relays
-        )
-        if embedded is None:
-            continue
-        # The ticks inserted for the parked robots delay only the robots that meet them.
-        shorter = compacted(problem, plan, embedded.starts, settings, embedded.scheduling, False)
-        if bar is None or len(shorter.ticks) < bar:
-            best = (replace(embedded, scheduling=shorter), executed)
+        for timed in _timings(problem, plan, settings, sub, sub_starts):
+            bar = shorter_than if best is None else len(best[0].scheduling.ticks)
+            if bar is not None and len(timed.ticks) >= bar:
+                continue
+            # Retiming wins back some of the ticks inserted: a few more may still pay.
+            slack = PAUSES if bar is None else min(PAUSES, bar - 1 - len(timed.ticks) + REGAINED)
+            embedded = with_parked(
+                problem,
+                timed,
+                range(count),
+                robots,
+                sub_starts,
+                candidates,
+                slack,
+                durations,
+                relays,
+            )
+            if embedded is None:
+                continue
+            # The ticks inserted for the parked robots delay only the robots that meet them.
+            shorter = compacted(
+                problem, plan, embedded.starts, settings, embedded.scheduling, False
+            )
+            if bar is None or len(shorter.ticks) < bar:
+                best = (replace(embedded, scheduling=shorter), executed)
     quickest = min((r.schedule.makespan for r in fewer if r.schedule is not None), default=None)
     return attempts, best, quickest
+
+
+def _timings(
+    problem: Problem,
+    plan: Plan,
+    settings: ExecutionSettings,
+    scheduling: Scheduling,
+    starts: tuple[int, ...],
+) -> Iterator[Scheduling]:
+    """``scheduling`` and, where schedules are retimed, the same with some of its robots'
+    actions put off as late as the others allow (retiming.py): all of them, each alone, all
+    but each one. Where a robot waits, early or late, decides where an extra robot finds
+    room to pass: on the paper and 30x30 maps each of these won somewhere."""
+    yield scheduling
+    if len(plan.moves) > settings.retime_moves:
+        return
+    robots = range(len(starts))
+    subsets = [tuple(robots)]
+    subsets += [(r,) for r in robots] + [tuple(o for o in robots if o != r) for r in robots]
+    for late in dict.fromkeys(s for s in subsets if s):
+        yield retimed(problem, scheduling, starts, settings.durations, late)
 
 
 def _own_of(

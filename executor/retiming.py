@@ -19,7 +19,7 @@ Cells are the workspace's flat indices; the schedule's actions use ``(row, col)`
 from __future__ import annotations
 
 from bisect import bisect_left
-from collections.abc import Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import replace
 
 from tilebots.executor.scheduler import Scheduling
@@ -29,10 +29,18 @@ from tilebots.robots.model import Action, ActionKind, Durations
 
 
 def retimed(
-    problem: Problem, scheduling: Scheduling, starts: Sequence[int], durations: Durations
+    problem: Problem,
+    scheduling: Scheduling,
+    starts: Sequence[int],
+    durations: Durations,
+    late: Collection[int] = (),
 ) -> Scheduling:
     """``scheduling`` (robots on ``starts``) with every action as early as the actions it
-    depends on allow (module docstring); its assignments move with the robots' actions."""
+    depends on allow (module docstring); its assignments move with the robots' actions.
+    Then the actions of the robots in ``late`` are put off as late as the actions that
+    depend on them allow within that makespan (they wait first and act just in time; each
+    dependency still holds, so the schedule stays as valid and as long): an extra robot may
+    find room to pass where they would have stood waiting (execution.py)."""
     index = problem.workspace.index
     robots = len(starts)
     # The actions, in tick order: (tick, action).
@@ -96,6 +104,10 @@ def retimed(
             + [new_tick[root(b)] + gap for m in members[g] for b, gap in after[m]]
         )
     makespan = max(new_tick.values(), default=0)
+    if late:
+        # A group of actions of several robots stays where it is unless all of them may move.
+        movable = {g for g, ms in members.items() if all(events[m][1].robot in late for m in ms)}
+        _put_off(new_tick, members, after, root, makespan, movable)
     waits = [Action.wait(r) for r in range(robots)]  # values: one per robot serves every tick
     ticks = [list(waits) for _ in range(makespan)]
     moved: list[list[tuple[int, int]]] = [[] for _ in range(robots)]  # robot -> (old, new)
@@ -110,6 +122,28 @@ def retimed(
         )
     )
     return replace(scheduling, ticks=tuple(map(tuple, ticks)), assignments=assignments)
+
+
+def _put_off(
+    new_tick: dict[int, int],
+    members: dict[int, list[int]],
+    after: Sequence[Sequence[tuple[int, int]]],
+    root: Callable[[int], int],
+    makespan: int,
+    movable: Collection[int],
+) -> None:
+    """``new_tick`` (each group's earliest tick) with every group of ``movable`` as late as
+    the groups that depend on it allow, none past ``makespan``. In reverse order of the
+    earliest ticks (each dependency points to a strictly earlier one), a group's tick is
+    final once every group depending on it has its own."""
+    latest = dict.fromkeys(new_tick, makespan)
+    for g in sorted(new_tick, key=new_tick.__getitem__, reverse=True):
+        tick = latest[g] if g in movable else new_tick[g]
+        new_tick[g] = tick
+        for m in members[g]:
+            for before, gap in after[m]:
+                b = root(before)
+                latest[b] = min(latest[b], tick - gap)
 
 
 def _moved(assignment: Assignment, ticks: Sequence[tuple[int, int]]) -> Assignment:

@@ -94,7 +94,7 @@ def test_a_blocked_attempt_gets_its_joint_search_even_where_robots_could_be_park
 
 
 # Three robots do best with one of them parked; a fourth one parked into the three robots' own
-# schedule costs fewer ticks than into that one.
+# schedule costs fewer ticks than into that one, and fewer again where some robots act late.
 CORRIDOR_WITH_A_BAY = """
 bbs###...
 .bs###gg.
@@ -114,6 +114,11 @@ def test_robots_are_parked_into_the_own_schedule_too_where_the_best_has_robots_p
     assert results[3].parked  # the three robots' best: one parked
     assert results[4].status is ExecutionStatus.FINISHED, results[4].message
     assert problems_of(problem, results[4].schedule) == []
+    # With the schedules only as they are (no robots put off: execution._timings), the own
+    # schedule is what saves ticks; with them, the best one serves as well (49 ticks).
+    as_is = execution._timings
+    monkeypatch.setattr(execution, "_timings", lambda *args: iter([next(as_is(*args))]))
+    own = plan_schedules(problem, plan, (1, 2, 3, 4), ExecutionSettings())
     monkeypatch.setattr(execution, "_own_of", lambda search, settings, count: None)
     only_best = plan_schedules(problem, plan, (1, 2, 3, 4), ExecutionSettings())
-    assert results[4].schedule.makespan < only_best[4].schedule.makespan
+    assert results[4].schedule.makespan < own[4].schedule.makespan < only_best[4].schedule.makespan

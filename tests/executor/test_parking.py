@@ -9,9 +9,14 @@ from itertools import pairwise
 
 from tilebots.executor import parking
 from tilebots.executor.acceptance import goal_cells, world_of
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.execution import (
+    ExecutionSettings,
+    ExecutionStatus,
+    plan_schedule,
+)
 from tilebots.executor.extra_robot import exchange_ticks
 from tilebots.executor.parking import parking_candidates, with_parked
+from tilebots.executor.retiming import retimed
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import Scheduler, Scheduling, SchedulingStatus
 from tilebots.executor.simulator import Assignment, replay
@@ -263,6 +268,37 @@ def test_a_line_crossed_by_a_carrier_with_robots_on_it_is_never_slower_than_one_
         assert result.schedule.makespan <= one.makespan
         assert result.parked and "parked" in result.message
         assert set(result.parked) <= set(result.metrics.idle)
+
+
+# rooms_instance(22) of tests/executor/instances.py: three robots take 17 ticks, as two do,
+# and so do four with one parked (19 before the late timings: execution._timings).
+ROOMS = """
+g..#.g##
+gbbbbbs#
+#sb##bs.
+####..#.
+"""
+
+
+def test_a_robot_finds_room_where_the_acting_robots_wait_late():
+    problem = make_problem(ROOMS)
+    at = problem.workspace.index
+    pairs = (((1, 6), (0, 5)), ((2, 1), (1, 0)), ((0, 5), (0, 0)), ((2, 6), (0, 5)))
+    pairs += (((2, 2), (0, 1)), ((0, 1), (2, 2)))
+    plan = Plan(tuple(Move(at(p), at(d)) for p, d in pairs))
+    three = plan_schedule(problem, plan, ExecutionSettings(robots=3))
+    assert three.schedule.makespan == 17
+    # Into the three robots' schedule as it is (each action as early as it may be), the
+    # fourth robot needs ticks inserted; with their actions as late as they may be, none.
+    base = Scheduling(SchedulingStatus.FINISHED, three.schedule.ticks, three.assignments, "", 0)
+    starts = tuple(at(c) for c in three.starts)
+    spots = [parking_candidates(problem, base, starts)]
+    early = with_parked(problem, base, range(3), 4, starts, spots, slack=10)
+    assert early is not None and early.pauses > 0
+    late = retimed(problem, base, starts, UNIT_DURATIONS, late=range(3))
+    parked = with_parked(problem, late, range(3), 4, starts, spots, slack=10)
+    assert parked is not None and parked.pauses == 0 and len(parked.scheduling.ticks) == 17
+    checked(problem, parked)
 
 
 def test_the_tiles_of_any_tick_come_from_the_snapshots_as_from_a_replay(monkeypatch):

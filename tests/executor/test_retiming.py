@@ -57,6 +57,21 @@ def test_a_robot_that_follows_another_still_waits_for_it():
     replayed(problem, fast, starts)
 
 
+def test_robots_put_off_wait_first_and_act_just_in_time():
+    problem = make_problem(ROW)
+    at = problem.workspace.index
+    move = ActionKind.MOVE
+    # Robot 0 steps right once; robot 1, at the other end, steps left twice.
+    rows = [((move, (0, 1)), (move, (0, 3))), (None, (move, (0, 2)))]
+    starts = (at((0, 0)), at((0, 4)))
+    for late, first in (((), 1), ((1,), 1), ((0,), 2), ((0, 1), 2)):
+        timed = retimed(problem, scheduling_of(rows), starts, Durations(), late)
+        assert len(timed.ticks) == 2
+        assert moves_of(timed, 0) == [(first, move, (0, 1))]
+        assert moves_of(timed, 1) == [(1, move, (0, 3)), (2, move, (0, 2))]  # no slack
+        replayed(problem, timed, starts)
+
+
 def test_longer_actions_keep_their_waits_and_assignments_move_with_their_robot():
     problem = make_problem(ROW)
     at = problem.workspace.index
