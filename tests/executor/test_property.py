@@ -34,12 +34,7 @@ from collections import Counter
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.executor.execution import (
-    ExecutionSettings,
-    ExecutionStatus,
-    plan_schedule,
-    plan_schedules,
-)
+from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedules
 
 from tests.executor.checker import problems_of
 from tests.executor.instances import (
@@ -118,29 +113,34 @@ def test_every_schedule_is_valid_reaches_the_goal_and_is_bounded():
         assert blocked[family] <= most * runs[family], (family, blocked[family], runs[family])
 
 
-def finished_share(maker, robots: int, seeds: range) -> float:
-    done = 0
+def unfinished(maker, seeds: range) -> dict[int, list[int]]:
+    """The seeds whose schedule does not finish, for 2 and for 4 robots. One call per seed
+    for both counts: the 4-robot result builds on the 2-robot one (the same results as a
+    call per count, in less time)."""
+    left: dict[int, list[int]] = {2: [], 4: []}
     for seed in seeds:
         problem, plan = maker(seed)
-        result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
-        done += result.status is ExecutionStatus.FINISHED
-    return done / len(seeds)
+        results = plan_schedules(problem, plan, tuple(left), ExecutionSettings())
+        for robots, result in results.items():
+            if result.status is not ExecutionStatus.FINISHED:
+                left[robots].append(seed)
+    return left
 
 
 @pytest.mark.parametrize(
-    ("maker", "robots", "seeds"),
+    ("maker", "seeds"),
     [
-        (block_instance, 2, range(40)),
-        (block_instance, 4, range(40)),
-        (rooms_instance, 2, range(40)),
-        (rooms_instance, 4, range(0, 40, 2)),
-        (rooms_instance, 4, range(1, 40, 2)),
+        (block_instance, range(40)),
+        (rooms_instance, range(0, 14)),
+        (rooms_instance, range(14, 28)),
+        (rooms_instance, range(28, 40)),
     ],
-    ids=["block-2", "block-4", "rooms-2", "rooms-4-even", "rooms-4-odd"],
+    ids=["block", "rooms-0-13", "rooms-14-27", "rooms-28-39"],
 )
-def test_roomy_structures_finish(maker, robots: int, seeds: range):
+def test_roomy_structures_finish(maker, seeds: range):
     # On fixed seeds 0 to 39: a full block of tiles, and two full rooms joined by a one-tile
-    # corridor, leave room for relays beside the tiles (without relays: 40/40, 37/40, 39/40,
-    # 29/40). One case per test, so that the test workers share them out; rooms with four
-    # robots, the slowest, in two halves of about the same time.
-    assert finished_share(maker, robots, seeds) == 1.0
+    # corridor, leave room for relays beside the tiles: 2 and 4 robots finish on every seed
+    # (without relays: 40/40, 37/40, 39/40, 29/40 for block 2, block 4, rooms 2, rooms 4).
+    # The rooms, the slowest, in three parts of similar time, so that the test workers share
+    # them out.
+    assert unfinished(maker, seeds) == {2: [], 4: []}

@@ -8,7 +8,12 @@ from pathlib import Path
 
 import pytest
 from tilebots.executor.assignment import TaskBook
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.execution import (
+    ExecutionSettings,
+    ExecutionStatus,
+    plan_schedule,
+    plan_schedules,
+)
 from tilebots.executor.ground import Ground
 from tilebots.executor.relays import Relays
 from tilebots.executor.runners import Phase, Runner
@@ -42,8 +47,10 @@ def actions(schedule, kind: ActionKind) -> list[tuple[int, tuple[int, int]]]:
 @pytest.mark.parametrize("number", [1, 2, 3, 4, 5])
 def test_paper_maps_with_glc_plans_finish_for_two_to_four_robots(number):
     problem, plan = paper(number)
-    for robots in (2, 3, 4):
-        result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
+    # One call for the three counts: the result for k robots builds on those for fewer, the
+    # same results as a call per count at about two thirds of the time.
+    results = plan_schedules(problem, plan, (2, 3, 4), ExecutionSettings())
+    for robots, result in results.items():
         assert result.status is ExecutionStatus.FINISHED, (robots, result.message)
         # The independent checker replays every rule and ends on the goal with no tile held.
         assert problems_of(problem, result.schedule) == []

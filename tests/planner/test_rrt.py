@@ -6,6 +6,7 @@ from itertools import pairwise
 
 import pytest
 from tilebots.maps.generator import GeneratorSettings, generate
+from tilebots.planner.configuration import Configuration
 from tilebots.planner.cost import sequence_cost
 from tilebots.planner.interface import PlannerStatus
 from tilebots.planner.iterated import glc_planner, mwpm_planner
@@ -32,21 +33,35 @@ def generated(seed: int, size: int = 12, n: int = 8, density: float = 0.2) -> Pr
 
 def assert_tree_consistent(planner: RRTStar, problem: Problem) -> None:
     """Every node's stored cost is the cost of its path from the root, and its robot cell is
-    the last dropoff of that path: the invariant that keeps rewiring from raising costs."""
+    the last dropoff of that path: the invariant that keeps rewiring from raising costs.
+
+    A node's path is its parent's path and then its own edge, so the replay of the parent's
+    path (configuration, robot cell, cost) is carried on by the edge: the same sums as
+    replaying every path from the root, without the stored costs, in linear time."""
     tree = planner.tree
+    replays: dict[int, tuple[Configuration, int | None, int]] = {}
+
+    def replay(node: int) -> tuple[Configuration, int | None, int]:
+        """The state at the end of ``tree.path(node)`` and the cost of that path."""
+        chain = []
+        while node > 0 and node not in replays:
+            chain.append(node)
+            node = tree.parents[node]
+        state = replays[node] if node > 0 else (problem.start, problem.robot_start, 0)
+        for child in reversed(chain):
+            config, robot, cost = state
+            edge = tree.edges[child]
+            cost += sequence_cost(config, robot, edge).total
+            for move in edge:
+                config, robot = config.moved(move.pickup, move.dropoff), move.dropoff
+            state = replays[child] = (config, robot, cost)
+        return state
+
     for node in range(len(tree)):
-        moves = tree.path(node)
-        config = problem.start
-        for move in moves:
-            config = config.moved(move.pickup, move.dropoff)
+        config, robot, cost = replay(node)
         assert config == tree.configs[node]
-        expected_robot = (
-            moves[-1].dropoff
-            if moves
-            else (NO_ROBOT if problem.robot_start is None else problem.robot_start)
-        )
-        assert tree.robots[node] == expected_robot
-        assert tree.costs[node] == sequence_cost(problem.start, problem.robot_start, moves).total
+        assert tree.robots[node] == (NO_ROBOT if robot is None else robot)
+        assert tree.costs[node] == cost
         assert 1 <= len(tree.edges[node]) <= planner.parameters.rad or node == 0
 
 
