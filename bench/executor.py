@@ -20,6 +20,7 @@ from pathlib import Path
 
 from tilebots.bench.registry import benchmark
 from tilebots.executor.execution import ExecutionSettings, plan_schedule, plan_schedules
+from tilebots.executor.walks import COMPILED
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.maps.mapfile import read_map
 from tilebots.planner.move import Move, check_move
@@ -191,6 +192,8 @@ def long_plan_lines(first: Problem) -> None:
     """Schedule the long plan on ``first`` for 1 and 4 robots and print the times (wall and
     CPU: the machine may be shared)."""
     problem, plan = long_plan(first)
+    searches = "compiled (executor/_searches.c)" if COMPILED else "Python (the C part not built)"
+    print(f"  long plan: the scheduler's searches {searches}")
     for k in (1, 4):
         began, cpu = time.perf_counter(), time.process_time()
         result = plan_schedule(problem, plan, ExecutionSettings(robots=k))

@@ -8,7 +8,6 @@ Every step costs the same, so the searches go level by level rather than with a 
 
 from __future__ import annotations
 
-import contextlib
 import heapq
 from collections.abc import Collection, Iterable, Mapping, Sequence
 
@@ -304,11 +303,14 @@ REFERENCE = {f.__name__: f for f in (distances_to, walk, spread, connects)}
 """The Python versions of the searches that executor/_searches.c compiles: the reference its
 versions are tested against (the same results, dict order included)."""
 
-# Not built (no C compiler where it was installed): the Python versions above serve.
-with contextlib.suppress(ImportError):
+try:
     from tilebots.executor._searches import (  # type: ignore[import-not-found]
         connects,
         distances_to,
         spread,
         walk,
     )
+
+    COMPILED = True
+except ImportError:  # not built (no C compiler where it was installed): the Python ones serve
+    COMPILED = False

@@ -120,6 +120,7 @@ def test_the_compiled_searches_give_what_the_python_ones_give(seed):
 
 
 def test_walks_uses_the_compiled_searches():
+    assert walks.COMPILED
     assert walks.walk is _searches.walk and walks.distances_to is _searches.distances_to
     assert walks.spread is _searches.spread and walks.connects is _searches.connects
 
