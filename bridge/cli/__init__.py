@@ -94,14 +94,8 @@ def _main(argv: list[str]) -> int:
     args.argv = list(argv)
     from tilebots.bridge.cli.errors import CommandError
     from tilebots.bridge.cli.options import check_ranges
-    from tilebots.maps.atomic import OutputError
-    from tilebots.maps.generator import GenerationError
-    from tilebots.maps.mapfile import MapError
     from tilebots.maps.text import one_line
-    from tilebots.planner.plan import PlanFormatError
-    from tilebots.planner.problem import ProblemError
 
-    user_errors = (MapError, PlanFormatError, ProblemError, GenerationError, OutputError)
     try:
         check_ranges(parser, args)
         return int(args.run(args) or 0)
@@ -110,10 +104,32 @@ def _main(argv: list[str]) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
-    except (*user_errors, CommandError, OSError) as error:
+    # The tuple is built only when an error comes out (the clause is evaluated then).
+    except (*_user_errors(), CommandError, OSError) as error:
         message = _os_message(error) if isinstance(error, OSError) else str(error)
         print(f"tilebots: error: {one_line(message)}", file=sys.stderr)
         return 2
+
+
+USER_ERRORS = (
+    ("tilebots.maps.mapfile", "MapError"),
+    ("tilebots.planner.plan", "PlanFormatError"),
+    ("tilebots.planner.problem", "ProblemError"),
+    ("tilebots.maps.generator", "GenerationError"),
+    ("tilebots.maps.atomic", "OutputError"),
+)
+"""The errors of bad input (one line, exit 2) by module and name."""
+
+
+def _user_errors() -> tuple[type[Exception], ...]:
+    """The classes of :data:`USER_ERRORS` whose modules are imported: a module never imported
+    raised nothing. So a command that needs neither numpy nor the planners (a reference
+    `bridge`, one process per robot) does not import them for its error handling."""
+    found = []
+    for module, name in USER_ERRORS:
+        if module in sys.modules:
+            found.append(getattr(sys.modules[module], name))
+    return tuple(found)
 
 
 def _os_message(error: OSError) -> str:
