@@ -183,7 +183,7 @@ def _find_track(
     heuristic: Mapping[int, int],
 ) -> tuple[Track | None, bool]:
     """:func:`find_track` once ``start`` has an estimate, in Python: the reference of the
-    compiled search (executor/_searches.c), which gives the same tracks."""
+    compiled search (executor/_searches/tracks.c), which gives the same tracks."""
     if move_ticks == 1:
         dived = _dive(neighbours, start, start_tick, goals, reservations, budget, heuristic)
         if dived is not None:

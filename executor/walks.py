@@ -300,7 +300,7 @@ def descends(
 
 
 REFERENCE = {f.__name__: f for f in (distances_to, walk, spread, connects)}
-"""The Python versions of the searches that executor/_searches.c compiles: the reference its
+"""The Python versions of the searches that executor/_searches/walks.c compiles: the reference its
 versions are tested against (the same results, dict order included)."""
 
 try:

@@ -67,7 +67,7 @@ def test_a_spread_from_a_start_gives_every_walk_from_there():
             assert walks.walk_back(parent, order, start, targets) == expected
 
 
-# The compiled searches (executor/_searches.c) against walks.py's own Python versions ------------
+# The compiled searches (executor/_searches/walks.c) against the Python versions ------
 
 
 def searches(seed: int) -> tuple:

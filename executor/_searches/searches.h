@@ -1,0 +1,169 @@
+/* What the compiled searches share: the masks, neighbours and lists of cells they work on,
+ * and the module's functions (walks.c: walks.py's searches; tracks.c: paths.py's). */
+#ifndef TILEBOTS_SEARCHES_H
+#define TILEBOTS_SEARCHES_H
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* A copy of the mask (so the search may mark cells) with its length. */
+typedef struct {
+    unsigned char *open;
+    Py_ssize_t size;
+} Mask;
+
+static inline int mask_copy(PyObject *walkable, Mask *mask) {
+    Py_buffer view;
+    PyObject *owned = NULL;
+    if (PyObject_GetBuffer(walkable, &view, PyBUF_SIMPLE) != 0) {
+        PyErr_Clear();
+        owned = PyByteArray_FromObject(walkable);
+        if (owned == NULL) return -1;
+        if (PyObject_GetBuffer(owned, &view, PyBUF_SIMPLE) != 0) {
+            Py_DECREF(owned);
+            return -1;
+        }
+    }
+    mask->size = view.len;
+    mask->open = (unsigned char *)malloc(view.len > 0 ? (size_t)view.len : 1);
+    if (mask->open == NULL) {
+        PyBuffer_Release(&view);
+        Py_XDECREF(owned);
+        PyErr_NoMemory();
+        return -1;
+    }
+    const unsigned char *bytes = (const unsigned char *)view.buf;
+    for (Py_ssize_t i = 0; i < view.len; i++) mask->open[i] = bytes[i] ? 1 : 0;
+    PyBuffer_Release(&view);
+    Py_XDECREF(owned);
+    return 0;
+}
+
+/* The neighbours' outer sequence as a fast sequence (a list or tuple, not copied). */
+typedef struct {
+    PyObject *fast;
+    PyObject **items;
+    Py_ssize_t size;
+} Neighbours;
+
+static inline int neighbours_open(PyObject *neighbours, Neighbours *out) {
+    out->fast = PySequence_Fast(neighbours, "neighbours must be a sequence");
+    if (out->fast == NULL) return -1;
+    out->items = PySequence_Fast_ITEMS(out->fast);
+    out->size = PySequence_Fast_GET_SIZE(out->fast);
+    return 0;
+}
+
+/* The tuple of ``cell``'s neighbours (borrowed), checked. */
+static inline PyObject *around(const Neighbours *nbs, Py_ssize_t cell) {
+    if (cell < 0 || cell >= nbs->size) {
+        PyErr_Format(PyExc_IndexError, "cell %zd outside the neighbours (%zd cells)", cell,
+                     nbs->size);
+        return NULL;
+    }
+    PyObject *row = nbs->items[cell];
+    if (!PyTuple_Check(row)) {
+        PyErr_SetString(PyExc_TypeError, "neighbours must hold tuples of cells");
+        return NULL;
+    }
+    return row;
+}
+
+static inline int cell_of(PyObject *item, Py_ssize_t size, Py_ssize_t *cell) {
+    Py_ssize_t value = PyLong_AsSsize_t(item);
+    if (value == -1 && PyErr_Occurred()) return -1;
+    if (value < 0 || value >= size) {
+        PyErr_Format(PyExc_IndexError, "cell %zd outside the mask (%zd cells)", value, size);
+        return -1;
+    }
+    *cell = value;
+    return 0;
+}
+
+/* A growable array of cells (and, for the searches that need them, their int objects). */
+typedef struct {
+    Py_ssize_t *cells;
+    PyObject **objects; /* borrowed */
+    Py_ssize_t length, capacity;
+} Cells;
+
+static inline int cells_push(Cells *list, Py_ssize_t cell, PyObject *object) {
+    if (list->length == list->capacity) {
+        Py_ssize_t capacity = list->capacity ? 2 * list->capacity : 64;
+        Py_ssize_t *cells = (Py_ssize_t *)realloc(list->cells, capacity * sizeof(Py_ssize_t));
+        if (cells == NULL) {
+            PyErr_NoMemory();
+            return -1;
+        }
+        list->cells = cells;
+        PyObject **objects = (PyObject **)realloc(list->objects, capacity * sizeof(PyObject *));
+        if (objects == NULL) {
+            PyErr_NoMemory();
+            return -1;
+        }
+        list->objects = objects;
+        list->capacity = capacity;
+    }
+    list->cells[list->length] = cell;
+    list->objects[list->length] = object;
+    list->length++;
+    return 0;
+}
+
+static inline void cells_free(Cells *list) {
+    free(list->cells);
+    free(list->objects);
+    list->cells = NULL;
+    list->objects = NULL;
+    list->length = list->capacity = 0;
+}
+
+/* Cells of an iterable into ``list`` (objects kept alive by ``keep``, a new list). */
+static inline int cells_from(PyObject *iterable, Py_ssize_t size, Cells *list, PyObject *keep) {
+    PyObject *iterator = PyObject_GetIter(iterable);
+    if (iterator == NULL) return -1;
+    PyObject *item;
+    while ((item = PyIter_Next(iterator)) != NULL) {
+        Py_ssize_t cell;
+        if (cell_of(item, size, &cell) != 0 || PyList_Append(keep, item) != 0 ||
+            cells_push(list, cell, item) != 0) {
+            Py_DECREF(item);
+            Py_DECREF(iterator);
+            return -1;
+        }
+        Py_DECREF(item);
+    }
+    Py_DECREF(iterator);
+    return PyErr_Occurred() ? -1 : 0;
+}
+
+/* Marks every cell of an iterable with ``mark`` in ``marks`` (cells outside: an error). */
+static inline int mark_cells(PyObject *iterable, unsigned char *marks, Py_ssize_t size,
+                      unsigned char mark) {
+    if (iterable == NULL || iterable == Py_None) return 0;
+    PyObject *iterator = PyObject_GetIter(iterable);
+    if (iterator == NULL) return -1;
+    PyObject *item;
+    while ((item = PyIter_Next(iterator)) != NULL) {
+        Py_ssize_t cell;
+        int failed = cell_of(item, size, &cell);
+        Py_DECREF(item);
+        if (failed) {
+            Py_DECREF(iterator);
+            return -1;
+        }
+        marks[cell] = mark;
+    }
+    Py_DECREF(iterator);
+    return PyErr_Occurred() ? -1 : 0;
+}
+
+PyObject *searches_distances_to(PyObject *self, PyObject *args);
+PyObject *searches_walk(PyObject *self, PyObject *args);
+PyObject *searches_spread(PyObject *self, PyObject *args);
+PyObject *searches_connects(PyObject *self, PyObject *args);
+PyObject *searches_search(PyObject *self, PyObject *args);
+
+#endif

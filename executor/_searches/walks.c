@@ -1,0 +1,401 @@
+/* walks.py's breadth-first searches, compiled: distances_to, walk, spread, connects. */
+#include "searches.h"
+
+/* A cell waiting for its level of ``cost``: goals in ``goals`` order first, then the cells
+ * the level before reached, in the order it reached them (``sequence``), as in Python. */
+typedef struct {
+    long long cost;
+    long long sequence;
+    Py_ssize_t cell;
+    PyObject *object; /* borrowed */
+} Entry;
+
+typedef struct {
+    Entry *entries;
+    Py_ssize_t length, capacity;
+} Entries;
+
+static int entries_push(Entries *list, Entry entry) {
+    if (list->length == list->capacity) {
+        Py_ssize_t capacity = list->capacity ? 2 * list->capacity : 256;
+        Entry *entries = (Entry *)realloc(list->entries, capacity * sizeof(Entry));
+        if (entries == NULL) {
+            PyErr_NoMemory();
+            return -1;
+        }
+        list->entries = entries;
+        list->capacity = capacity;
+    }
+    list->entries[list->length++] = entry;
+    return 0;
+}
+
+static int entry_order(const void *a, const void *b) {
+    const Entry *x = (const Entry *)a, *y = (const Entry *)b;
+    if (x->cost != y->cost) return x->cost < y->cost ? -1 : 1;
+    return x->sequence < y->sequence ? -1 : (x->sequence > y->sequence);
+}
+
+/* distances_to(neighbours, walkable, goals, step, wanted=()) -> dict: walks.distances_to (a
+ * goal's cell takes its cheapest level; a level's cells expand into the level one step
+ * dearer; with ``wanted`` cells, the search stops after the level that gave the last of them
+ * a distance). The levels come from two lists: the walkable goals sorted by cost (in
+ * ``goals`` order within a cost), and the cells the levels reached, in the order they were
+ * reached: their costs never decrease, since the levels go by increasing cost. A level's
+ * goals come before its reached cells, as in Python; a cell is queued once, for the first
+ * (cheapest) level that reaches it. */
+PyObject *searches_distances_to(PyObject *self, PyObject *args) {
+    PyObject *neighbours, *walkable, *goals, *wanted_in = NULL;
+    long long step;
+    if (!PyArg_ParseTuple(args, "OOO!L|O", &neighbours, &walkable, &PyDict_Type, &goals, &step,
+                          &wanted_in))
+        return NULL;
+    if (step < 1) {
+        PyErr_SetString(PyExc_ValueError, "step must be at least 1");
+        return NULL;
+    }
+    Mask mask = {NULL, 0};
+    Neighbours nbs = {NULL, NULL, 0};
+    Entries sources = {NULL, 0, 0}, queue = {NULL, 0, 0};
+    PyObject *found = NULL, *value = NULL;
+    unsigned char *wanted = NULL, *queued = NULL;
+    Py_ssize_t missing = 0;
+    if (mask_copy(walkable, &mask) != 0 || neighbours_open(neighbours, &nbs) != 0) goto fail;
+    found = PyDict_New();
+    wanted = (unsigned char *)calloc(mask.size > 0 ? (size_t)mask.size : 1, 1);
+    queued = (unsigned char *)calloc(mask.size > 0 ? (size_t)mask.size : 1, 1);
+    if (found == NULL) goto fail;
+    if (wanted == NULL || queued == NULL) {
+        PyErr_NoMemory();
+        goto fail;
+    }
+    {
+        Py_ssize_t position = 0;
+        PyObject *key, *cost_object;
+        while (PyDict_Next(goals, &position, &key, &cost_object)) {
+            Py_ssize_t cell;
+            if (cell_of(key, mask.size, &cell) != 0) goto fail;
+            if (!mask.open[cell]) continue;
+            long long cost = PyLong_AsLongLong(cost_object);
+            if (cost == -1 && PyErr_Occurred()) goto fail;
+            Entry entry = {cost, sources.length, cell, key};
+            if (entries_push(&sources, entry) != 0) goto fail;
+        }
+        if (sources.length > 1)
+            qsort(sources.entries, (size_t)sources.length, sizeof(Entry), entry_order);
+    }
+    if (wanted_in != NULL) {
+        PyObject *iterator = PyObject_GetIter(wanted_in);
+        if (iterator == NULL) goto fail;
+        PyObject *item;
+        while ((item = PyIter_Next(iterator)) != NULL) {
+            Py_ssize_t cell = PyLong_AsSsize_t(item);
+            Py_DECREF(item);
+            if (cell == -1 && PyErr_Occurred()) {
+                Py_DECREF(iterator);
+                goto fail;
+            }
+            if (cell < 0 || cell >= mask.size) {
+                missing = -1; /* never found: the search runs to the end */
+                continue;
+            }
+            if (!wanted[cell]) {
+                wanted[cell] = 1;
+                if (missing >= 0) missing++;
+            }
+        }
+        Py_DECREF(iterator);
+        if (PyErr_Occurred()) goto fail;
+    }
+    int stopping = missing != 0; /* the Python version stops only if it wanted some */
+    Py_ssize_t next_source = 0, next_queued = 0;
+    while (next_source < sources.length || next_queued < queue.length) {
+        long long cost;
+        if (next_queued == queue.length)
+            cost = sources.entries[next_source].cost;
+        else if (next_source == sources.length)
+            cost = queue.entries[next_queued].cost;
+        else {
+            cost = sources.entries[next_source].cost;
+            if (queue.entries[next_queued].cost < cost) cost = queue.entries[next_queued].cost;
+        }
+        /* One level: its goals, then the cells the level before reached. */
+        for (int part = 0; part < 2; part++) {
+            Entries *list = part ? &queue : &sources;
+            Py_ssize_t *index = part ? &next_queued : &next_source;
+            while (*index < list->length && list->entries[*index].cost == cost) {
+                Entry entry = list->entries[(*index)++];
+                if (!mask.open[entry.cell]) continue;
+                mask.open[entry.cell] = 0;
+                if (value == NULL) {
+                    value = PyLong_FromLongLong(cost);
+                    if (value == NULL) goto fail;
+                }
+                if (PyDict_SetItem(found, entry.object, value) != 0) goto fail;
+                if (wanted[entry.cell] == 1) {
+                    wanted[entry.cell] = 2;
+                    if (missing > 0) missing--;
+                }
+                PyObject *row = around(&nbs, entry.cell);
+                if (row == NULL) goto fail;
+                Py_ssize_t count = PyTuple_GET_SIZE(row);
+                for (Py_ssize_t j = 0; j < count; j++) {
+                    PyObject *item = PyTuple_GET_ITEM(row, j);
+                    Py_ssize_t nb;
+                    if (cell_of(item, mask.size, &nb) != 0) goto fail;
+                    if (!mask.open[nb] || queued[nb]) continue;
+                    queued[nb] = 1;
+                    Entry reached = {cost + step, 0, nb, item};
+                    if (entries_push(&queue, reached) != 0) goto fail;
+                }
+            }
+        }
+        Py_CLEAR(value);
+        if (stopping && missing == 0) break;
+    }
+    free(mask.open);
+    free(wanted);
+    free(queued);
+    free(sources.entries);
+    free(queue.entries);
+    Py_DECREF(nbs.fast);
+    return found;
+fail:
+    free(mask.open);
+    free(wanted);
+    free(queued);
+    free(sources.entries);
+    free(queue.entries);
+    Py_XDECREF(nbs.fast);
+    Py_XDECREF(found);
+    Py_XDECREF(value);
+    return NULL;
+}
+
+/* The cells reached from ``start`` in breadth-first order, each with its parent's index in
+ * ``order`` (-1 for the start); ``targets`` marked 2 in ``open`` stop the search at the first
+ * one reached (returned in ``*hit`` as its index, else -1). */
+static int breadth_first(const Neighbours *nbs, Mask *mask, Py_ssize_t start,
+                         PyObject *start_object, Cells *order, Py_ssize_t **parents,
+                         Py_ssize_t *hit) {
+    *hit = -1;
+    *parents = (Py_ssize_t *)malloc((mask->size > 0 ? (size_t)mask->size : 1) *
+                                    sizeof(Py_ssize_t));
+    if (*parents == NULL) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    mask->open[start] = 0;
+    if (cells_push(order, start, start_object) != 0) return -1;
+    (*parents)[0] = -1;
+    for (Py_ssize_t i = 0; i < order->length; i++) {
+        PyObject *row = around(nbs, order->cells[i]);
+        if (row == NULL) return -1;
+        Py_ssize_t count = PyTuple_GET_SIZE(row);
+        for (Py_ssize_t j = 0; j < count; j++) {
+            PyObject *item = PyTuple_GET_ITEM(row, j);
+            Py_ssize_t nb;
+            if (cell_of(item, mask->size, &nb) != 0) return -1;
+            unsigned char mark = mask->open[nb];
+            if (!mark) continue;
+            mask->open[nb] = 0;
+            (*parents)[order->length] = i;
+            if (cells_push(order, nb, item) != 0) return -1;
+            if (mark == 2) {
+                *hit = order->length - 1;
+                return 0;
+            }
+        }
+    }
+    return 0;
+}
+
+/* walk(neighbours, walkable, start, targets, blocked) -> list | None: walks.walk. */
+PyObject *searches_walk(PyObject *self, PyObject *args) {
+    PyObject *neighbours, *walkable, *start_object, *targets, *blocked = NULL;
+    if (!PyArg_ParseTuple(args, "OOOO|O", &neighbours, &walkable, &start_object, &targets,
+                          &blocked))
+        return NULL;
+    Mask mask = {NULL, 0};
+    Neighbours nbs = {NULL, NULL, 0};
+    Cells order = {0}, goal = {0};
+    Py_ssize_t *parents = NULL;
+    PyObject *keep = NULL, *route = NULL;
+    Py_ssize_t start;
+    if (mask_copy(walkable, &mask) != 0 || neighbours_open(neighbours, &nbs) != 0) goto fail;
+    keep = PyList_New(0);
+    if (keep == NULL) goto fail;
+    if (cell_of(start_object, mask.size, &start) != 0) goto fail;
+    if (cells_from(targets, mask.size, &goal, keep) != 0) goto fail;
+    for (Py_ssize_t i = 0; i < goal.length; i++) {
+        if (goal.cells[i] == start) {
+            route = PyList_New(1);
+            if (route == NULL) goto fail;
+            Py_INCREF(start_object);
+            PyList_SET_ITEM(route, 0, start_object);
+            goto done;
+        }
+    }
+    if (mark_cells(blocked, mask.open, mask.size, 0) != 0) goto fail;
+    for (Py_ssize_t i = 0; i < goal.length; i++)
+        if (mask.open[goal.cells[i]]) mask.open[goal.cells[i]] = 2;
+    Py_ssize_t hit;
+    if (breadth_first(&nbs, &mask, start, start_object, &order, &parents, &hit) != 0) goto fail;
+    if (hit < 0) {
+        route = Py_None;
+        Py_INCREF(route);
+        goto done;
+    }
+    Py_ssize_t length = 1;
+    for (Py_ssize_t i = hit; parents[i] != -1; i = parents[i]) length++;
+    route = PyList_New(length);
+    if (route == NULL) goto fail;
+    for (Py_ssize_t i = hit, k = length - 1; i != -1; i = parents[i], k--) {
+        Py_INCREF(order.objects[i]);
+        PyList_SET_ITEM(route, k, order.objects[i]);
+    }
+done:
+    free(mask.open);
+    free(parents);
+    Py_DECREF(nbs.fast);
+    Py_DECREF(keep);
+    cells_free(&order);
+    cells_free(&goal);
+    return route;
+fail:
+    free(mask.open);
+    free(parents);
+    Py_XDECREF(nbs.fast);
+    Py_XDECREF(keep);
+    Py_XDECREF(route);
+    cells_free(&order);
+    cells_free(&goal);
+    return NULL;
+}
+
+/* spread(neighbours, walkable, start, blocked) -> dict: walks.spread. */
+PyObject *searches_spread(PyObject *self, PyObject *args) {
+    PyObject *neighbours, *walkable, *start_object, *blocked = NULL;
+    if (!PyArg_ParseTuple(args, "OOO|O", &neighbours, &walkable, &start_object, &blocked))
+        return NULL;
+    Mask mask = {NULL, 0};
+    Neighbours nbs = {NULL, NULL, 0};
+    Cells order = {0};
+    Py_ssize_t *parents = NULL;
+    PyObject *parent = NULL, *none = NULL;
+    Py_ssize_t start, hit;
+    if (mask_copy(walkable, &mask) != 0 || neighbours_open(neighbours, &nbs) != 0) goto fail;
+    if (cell_of(start_object, mask.size, &start) != 0) goto fail;
+    if (mark_cells(blocked, mask.open, mask.size, 0) != 0) goto fail;
+    if (breadth_first(&nbs, &mask, start, start_object, &order, &parents, &hit) != 0) goto fail;
+    parent = PyDict_New();
+    none = PyLong_FromLong(-1);
+    if (parent == NULL || none == NULL) goto fail;
+    for (Py_ssize_t i = 0; i < order.length; i++) {
+        PyObject *from = parents[i] < 0 ? none : order.objects[parents[i]];
+        if (PyDict_SetItem(parent, order.objects[i], from) != 0) goto fail;
+    }
+    free(mask.open);
+    free(parents);
+    Py_DECREF(nbs.fast);
+    Py_DECREF(none);
+    cells_free(&order);
+    return parent;
+fail:
+    free(mask.open);
+    free(parents);
+    Py_XDECREF(nbs.fast);
+    Py_XDECREF(parent);
+    Py_XDECREF(none);
+    cells_free(&order);
+    return NULL;
+}
+
+/* connects(neighbours, walkable, start, targets, blocked) -> bool: walks.connects (a search
+ * from both ends, the smaller side first). */
+PyObject *searches_connects(PyObject *self, PyObject *args) {
+    PyObject *neighbours, *walkable, *start_object, *targets, *blocked = NULL;
+    if (!PyArg_ParseTuple(args, "OOOO|O", &neighbours, &walkable, &start_object, &targets,
+                          &blocked))
+        return NULL;
+    Mask mask = {NULL, 0};
+    Neighbours nbs = {NULL, NULL, 0};
+    Cells goal = {0}, sides[3] = {{0}, {0}, {0}}, following = {0};
+    PyObject *keep = NULL, *result = NULL;
+    unsigned char *side = NULL;
+    Py_ssize_t start;
+    if (mask_copy(walkable, &mask) != 0 || neighbours_open(neighbours, &nbs) != 0) goto fail;
+    keep = PyList_New(0);
+    if (keep == NULL) goto fail;
+    if (cell_of(start_object, mask.size, &start) != 0) goto fail;
+    if (cells_from(targets, mask.size, &goal, keep) != 0) goto fail;
+    for (Py_ssize_t i = 0; i < goal.length; i++) {
+        if (goal.cells[i] == start) {
+            result = Py_True;
+            goto done;
+        }
+    }
+    if (mark_cells(blocked, mask.open, mask.size, 0) != 0) goto fail;
+    mask.open[start] = 0;
+    side = (unsigned char *)calloc(mask.size > 0 ? (size_t)mask.size : 1, 1);
+    if (side == NULL) {
+        PyErr_NoMemory();
+        goto fail;
+    }
+    side[start] = 1;
+    if (cells_push(&sides[1], start, NULL) != 0) goto fail;
+    for (Py_ssize_t i = 0; i < goal.length; i++) {
+        Py_ssize_t cell = goal.cells[i];
+        if (mask.open[cell]) {
+            side[cell] = 2;
+            if (cells_push(&sides[2], cell, NULL) != 0) goto fail;
+        }
+    }
+    result = Py_False;
+    while (sides[1].length && sides[2].length) {
+        int mine = sides[1].length <= sides[2].length ? 1 : 2;
+        int other = 3 - mine;
+        following.length = 0;
+        for (Py_ssize_t i = 0; i < sides[mine].length; i++) {
+            PyObject *row = around(&nbs, sides[mine].cells[i]);
+            if (row == NULL) goto fail;
+            Py_ssize_t count = PyTuple_GET_SIZE(row);
+            for (Py_ssize_t j = 0; j < count; j++) {
+                Py_ssize_t nb;
+                if (cell_of(PyTuple_GET_ITEM(row, j), mask.size, &nb) != 0) goto fail;
+                unsigned char seen = side[nb];
+                if (seen == other) {
+                    result = Py_True;
+                    goto done;
+                }
+                if (!seen && mask.open[nb]) {
+                    side[nb] = (unsigned char)mine;
+                    if (cells_push(&following, nb, NULL) != 0) goto fail;
+                }
+            }
+        }
+        Cells swap = sides[mine];
+        sides[mine] = following;
+        following = swap;
+    }
+done:
+    Py_INCREF(result);
+    free(mask.open);
+    free(side);
+    Py_DECREF(nbs.fast);
+    Py_DECREF(keep);
+    cells_free(&goal);
+    for (int i = 0; i < 3; i++) cells_free(&sides[i]);
+    cells_free(&following);
+    return result;
+fail:
+    free(mask.open);
+    free(side);
+    Py_XDECREF(nbs.fast);
+    Py_XDECREF(keep);
+    cells_free(&goal);
+    for (int i = 0; i < 3; i++) cells_free(&sides[i]);
+    cells_free(&following);
+    return NULL;
+}
+
