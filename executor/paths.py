@@ -69,24 +69,16 @@ class Reservations:
 
     def __init__(self, tracks: Iterable[Track], now: int) -> None:
         self.now = now
-        self.horizon = now
-        self.at: dict[int, int] = {}
+        reserve = _reserve if _searches is None else _searches.reserve
+        self.at: dict[int, int]
         """The robot on a cell at a tick, by state (``cell << TICK_BITS | tick``)."""
-        self.final: dict[int, int] = {}
-        self.last_use: dict[int, int] = {}
-        at, last_use = self.at, self.last_use
-        for owner, track in enumerate(tracks):
-            end = track.end
-            if end > self.horizon:
-                self.horizon = end
-            first = max(track.start, now)
-            # The cells from ``first`` on, in tick order (a track's cells are its ticks).
-            for tick, cell in enumerate(track.cells[first - track.start :], first):
-                at[cell << TICK_BITS | tick] = owner
-                if last_use.get(cell, -1) < tick:
-                    last_use[cell] = tick
-            self.final[track.final] = end
-            last_use[track.final] = FOREVER
+        self.final: dict[int, int]
+        """The tick from which a track's robot holds its last cell, by that cell."""
+        self.last_use: dict[int, int]
+        """The last tick a robot stands on a cell (:data:`FOREVER` for a last cell)."""
+        self.horizon: int
+        """The last tick with a planned cell (``now`` at least)."""
+        self.at, self.final, self.last_use, self.horizon = reserve(tracks, now)
 
     def occupied(self, cell: int, tick: int) -> bool:
         if cell << TICK_BITS | tick in self.at:
@@ -111,6 +103,31 @@ class Reservations:
             if cell << TICK_BITS | when in self.at:
                 return when
         return since
+
+
+def _reserve(
+    tracks: Iterable[Track], now: int
+) -> tuple[dict[int, int], dict[int, int], dict[int, int], int]:
+    """:class:`Reservations`' tables (``at``, ``final``, ``last_use``, ``horizon``) in Python:
+    the reference of the compiled ``reserve`` (executor/_searches/tracks.c), which builds the
+    same dicts in the same order."""
+    at: dict[int, int] = {}
+    final: dict[int, int] = {}
+    last_use: dict[int, int] = {}
+    horizon = now
+    for owner, track in enumerate(tracks):
+        end = track.end
+        if end > horizon:
+            horizon = end
+        first = max(track.start, now)
+        # The cells from ``first`` on, in tick order (a track's cells are its ticks).
+        for tick, cell in enumerate(track.cells[first - track.start :], first):
+            at[cell << TICK_BITS | tick] = owner
+            if last_use.get(cell, -1) < tick:
+                last_use[cell] = tick
+        final[track.final] = end
+        last_use[track.final] = FOREVER
+    return at, final, last_use, horizon
 
 
 def plan_path(

@@ -165,5 +165,6 @@ PyObject *searches_walk(PyObject *self, PyObject *args);
 PyObject *searches_spread(PyObject *self, PyObject *args);
 PyObject *searches_connects(PyObject *self, PyObject *args);
 PyObject *searches_search(PyObject *self, PyObject *args);
+PyObject *searches_reserve(PyObject *self, PyObject *args);
 
 #endif

@@ -440,3 +440,91 @@ fail:
 #undef RECORD
 }
 
+
+/* ``object.name`` as a number in ``*value`` (0, or -1 with an exception set). */
+static int number_of(PyObject *object, const char *name, long long *value) {
+    PyObject *attribute = PyObject_GetAttrString(object, name);
+    if (attribute == NULL) return -1;
+    *value = PyLong_AsLongLong(attribute);
+    Py_DECREF(attribute);
+    return (*value == -1 && PyErr_Occurred()) ? -1 : 0;
+}
+
+/* reserve(tracks, now) -> (at, final, last_use, horizon): paths.Reservations' tables of the
+ * tracks from tick ``now`` on, built in the same order as its Python version (_reserve). */
+PyObject *searches_reserve(PyObject *self, PyObject *args) {
+    PyObject *tracks_in;
+    long long now;
+    if (!PyArg_ParseTuple(args, "OL", &tracks_in, &now)) return NULL;
+    PyObject *tracks = PySequence_Fast(tracks_in, "tracks must be iterable");
+    if (tracks == NULL) return NULL;
+    PyObject *at = PyDict_New(), *final = PyDict_New(), *last_use = PyDict_New();
+    PyObject *forever = PyLong_FromLongLong(1LL << 60);
+    PyObject *cells = NULL, *owner = NULL, *end_object = NULL, *result = NULL;
+    long long horizon = now;
+    if (at == NULL || final == NULL || last_use == NULL || forever == NULL) goto fail;
+    Py_ssize_t count = PySequence_Fast_GET_SIZE(tracks);
+    PyObject **items = PySequence_Fast_ITEMS(tracks);
+    for (Py_ssize_t index = 0; index < count; index++) {
+        PyObject *track = items[index];
+        long long start, end;
+        if (number_of(track, "start", &start) != 0 || number_of(track, "end", &end) != 0)
+            goto fail;
+        PyObject *listed = PyObject_GetAttrString(track, "cells");
+        if (listed == NULL) goto fail;
+        cells = PySequence_Fast(listed, "a track's cells must be a sequence");
+        Py_DECREF(listed);
+        if (cells == NULL) goto fail;
+        Py_ssize_t length = PySequence_Fast_GET_SIZE(cells);
+        if (length == 0) {
+            PyErr_SetString(PyExc_ValueError, "a track has at least one cell");
+            goto fail;
+        }
+        PyObject **cell_items = PySequence_Fast_ITEMS(cells);
+        if (end > horizon) horizon = end;
+        long long first = start > now ? start : now;
+        owner = PyLong_FromSsize_t(index);
+        if (owner == NULL) goto fail;
+        for (Py_ssize_t i = (Py_ssize_t)(first - start); i < length; i++) {
+            long long tick = start + i;
+            PyObject *cell_object = cell_items[i];
+            long long cell = PyLong_AsLongLong(cell_object);
+            if (cell == -1 && PyErr_Occurred()) goto fail;
+            PyObject *key = PyLong_FromLongLong(cell << TICK_BITS | tick);
+            if (key == NULL) goto fail;
+            int failed = PyDict_SetItem(at, key, owner);
+            Py_DECREF(key);
+            if (failed) goto fail;
+            long long last;
+            int found;
+            CHECK(found = lookup_object(last_use, cell_object, &last));
+            if (!found || last < tick) {
+                PyObject *value = PyLong_FromLongLong(tick);
+                if (value == NULL) goto fail;
+                failed = PyDict_SetItem(last_use, cell_object, value);
+                Py_DECREF(value);
+                if (failed) goto fail;
+            }
+        }
+        Py_CLEAR(owner);
+        end_object = PyLong_FromLongLong(end);
+        if (end_object == NULL) goto fail;
+        PyObject *final_cell = cell_items[length - 1];
+        if (PyDict_SetItem(final, final_cell, end_object) != 0 ||
+            PyDict_SetItem(last_use, final_cell, forever) != 0)
+            goto fail;
+        Py_CLEAR(end_object);
+        Py_CLEAR(cells);
+    }
+    result = Py_BuildValue("(OOOL)", at, final, last_use, horizon);
+fail:
+    Py_DECREF(tracks);
+    Py_XDECREF(at);
+    Py_XDECREF(final);
+    Py_XDECREF(last_use);
+    Py_XDECREF(forever);
+    Py_XDECREF(cells);
+    Py_XDECREF(owner);
+    Py_XDECREF(end_object);
+    return result;
+}

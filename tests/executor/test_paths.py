@@ -174,3 +174,34 @@ def test_the_compiled_search_refuses_a_start_without_an_estimate():
         _searches.search(NB, at(1, 0), 0, {at(1, 4): 0}, {}, {}, {}, 0, 1, -1, {})
     with pytest.raises(ValueError, match="move_ticks"):
         _searches.search(NB, at(1, 0), 0, {}, reservations.at, {}, {}, 0, 0, -1, {at(1, 0): 1})
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2**32))
+def test_the_compiled_reservations_are_the_python_ones(seed):
+    # Tracks starting before, at and after ``now``, over shared cells: the same tables in the
+    # same order (the searches iterate none of them, but equal means equal).
+    rng = random.Random(seed)
+    now = rng.randint(0, 12)
+    tracks = [
+        Track(rng.randint(0, 10), [rng.randint(0, 20) for _ in range(rng.randint(1, 10))])
+        for _ in range(rng.randint(0, 4))
+    ]
+    python = paths._reserve(tracks, now)
+    compiled = _searches.reserve(tracks, now)
+    assert [list(table.items()) for table in compiled[:3]] == [
+        list(table.items()) for table in python[:3]
+    ]
+    assert compiled[3] == python[3]
+    reservations = Reservations(tracks, now)
+    assert (reservations.at, reservations.horizon) == (python[0], python[3])
+
+
+def test_the_compiled_reservations_refuse_a_track_without_cells():
+    class Empty:
+        start, end, cells = 0, -1, []
+
+    with pytest.raises(ValueError, match="at least one cell"):
+        _searches.reserve([Empty()], 0)
+    with pytest.raises(AttributeError):
+        _searches.reserve([object()], 0)
