@@ -299,12 +299,13 @@ def descends(
             return False
 
 
-REFERENCE = {f.__name__: f for f in (distances_to, walk, spread, connects)}
+REFERENCE = {f.__name__: f for f in (distances_to, changed_distances, walk, spread, connects)}
 """The Python versions of the searches that executor/_searches/walks.c compiles: the reference its
 versions are tested against (the same results, dict order included)."""
 
 try:
     from tilebots.executor._searches import (  # type: ignore[import-not-found]
+        changed_distances,
         connects,
         distances_to,
         spread,

@@ -24,6 +24,9 @@ static PyMethodDef methods[] = {
     {"search", searches_search, METH_VARARGS,
      "search(neighbours, start, start_tick, goals, at, final, last_use, horizon, move_ticks, "
      "budget, heuristic) -> (cells | None, settled): paths.find_track's search"},
+    {"changed_distances", searches_changed_distances, METH_VARARGS,
+     "changed_distances(neighbours, walkable, goals, step, table, cell) -> dict | None: "
+     "walks.changed_distances"},
     {"reserve", searches_reserve, METH_VARARGS,
      "reserve(tracks, now) -> (at, final, last_use, horizon): paths.Reservations' tables"},
     {NULL, NULL, 0, NULL},

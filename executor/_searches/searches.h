@@ -160,11 +160,39 @@ static inline int mark_cells(PyObject *iterable, unsigned char *marks, Py_ssize_
     return PyErr_Occurred() ? -1 : 0;
 }
 
+/* ``mapping[key]`` as a number in ``*value``: 1 found, 0 missing, -1 error. */
+static inline int lookup(PyObject *mapping, long long key, long long *value) {
+    PyObject *object = PyLong_FromLongLong(key);
+    if (object == NULL) return -1;
+    PyObject *found = PyDict_GetItemWithError(mapping, object);
+    Py_DECREF(object);
+    if (found == NULL) return PyErr_Occurred() ? -1 : 0;
+    *value = PyLong_AsLongLong(found);
+    if (*value == -1 && PyErr_Occurred()) return -1;
+    return 1;
+}
+
+/* The same with the key as an int object already. */
+static inline int lookup_object(PyObject *mapping, PyObject *key, long long *value) {
+    PyObject *found = PyDict_GetItemWithError(mapping, key);
+    if (found == NULL) return PyErr_Occurred() ? -1 : 0;
+    *value = PyLong_AsLongLong(found);
+    if (*value == -1 && PyErr_Occurred()) return -1;
+    return 1;
+}
+
+/* Leaves the function through its clean-up when ``call`` failed (an exception is set). */
+#define CHECK(call)                \
+    do {                           \
+        if ((call) < 0) goto fail; \
+    } while (0)
+
 PyObject *searches_distances_to(PyObject *self, PyObject *args);
 PyObject *searches_walk(PyObject *self, PyObject *args);
 PyObject *searches_spread(PyObject *self, PyObject *args);
 PyObject *searches_connects(PyObject *self, PyObject *args);
 PyObject *searches_search(PyObject *self, PyObject *args);
 PyObject *searches_reserve(PyObject *self, PyObject *args);
+PyObject *searches_changed_distances(PyObject *self, PyObject *args);
 
 #endif

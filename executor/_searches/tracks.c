@@ -68,38 +68,11 @@ static int states_put(States *map, long long key, long long value) {
 #define TICK_BITS 32
 #define TICKS ((1LL << TICK_BITS) - 1)
 
-/* ``mapping[key]`` as a number in ``*value``: 1 found, 0 missing, -1 error. */
-static int lookup(PyObject *mapping, long long key, long long *value) {
-    PyObject *object = PyLong_FromLongLong(key);
-    if (object == NULL) return -1;
-    PyObject *found = PyDict_GetItemWithError(mapping, object);
-    Py_DECREF(object);
-    if (found == NULL) return PyErr_Occurred() ? -1 : 0;
-    *value = PyLong_AsLongLong(found);
-    if (*value == -1 && PyErr_Occurred()) return -1;
-    return 1;
-}
-
-/* The same with the key as an int object already. */
-static int lookup_object(PyObject *mapping, PyObject *key, long long *value) {
-    PyObject *found = PyDict_GetItemWithError(mapping, key);
-    if (found == NULL) return PyErr_Occurred() ? -1 : 0;
-    *value = PyLong_AsLongLong(found);
-    if (*value == -1 && PyErr_Occurred()) return -1;
-    return 1;
-}
-
 /* The inputs of one search: paths.Reservations' dicts and the search's own. */
 typedef struct {
     Neighbours nbs;
     PyObject *goals, *at, *final, *last_use, *heuristic;
 } Space;
-
-/* Leaves the function through its clean-up when ``call`` failed (an exception is set). */
-#define CHECK(call)                \
-    do {                           \
-        if ((call) < 0) goto fail; \
-    } while (0)
 
 /* A list of the cells of ``states`` (each state's cell held until the next state's tick). */
 static PyObject *track_cells(const long long *states, Py_ssize_t count) {
@@ -132,7 +105,7 @@ static PyObject *track_cells(const long long *states, Py_ssize_t count) {
 
 /* paths._dive: the cells of the dive, Py_None where it gives way to the search. */
 static PyObject *dive(Space *space, long long start, long long start_tick, long long budget) {
-    long long best, value, cost, since, owner, other;
+    long long best = 0, value = 0, cost = 0, since = 0, owner = 0, other = 0;
     PyObject *result = NULL;
     Cells cells = {0};
     int found;
@@ -280,7 +253,7 @@ PyObject *searches_search(PyObject *self, PyObject *args) {
     long long *pushed = NULL, *chain = NULL;
     Py_ssize_t pushed_length = 0, pushed_capacity = 0;
     PyObject *result = NULL;
-    long long value, cost, since, owner, other, last;
+    long long value = 0, cost = 0, since = 0, owner = 0, other = 0, last = 0;
     int found;
     if (move_ticks == 1) {
         PyObject *dived = dive(&space, start, start_tick, budget);

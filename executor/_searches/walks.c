@@ -399,3 +399,102 @@ fail:
     return NULL;
 }
 
+
+/* changed_distances(neighbours, walkable, goals, step, table, cell) -> dict | None:
+ * walks.changed_distances (``table`` itself where nothing changed, a changed copy where the
+ * change is local, None where it reaches further). */
+PyObject *searches_changed_distances(PyObject *self, PyObject *args) {
+    PyObject *neighbours, *walkable, *goals, *table, *cell_object;
+    long long step;
+    if (!PyArg_ParseTuple(args, "OOO!LO!O", &neighbours, &walkable, &PyDict_Type, &goals, &step,
+                          &PyDict_Type, &table, &cell_object))
+        return NULL;
+    Py_buffer view;
+    Neighbours nbs = {NULL, NULL, 0};
+    PyObject *updated = NULL;
+    if (PyObject_GetBuffer(walkable, &view, PyBUF_SIMPLE) != 0) return NULL;
+    const unsigned char *mask = (const unsigned char *)view.buf;
+    Py_ssize_t cell;
+    long long value, other;
+    int found;
+    if (cell_of(cell_object, view.len, &cell) != 0 || neighbours_open(neighbours, &nbs) != 0)
+        goto fail;
+    PyObject *row = around(&nbs, cell);
+    if (row == NULL) goto fail;
+    Py_ssize_t count = PyTuple_GET_SIZE(row);
+    if (!mask[cell]) {
+        long long removed;
+        CHECK(found = lookup_object(table, cell_object, &removed));
+        if (!found) goto unchanged; /* out of reach: no distance went through it */
+        long long farther = removed + step;
+        for (Py_ssize_t j = 0; j < count; j++) {
+            PyObject *nb_object = PyTuple_GET_ITEM(row, j);
+            CHECK(found = lookup_object(table, nb_object, &value));
+            if (!found || value != farther) continue;
+            CHECK(found = lookup_object(goals, nb_object, &value));
+            if (found && value == farther) continue;
+            Py_ssize_t nb;
+            if (cell_of(nb_object, nbs.size, &nb) != 0) goto fail;
+            PyObject *beyond = around(&nbs, nb);
+            if (beyond == NULL) goto fail;
+            int supported = 0;
+            for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(beyond) && !supported; k++) {
+                PyObject *o = PyTuple_GET_ITEM(beyond, k);
+                Py_ssize_t o_cell;
+                if (cell_of(o, nbs.size, &o_cell) != 0) goto fail;
+                if (o_cell == cell) continue;
+                CHECK(found = lookup_object(table, o, &other));
+                supported = found && other == removed;
+            }
+            if (!supported) goto further; /* its distances went through the cell */
+        }
+        updated = PyDict_Copy(table);
+        if (updated == NULL || PyDict_DelItem(updated, cell_object) != 0) goto fail;
+        goto done;
+    }
+    int known = 0;
+    long long least = 0;
+    for (Py_ssize_t j = 0; j < count; j++) {
+        CHECK(found = lookup_object(table, PyTuple_GET_ITEM(row, j), &value));
+        if (found && (!known || value + step < least)) least = value + step;
+        known |= found;
+    }
+    CHECK(found = lookup_object(goals, cell_object, &value));
+    if (found && (!known || value < least)) least = value;
+    known |= found;
+    if (!known) goto unchanged; /* out of reach, and so is every walkable cell next to it */
+    for (Py_ssize_t j = 0; j < count; j++) {
+        PyObject *nb_object = PyTuple_GET_ITEM(row, j);
+        Py_ssize_t nb;
+        if (cell_of(nb_object, view.len, &nb) != 0) goto fail;
+        CHECK(found = lookup_object(table, nb_object, &value));
+        if ((mask[nb] && !found) || (found && value > least + step))
+            goto further; /* it brings cells into reach, or closer */
+    }
+    updated = PyDict_Copy(table);
+    if (updated == NULL) goto fail;
+    {
+        PyObject *distance = PyLong_FromLongLong(least);
+        if (distance == NULL) goto fail;
+        int failed = PyDict_SetItem(updated, cell_object, distance);
+        Py_DECREF(distance);
+        if (failed) goto fail;
+    }
+    goto done;
+unchanged:
+    updated = table;
+    Py_INCREF(updated);
+    goto done;
+further:
+    updated = Py_None;
+    Py_INCREF(updated);
+done:
+    PyBuffer_Release(&view);
+    Py_DECREF(nbs.fast);
+    return updated;
+fail:
+    PyBuffer_Release(&view);
+    Py_XDECREF(nbs.fast);
+    Py_XDECREF(updated);
+    return NULL;
+}

@@ -117,12 +117,22 @@ def test_the_compiled_searches_give_what_the_python_ones_give(seed):
     assert _searches.connects(neighbours, mask, start, targets, blocked) == python["connects"](
         neighbours, mask, start, targets, blocked
     )
+    # A table after one cell (the start) stops or starts being walkable: the same table
+    # itself, the same changed copy, or None from both.
+    table = python["distances_to"](neighbours, mask, goals, step)
+    changed = bytearray(mask)
+    changed[start] ^= 1
+    expected = python["changed_distances"](neighbours, changed, goals, step, table, start)
+    found = _searches.changed_distances(neighbours, changed, goals, step, table, start)
+    assert (found is table, found is None) == (expected is table, expected is None)
+    assert found is None or list(found.items()) == list(expected.items())
 
 
 def test_walks_uses_the_compiled_searches():
     assert walks.COMPILED
     assert walks.walk is _searches.walk and walks.distances_to is _searches.distances_to
     assert walks.spread is _searches.spread and walks.connects is _searches.connects
+    assert walks.changed_distances is _searches.changed_distances
 
 
 def test_the_compiled_searches_refuse_cells_outside_the_mask():
