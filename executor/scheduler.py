@@ -40,7 +40,7 @@ from tilebots.executor.pick_rules import order_allows, safe_to_pick
 from tilebots.executor.relays import Relays
 from tilebots.executor.runners import Phase, Runner
 from tilebots.executor.simulator import Assignment
-from tilebots.executor.sleepers import Reads, Sleepers
+from tilebots.executor.sleepers import Sleepers
 from tilebots.executor.tasks import Task
 from tilebots.executor.traffic import Traffic
 from tilebots.planner.move import Move
@@ -290,18 +290,16 @@ class Scheduler:
                 return True
         return False
 
-    def _decide(self, runner: Runner, tick: int) -> Reads:
-        """``runner``'s decision on ``tick``, and what it read (for the sleepers)."""
-        if runner.phase in (Phase.FETCHING, Phase.COLLECTING):
-            return self._decide_pick(runner, tick)
+    def _decide(self, runner: Runner, tick: int) -> None:
         if runner.phase is Phase.CARRYING:
             self._decide_place(runner, tick)
+        elif runner.phase in (Phase.FETCHING, Phase.COLLECTING):
+            self._decide_pick(runner, tick)
         elif runner.meeting is not None:
             if runner.cell != runner.meeting.cell:
                 self.traffic.route(runner, tick, {runner.meeting.cell: 0})
         elif runner.phase is Phase.IDLE and runner.cell in self.traffic.kept_clear():
             self.traffic.step_aside(runner, tick, {runner.cell}, self.traffic.kept_clear())
-        return Reads.EVERYTHING
 
     def _decide_place(self, runner: Runner, tick: int) -> None:
         assert runner.task is not None
@@ -327,15 +325,11 @@ class Scheduler:
             else:
                 self.relays.push(runner, tick, targets)
 
-    def _decide_pick(self, runner: Runner, tick: int) -> Reads:
-        """``runner`` walks to its tile, or waits, or picks it; and what that read: a robot
-        fetching its tile reads only the tiles and the tiles in flight until it looks at the
-        carriers' ways, and those alone while it waits outside a passage they cross."""
+    def _decide_pick(self, runner: Runner, tick: int) -> None:
         assert runner.task is not None
         ground, book, traffic = self.ground, self.book, self.traffic
-        reads = Reads.FLYING if runner.phase is Phase.FETCHING else Reads.EVERYTHING
         if runner.phase is Phase.COLLECTING and self.relays.keep_promise(runner, tick):
-            return reads
+            return
         task = book.tasks[runner.task]
         stands = book.pick_stands(task, ground)
         step = self.durations.move
@@ -348,27 +342,21 @@ class Scheduler:
             best = table.get(runner.cell, here)
         if here is None or (best is not None and best < here):
             # Not next to the pickup yet, or another stand makes walk plus carry shorter.
-            if traffic.crosses_carriers(runner, tick, stands):
-                # A robot fetching its tile is less urgent than any carrier: it was not sent
-                # aside, it only looked at their ways.
-                if reads is Reads.FLYING:
-                    reads = Reads.CARRIERS
-            else:
-                reads = Reads.EVERYTHING
+            if not traffic.crosses_carriers(runner, tick, stands):
                 routed = traffic.route(runner, tick, costs)
                 if here is None and runner.phase is Phase.COLLECTING:
                     runner.blocked = 0 if routed else runner.blocked + 1
                     if runner.blocked >= self.relay_patience and self.relays.pass_on(
                         runner, tick, stands
                     ):
-                        return reads
+                        return
             if here is None or runner.track.end >= tick:
-                return reads  # on its way; one kept on its stand by the others picks there
+                return  # on its way; a robot kept on its stand by the others picks from there
         if runner.phase is Phase.FETCHING:
             if task.index != book.next_pick and not book.may_jump(task, ground, self.runners):
-                return reads
+                return
             if not order_allows(task, book.done, ground.resting.values()):
-                return reads
+                return
         on_tile = [r for r in self.runners if r.cell == task.pickup]
         if any(r.track.end >= tick and r.track.uses(task.pickup, tick - 1) for r in self.runners):
             traffic.until = tick + 1  # a robot on its way over the pickup, or off it
@@ -376,7 +364,7 @@ class Scheduler:
             if on_tile[0].free(tick):
                 rather = traffic.kept_clear() | set(stands)
                 traffic.step_aside(on_tile[0], tick, {task.pickup}, rather)
-            return Reads.EVERYTHING
+            return
         if self._safe_to_pick(task) and self._may_carry(runner, task, tick):
             traffic.start(runner, tick, ActionKind.PICK, task.pickup, Phase.PICKING)
             ground.begin_pick(task.pickup, task.index)
@@ -385,7 +373,6 @@ class Scheduler:
             for other in self.runners:
                 if other is not runner and other.track.uses(task.pickup, tick):
                     traffic.stop(other, tick)
-        return Reads.EVERYTHING
 
     def _best_here(self, cell: int, here: int, costs: dict[int, int], step: int) -> bool:
         """Whether walk plus carry from the stand ``cell`` (its carry ``here``) is the least

@@ -3,12 +3,10 @@ fewer act on tasks, and a stall with one acting robot ends BLOCKED with no ticks
 
 from __future__ import annotations
 
-from collections import Counter
-
 from tilebots.executor import traffic
 from tilebots.executor.paths import Reservations
 from tilebots.executor.scheduler import Scheduler, SchedulerSettings, SchedulingStatus
-from tilebots.executor.sleepers import Reads, Sleepers
+from tilebots.executor.sleepers import Sleepers
 from tilebots.executor.starts import choose_starts
 from tilebots.executor.tasks import tasks_of
 from tilebots.planner.move import Move
@@ -72,13 +70,10 @@ def test_robots_that_sleep_and_searches_not_run_again_change_no_tick(monkeypatch
     cases = [(*rooms_instance(seed, moves=12), 3) for seed in (0, 1, 8)]
     cases += [(*random_instance(seed, moves=12), 3) for seed in (2, 3, 8)]
     skipped = []
-    slept = Counter()  # ticks slept by what the decision read
     asleep = Sleepers.asleep
 
     def counted(self, runner, tick):
-        reads = self.sleeps_on(runner)
         skipped.append(asleep(self, runner, tick))
-        slept[reads] += skipped[-1]
         return skipped[-1]
 
     monkeypatch.setattr(Sleepers, "asleep", counted)
@@ -87,8 +82,6 @@ def test_robots_that_sleep_and_searches_not_run_again_change_no_tick(monkeypatch
     monkeypatch.setattr(traffic, "find_track", lambda *a: searched.append(1) or find_track(*a))
     shortcuts = _schedules(cases)
     assert sum(skipped) > 300
-    # Robots that wait for the carriers, for their turn, and for the others all sleep.
-    assert all(slept[reads] > 50 for reads in Reads)
     runs = len(searched)
     monkeypatch.setattr(Sleepers, "asleep", lambda self, runner, tick: False)
     monkeypatch.setattr(Reservations, "first_taken", lambda self, cell, tick: -1)
