@@ -192,7 +192,7 @@ def long_plan_lines(first: Problem) -> None:
     """Schedule the long plan on ``first`` for 1 and 4 robots and print the times (wall and
     CPU: the machine may be shared)."""
     problem, plan = long_plan(first)
-    searches = "compiled (executor/_searches/)" if COMPILED else "Python (the C part not built)"
+    searches = "compiled (executor/c/)" if COMPILED else "Python (the C part not built)"
     print(f"  long plan: the scheduler's searches {searches}")
     for k in (1, 4):
         began, cpu = time.perf_counter(), time.process_time()

@@ -13,12 +13,10 @@ import heapq
 from collections.abc import Iterable, Mapping, Sequence
 from itertools import pairwise
 
-from tilebots.executor.walks import distances_to
+from tilebots.executor.walks import compiled_searches, distances_to
 
-try:
-    from tilebots.executor import _searches  # type: ignore[attr-defined]
-except ImportError:  # not built (no C compiler where it was installed): Python searches
-    _searches = None
+# The compiled search and tables where they are built (walks.compiled_searches), else Python.
+_searches = compiled_searches()
 
 FOREVER = 1 << 60
 """``last_use`` of a cell a robot holds for good."""
@@ -109,7 +107,7 @@ def _reserve(
     tracks: Iterable[Track], now: int
 ) -> tuple[dict[int, int], dict[int, int], dict[int, int], int]:
     """:class:`Reservations`' tables (``at``, ``final``, ``last_use``, ``horizon``) in Python:
-    the reference of the compiled ``reserve`` (executor/_searches/tracks.c), which builds the
+    the reference of the compiled ``reserve`` (executor/c/tracks.c), which builds the
     same dicts in the same order."""
     at: dict[int, int] = {}
     final: dict[int, int] = {}
@@ -200,7 +198,7 @@ def _find_track(
     heuristic: Mapping[int, int],
 ) -> tuple[Track | None, bool]:
     """:func:`find_track` once ``start`` has an estimate, in Python: the reference of the
-    compiled search (executor/_searches/tracks.c), which gives the same tracks."""
+    compiled search (executor/c/tracks.c), which gives the same tracks."""
     if move_ticks == 1:
         dived = _dive(neighbours, start, start_tick, goals, reservations, budget, heuristic)
         if dived is not None:

@@ -9,7 +9,9 @@ Every step costs the same, so the searches go level by level rather than with a 
 from __future__ import annotations
 
 import heapq
+import importlib
 from collections.abc import Collection, Iterable, Mapping, Sequence
+from types import ModuleType
 
 
 def distances_to(
@@ -300,18 +302,32 @@ def descends(
 
 
 REFERENCE = {f.__name__: f for f in (distances_to, changed_distances, walk, spread, connects)}
-"""The Python versions of the searches that executor/_searches/walks.c compiles: the reference its
+"""The Python versions of the searches that executor/c/walks.c compiles: the reference its
 versions are tested against (the same results, dict order included)."""
 
-try:
-    from tilebots.executor._searches import (  # type: ignore[import-not-found]
-        changed_distances,
-        connects,
-        distances_to,
-        spread,
-        walk,
-    )
+SEARCHES = ("distances_to", "changed_distances", "walk", "spread", "connects", "search", "reserve")
+"""What the compiled module holds: these searches and paths.py's ``search`` and ``reserve``."""
 
-    COMPILED = True
-except ImportError:  # not built (no C compiler where it was installed): the Python ones serve
-    COMPILED = False
+
+def compiled_searches() -> ModuleType | None:
+    """The compiled searches (the extension ``tilebots.executor._searches``), where they are
+    built and current: a build older than these sources may lack some, and then the Python
+    versions serve, as where none is built (reinstall, ``pip install -e .``, to rebuild)."""
+    try:
+        module = importlib.import_module("tilebots.executor._searches")
+    except ImportError:
+        return None
+    if all(callable(getattr(module, name, None)) for name in SEARCHES):
+        return module
+    return None
+
+
+_compiled = compiled_searches()
+COMPILED = _compiled is not None
+"""Whether the compiled searches serve (:func:`compiled_searches`)."""
+if _compiled is not None:
+    distances_to = _compiled.distances_to
+    changed_distances = _compiled.changed_distances
+    walk = _compiled.walk
+    spread = _compiled.spread
+    connects = _compiled.connects

@@ -4,6 +4,8 @@ can-it-be-reached answers agree with a breadth-first walk."""
 from __future__ import annotations
 
 import random
+import sys
+import types
 
 import pytest
 from hypothesis import given, settings
@@ -67,7 +69,7 @@ def test_a_spread_from_a_start_gives_every_walk_from_there():
             assert walks.walk_back(parent, order, start, targets) == expected
 
 
-# The compiled searches (executor/_searches/walks.c) against the Python versions ------
+# The compiled searches (executor/c/walks.c) against the Python versions ------
 
 
 def searches(seed: int) -> tuple:
@@ -148,3 +150,14 @@ def test_the_compiled_searches_refuse_cells_outside_the_mask():
         _searches.connects([[1], [0]], bytes([1, 1]), 0, [1])
     with pytest.raises(ValueError, match="step"):
         _searches.distances_to(neighbours, bytes([1, 1, 1]), {0: 0}, 0)
+
+
+def test_a_build_older_than_the_sources_is_not_used(monkeypatch):
+    # A build that lacks a search (the sources moved on, nobody reinstalled): the Python
+    # versions serve instead of failing halfway through a schedule.
+    stale = types.ModuleType("tilebots.executor._searches")
+    stale.walk = _searches.walk
+    monkeypatch.setitem(sys.modules, "tilebots.executor._searches", stale)
+    assert walks.compiled_searches() is None
+    monkeypatch.setitem(sys.modules, "tilebots.executor._searches", _searches)
+    assert walks.compiled_searches() is _searches
