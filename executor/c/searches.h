@@ -89,23 +89,36 @@ typedef struct {
     Py_ssize_t length, capacity;
 } Cells;
 
-static inline int cells_push(Cells *list, Py_ssize_t cell, PyObject *object) {
-    if (list->length == list->capacity) {
-        Py_ssize_t capacity = list->capacity ? 2 * list->capacity : 64;
-        Py_ssize_t *cells = (Py_ssize_t *)realloc(list->cells, capacity * sizeof(Py_ssize_t));
-        if (cells == NULL) {
-            PyErr_NoMemory();
-            return -1;
-        }
-        list->cells = cells;
-        PyObject **objects = (PyObject **)realloc(list->objects, capacity * sizeof(PyObject *));
-        if (objects == NULL) {
-            PyErr_NoMemory();
-            return -1;
-        }
-        list->objects = objects;
-        list->capacity = capacity;
+/* Room for one more item in an array of ``capacity`` items of ``size`` bytes holding
+ * ``length``: the same array, or one twice as large (64 items at first); NULL with
+ * MemoryError set where there is no memory (and ``*grown`` untouched). The new capacity
+ * goes to ``*grown``, so that arrays sharing one capacity can grow together. */
+static inline void *room(void *items, Py_ssize_t length, Py_ssize_t capacity, size_t size,
+                         Py_ssize_t *grown) {
+    if (length < capacity) {
+        *grown = capacity;
+        return items;
     }
+    Py_ssize_t larger_capacity = capacity ? 2 * capacity : 64;
+    void *larger = realloc(items, (size_t)larger_capacity * size);
+    if (larger == NULL) {
+        PyErr_NoMemory();
+        return NULL;
+    }
+    *grown = larger_capacity;
+    return larger;
+}
+
+static inline int cells_push(Cells *list, Py_ssize_t cell, PyObject *object) {
+    Py_ssize_t capacity;
+    Py_ssize_t *cells = room(list->cells, list->length, list->capacity, sizeof *cells, &capacity);
+    if (cells == NULL) return -1;
+    list->cells = cells;
+    PyObject **objects = room(list->objects, list->length, list->capacity, sizeof *objects,
+                              &capacity);
+    if (objects == NULL) return -1;
+    list->objects = objects;
+    list->capacity = capacity;
     list->cells[list->length] = cell;
     list->objects[list->length] = object;
     list->length++;

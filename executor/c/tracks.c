@@ -186,16 +186,10 @@ static int queued_less(const Queued *a, const Queued *b) {
 }
 
 static int queue_push(Queue *queue, Queued entry) {
-    if (queue->length == queue->capacity) {
-        Py_ssize_t capacity = queue->capacity ? 2 * queue->capacity : 256;
-        Queued *entries = (Queued *)realloc(queue->entries, capacity * sizeof(Queued));
-        if (entries == NULL) {
-            PyErr_NoMemory();
-            return -1;
-        }
-        queue->entries = entries;
-        queue->capacity = capacity;
-    }
+    Queued *entries = room(queue->entries, queue->length, queue->capacity, sizeof *entries,
+                           &queue->capacity);
+    if (entries == NULL) return -1;
+    queue->entries = entries;
     Py_ssize_t i = queue->length++;
     while (i > 0) {
         Py_ssize_t up = (i - 1) / 2;
@@ -271,15 +265,10 @@ PyObject *searches_search(PyObject *self, PyObject *args) {
     long long sequence = 0, expanded = 0;
 #define RECORD(state)                                                                    \
     do {                                                                                 \
-        if (pushed_length == pushed_capacity) {                                          \
-            pushed_capacity = pushed_capacity ? 2 * pushed_capacity : 1024;              \
-            long long *grown = (long long *)realloc(pushed, pushed_capacity * sizeof(long long)); \
-            if (grown == NULL) {                                                         \
-                PyErr_NoMemory();                                                        \
-                goto fail;                                                               \
-            }                                                                            \
-            pushed = grown;                                                              \
-        }                                                                                \
+        long long *grown = room(pushed, pushed_length, pushed_capacity, sizeof *pushed,  \
+                                &pushed_capacity);                                       \
+        if (grown == NULL) goto fail;                                                    \
+        pushed = grown;                                                                  \
         pushed[pushed_length++] = (state);                                               \
     } while (0)
     {
@@ -393,23 +382,17 @@ PyObject *searches_search(PyObject *self, PyObject *args) {
         }
     }
     result = Py_BuildValue("(OO)", Py_None, Py_True);
+    goto done;
+fail:
+    Py_CLEAR(result);
 done:
-    Py_DECREF(space.nbs.fast);
+    Py_XDECREF(space.nbs.fast);
     states_free(&parent);
     states_free(&closed);
     free(queue.entries);
     free(pushed);
     free(chain);
     return result;
-fail:
-    Py_DECREF(space.nbs.fast);
-    states_free(&parent);
-    states_free(&closed);
-    free(queue.entries);
-    free(pushed);
-    free(chain);
-    Py_XDECREF(result);
-    return NULL;
 #undef RECORD
 }
 

@@ -16,16 +16,10 @@ typedef struct {
 } Entries;
 
 static int entries_push(Entries *list, Entry entry) {
-    if (list->length == list->capacity) {
-        Py_ssize_t capacity = list->capacity ? 2 * list->capacity : 256;
-        Entry *entries = (Entry *)realloc(list->entries, capacity * sizeof(Entry));
-        if (entries == NULL) {
-            PyErr_NoMemory();
-            return -1;
-        }
-        list->entries = entries;
-        list->capacity = capacity;
-    }
+    Entry *entries = room(list->entries, list->length, list->capacity, sizeof *entries,
+                          &list->capacity);
+    if (entries == NULL) return -1;
+    list->entries = entries;
     list->entries[list->length++] = entry;
     return 0;
 }
@@ -254,23 +248,17 @@ PyObject *searches_walk(PyObject *self, PyObject *args) {
         Py_INCREF(order.objects[i]);
         PyList_SET_ITEM(route, k, order.objects[i]);
     }
-done:
-    free(mask.open);
-    free(parents);
-    Py_DECREF(nbs.fast);
-    Py_DECREF(keep);
-    cells_free(&order);
-    cells_free(&goal);
-    return route;
+    goto done;
 fail:
+    Py_CLEAR(route);
+done:
     free(mask.open);
     free(parents);
     Py_XDECREF(nbs.fast);
     Py_XDECREF(keep);
-    Py_XDECREF(route);
     cells_free(&order);
     cells_free(&goal);
-    return NULL;
+    return route;
 }
 
 /* spread(neighbours, walkable, start, blocked) -> dict: walks.spread. */
@@ -295,20 +283,16 @@ PyObject *searches_spread(PyObject *self, PyObject *args) {
         PyObject *from = parents[i] < 0 ? none : order.objects[parents[i]];
         if (PyDict_SetItem(parent, order.objects[i], from) != 0) goto fail;
     }
-    free(mask.open);
-    free(parents);
-    Py_DECREF(nbs.fast);
-    Py_DECREF(none);
-    cells_free(&order);
-    return parent;
+    goto done;
 fail:
+    Py_CLEAR(parent);
+done:
     free(mask.open);
     free(parents);
     Py_XDECREF(nbs.fast);
-    Py_XDECREF(parent);
     Py_XDECREF(none);
     cells_free(&order);
-    return NULL;
+    return parent;
 }
 
 /* connects(neighbours, walkable, start, targets, blocked) -> bool: walks.connects (a search
@@ -332,7 +316,7 @@ PyObject *searches_connects(PyObject *self, PyObject *args) {
     for (Py_ssize_t i = 0; i < goal.length; i++) {
         if (goal.cells[i] == start) {
             result = Py_True;
-            goto done;
+            goto answered;
         }
     }
     if (mark_cells(blocked, mask.open, mask.size, 0) != 0) goto fail;
@@ -366,7 +350,7 @@ PyObject *searches_connects(PyObject *self, PyObject *args) {
                 unsigned char seen = side[nb];
                 if (seen == other) {
                     result = Py_True;
-                    goto done;
+                    goto answered;
                 }
                 if (!seen && mask.open[nb]) {
                     side[nb] = (unsigned char)mine;
@@ -378,17 +362,12 @@ PyObject *searches_connects(PyObject *self, PyObject *args) {
         sides[mine] = following;
         following = swap;
     }
-done:
-    Py_INCREF(result);
-    free(mask.open);
-    free(side);
-    Py_DECREF(nbs.fast);
-    Py_DECREF(keep);
-    cells_free(&goal);
-    for (int i = 0; i < 3; i++) cells_free(&sides[i]);
-    cells_free(&following);
-    return result;
+answered:
+    Py_INCREF(result); /* Py_True or Py_False, borrowed until here */
+    goto done;
 fail:
+    result = NULL;
+done:
     free(mask.open);
     free(side);
     Py_XDECREF(nbs.fast);
@@ -396,9 +375,8 @@ fail:
     cells_free(&goal);
     for (int i = 0; i < 3; i++) cells_free(&sides[i]);
     cells_free(&following);
-    return NULL;
+    return result;
 }
-
 
 /* changed_distances(neighbours, walkable, goals, step, table, cell) -> dict | None:
  * walks.changed_distances (``table`` itself where nothing changed, a changed copy where the
@@ -488,13 +466,11 @@ unchanged:
 further:
     updated = Py_None;
     Py_INCREF(updated);
+    goto done;
+fail:
+    Py_CLEAR(updated);
 done:
     PyBuffer_Release(&view);
-    Py_DECREF(nbs.fast);
-    return updated;
-fail:
-    PyBuffer_Release(&view);
     Py_XDECREF(nbs.fast);
-    Py_XDECREF(updated);
-    return NULL;
+    return updated;
 }
