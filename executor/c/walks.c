@@ -204,37 +204,62 @@ static int breadth_first(const Neighbours *nbs, Mask *mask, Py_ssize_t start,
     return 0;
 }
 
+/* What walk and connects start from: a copy of the mask less the blocked cells, the
+ * neighbours, the targets (their int objects kept in ``keep``) and the start. */
+typedef struct {
+    Mask mask;
+    Neighbours nbs;
+    Cells goal;
+    PyObject *keep;
+    Py_ssize_t start;
+} Ends;
+
+/* Fills ``ends``: 1 where the start is a target (nothing to search), 0 ready, -1 an error. */
+static int ends_open(Ends *ends, PyObject *neighbours, PyObject *walkable,
+                     PyObject *start_object, PyObject *targets, PyObject *blocked) {
+    if (mask_copy(walkable, &ends->mask) != 0 || neighbours_open(neighbours, &ends->nbs) != 0)
+        return -1;
+    ends->keep = PyList_New(0);
+    if (ends->keep == NULL || cell_of(start_object, ends->mask.size, &ends->start) != 0 ||
+        cells_from(targets, ends->mask.size, &ends->goal, ends->keep) != 0)
+        return -1;
+    for (Py_ssize_t i = 0; i < ends->goal.length; i++)
+        if (ends->goal.cells[i] == ends->start) return 1;
+    return mark_cells(blocked, ends->mask.open, ends->mask.size, 0);
+}
+
+static void ends_close(Ends *ends) {
+    free(ends->mask.open);
+    Py_XDECREF(ends->nbs.fast);
+    Py_XDECREF(ends->keep);
+    cells_free(&ends->goal);
+}
+
 /* walk(neighbours, walkable, start, targets, blocked) -> list | None: walks.walk. */
 PyObject *searches_walk(PyObject *self, PyObject *args) {
     PyObject *neighbours, *walkable, *start_object, *targets, *blocked = NULL;
     if (!PyArg_ParseTuple(args, "OOOO|O", &neighbours, &walkable, &start_object, &targets,
                           &blocked))
         return NULL;
-    Mask mask = {NULL, 0};
-    Neighbours nbs = {NULL, NULL, 0};
-    Cells order = {0}, goal = {0};
+    Ends ends = {{NULL, 0}, {NULL, NULL, 0}, {0}, NULL, 0};
+    Cells order = {0};
     Py_ssize_t *parents = NULL;
-    PyObject *keep = NULL, *route = NULL;
-    Py_ssize_t start;
-    if (mask_copy(walkable, &mask) != 0 || neighbours_open(neighbours, &nbs) != 0) goto fail;
-    keep = PyList_New(0);
-    if (keep == NULL) goto fail;
-    if (cell_of(start_object, mask.size, &start) != 0) goto fail;
-    if (cells_from(targets, mask.size, &goal, keep) != 0) goto fail;
-    for (Py_ssize_t i = 0; i < goal.length; i++) {
-        if (goal.cells[i] == start) {
-            route = PyList_New(1);
-            if (route == NULL) goto fail;
-            Py_INCREF(start_object);
-            PyList_SET_ITEM(route, 0, start_object);
-            goto done;
-        }
+    PyObject *route = NULL;
+    int opened = ends_open(&ends, neighbours, walkable, start_object, targets, blocked);
+    if (opened < 0) goto fail;
+    if (opened == 1) {
+        route = PyList_New(1);
+        if (route == NULL) goto fail;
+        Py_INCREF(start_object);
+        PyList_SET_ITEM(route, 0, start_object);
+        goto done;
     }
-    if (mark_cells(blocked, mask.open, mask.size, 0) != 0) goto fail;
-    for (Py_ssize_t i = 0; i < goal.length; i++)
-        if (mask.open[goal.cells[i]]) mask.open[goal.cells[i]] = 2;
+    for (Py_ssize_t i = 0; i < ends.goal.length; i++)
+        if (ends.mask.open[ends.goal.cells[i]]) ends.mask.open[ends.goal.cells[i]] = 2;
     Py_ssize_t hit;
-    if (breadth_first(&nbs, &mask, start, start_object, &order, &parents, &hit) != 0) goto fail;
+    if (breadth_first(&ends.nbs, &ends.mask, ends.start, start_object, &order, &parents,
+                      &hit) != 0)
+        goto fail;
     if (hit < 0) {
         route = Py_None;
         Py_INCREF(route);
@@ -252,12 +277,9 @@ PyObject *searches_walk(PyObject *self, PyObject *args) {
 fail:
     Py_CLEAR(route);
 done:
-    free(mask.open);
+    ends_close(&ends);
     free(parents);
-    Py_XDECREF(nbs.fast);
-    Py_XDECREF(keep);
     cells_free(&order);
-    cells_free(&goal);
     return route;
 }
 
@@ -302,35 +324,27 @@ PyObject *searches_connects(PyObject *self, PyObject *args) {
     if (!PyArg_ParseTuple(args, "OOOO|O", &neighbours, &walkable, &start_object, &targets,
                           &blocked))
         return NULL;
-    Mask mask = {NULL, 0};
-    Neighbours nbs = {NULL, NULL, 0};
-    Cells goal = {0}, sides[3] = {{0}, {0}, {0}}, following = {0};
-    PyObject *keep = NULL, *result = NULL;
+    Ends ends = {{NULL, 0}, {NULL, NULL, 0}, {0}, NULL, 0};
+    Cells sides[3] = {{0}, {0}, {0}}, following = {0};
+    PyObject *result = NULL;
     unsigned char *side = NULL;
-    Py_ssize_t start;
-    if (mask_copy(walkable, &mask) != 0 || neighbours_open(neighbours, &nbs) != 0) goto fail;
-    keep = PyList_New(0);
-    if (keep == NULL) goto fail;
-    if (cell_of(start_object, mask.size, &start) != 0) goto fail;
-    if (cells_from(targets, mask.size, &goal, keep) != 0) goto fail;
-    for (Py_ssize_t i = 0; i < goal.length; i++) {
-        if (goal.cells[i] == start) {
-            result = Py_True;
-            goto answered;
-        }
+    int opened = ends_open(&ends, neighbours, walkable, start_object, targets, blocked);
+    if (opened < 0) goto fail;
+    if (opened == 1) {
+        result = Py_True;
+        goto answered;
     }
-    if (mark_cells(blocked, mask.open, mask.size, 0) != 0) goto fail;
-    mask.open[start] = 0;
-    side = (unsigned char *)calloc(mask.size > 0 ? (size_t)mask.size : 1, 1);
+    ends.mask.open[ends.start] = 0;
+    side = (unsigned char *)calloc(ends.mask.size > 0 ? (size_t)ends.mask.size : 1, 1);
     if (side == NULL) {
         PyErr_NoMemory();
         goto fail;
     }
-    side[start] = 1;
-    if (cells_push(&sides[1], start, NULL) != 0) goto fail;
-    for (Py_ssize_t i = 0; i < goal.length; i++) {
-        Py_ssize_t cell = goal.cells[i];
-        if (mask.open[cell]) {
+    side[ends.start] = 1;
+    if (cells_push(&sides[1], ends.start, NULL) != 0) goto fail;
+    for (Py_ssize_t i = 0; i < ends.goal.length; i++) {
+        Py_ssize_t cell = ends.goal.cells[i];
+        if (ends.mask.open[cell]) {
             side[cell] = 2;
             if (cells_push(&sides[2], cell, NULL) != 0) goto fail;
         }
@@ -341,18 +355,18 @@ PyObject *searches_connects(PyObject *self, PyObject *args) {
         int other = 3 - mine;
         following.length = 0;
         for (Py_ssize_t i = 0; i < sides[mine].length; i++) {
-            PyObject *row = around(&nbs, sides[mine].cells[i]);
+            PyObject *row = around(&ends.nbs, sides[mine].cells[i]);
             if (row == NULL) goto fail;
             Py_ssize_t count = PyTuple_GET_SIZE(row);
             for (Py_ssize_t j = 0; j < count; j++) {
                 Py_ssize_t nb;
-                if (cell_of(PyTuple_GET_ITEM(row, j), mask.size, &nb) != 0) goto fail;
+                if (cell_of(PyTuple_GET_ITEM(row, j), ends.mask.size, &nb) != 0) goto fail;
                 unsigned char seen = side[nb];
                 if (seen == other) {
                     result = Py_True;
                     goto answered;
                 }
-                if (!seen && mask.open[nb]) {
+                if (!seen && ends.mask.open[nb]) {
                     side[nb] = (unsigned char)mine;
                     if (cells_push(&following, nb, NULL) != 0) goto fail;
                 }
@@ -368,11 +382,8 @@ answered:
 fail:
     result = NULL;
 done:
-    free(mask.open);
+    ends_close(&ends);
     free(side);
-    Py_XDECREF(nbs.fast);
-    Py_XDECREF(keep);
-    cells_free(&goal);
     for (int i = 0; i < 3; i++) cells_free(&sides[i]);
     cells_free(&following);
     return result;
