@@ -5,6 +5,10 @@ last tick the robot holds its last cell until it is given a new track. A robot p
 treats the other robots' tracks as reservations: it may not end a tick where another robot
 stands (vertex conflict) nor trade cells with one (swap conflict), and it only stops for good
 on a cell that no other robot needs afterwards, so holding there never blocks a later tick.
+
+Where the optional extension is built, the search (:func:`find_track` past its estimate) and
+the reservation tables are compiled (executor/c/tracks.c), with the same results; the Python
+versions here (:func:`_find_track`, :func:`_reserve`) stay as the reference and fallback.
 """
 
 from __future__ import annotations

@@ -4,6 +4,10 @@ distance tables kept up to date after one cell changes, and the cheap can-it-be-
 answers the scheduler asks most (paths.py plans in space-time on top of these).
 
 Every step costs the same, so the searches go level by level rather than with a heap.
+
+Where the optional extension is built, the names ``distances_to``, ``changed_distances``,
+``walk``, ``spread`` and ``connects`` are its compiled versions (executor/c/walks.c), with the
+same results; the Python ones here stay as the reference (:data:`REFERENCE`) and fallback.
 """
 
 from __future__ import annotations
