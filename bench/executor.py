@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import random
+import resource
 import statistics
 import time
 from dataclasses import dataclass, field
@@ -188,6 +189,12 @@ def bench_executor(args: argparse.Namespace) -> int:
     return 0
 
 
+def _children_cpu() -> float:
+    """CPU seconds of the finished child processes (the segments' workers)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def long_plan_lines(first: Problem) -> None:
     """Schedule the long plan on ``first`` for 1 and 4 robots and print the times (wall and
     CPU: the machine may be shared)."""
@@ -195,13 +202,20 @@ def long_plan_lines(first: Problem) -> None:
     searches = "compiled (executor/c/)" if COMPILED else "Python (the C part not built)"
     print(f"  long plan: the scheduler's searches {searches}")
     for k in (1, 4):
-        began, cpu = time.perf_counter(), time.process_time()
+        began, cpu, workers = time.perf_counter(), time.process_time(), _children_cpu()
         result = plan_schedule(problem, plan, ExecutionSettings(robots=k))
         elapsed, cpu = time.perf_counter() - began, time.process_time() - cpu
+        workers = _children_cpu() - workers
         figures_ = f"makespan {result.schedule.makespan}" if result.schedule else result.message
+        # Segments scheduled side by side (executor/segments.py): their workers' CPU too.
+        side = (
+            f" + {workers:.2f} s in workers, {result.segments} segments side by side"
+            if result.segments > 1
+            else ""
+        )
         print(
             f"  long plan: {len(plan.moves)} moves (glc there and back on {problem.name}), "
-            f"{k} robot{'s' if k > 1 else ''}: scheduling {elapsed:.2f} s, CPU {cpu:.2f} s "
+            f"{k} robot{'s' if k > 1 else ''}: scheduling {elapsed:.2f} s, CPU {cpu:.2f} s{side} "
             f"({result.attempts} attempt{'s' if result.attempts > 1 else ''}), {figures_}"
             + ("  (goal: under 2 s)" if k == 4 else "")
         )

@@ -23,6 +23,7 @@ from tilebots.executor.portfolio import Search
 from tilebots.executor.retiming import retimed
 from tilebots.executor.schedule import Schedule
 from tilebots.executor.scheduler import SchedulerSettings, Scheduling, SchedulingStatus
+from tilebots.executor.segments import in_segments
 from tilebots.executor.simulator import Assignment
 from tilebots.executor.starts import (
     StartError,
@@ -91,6 +92,13 @@ class ExecutionSettings:
     """On plans of more than this many moves the descent to fewer acting robots stops at the
     first schedule that finishes without a stall (docs/executor.md, "Fallbacks"): there, on
     wide structures, fewer acting robots were never faster, and each attempt costs seconds."""
+    segment_moves: int = 600
+    """Several robots' plans of more than this many moves are scheduled in segments of about
+    equal length, at most this many moves each, side by side on the machine's cores
+    (segments.py; docs/executor.md, "Segments"; 0: never)."""
+    workers: int | None = None
+    """Processes that schedule the segments (``None``: one per core this process may use);
+    the schedule is the same with any number."""
     joint_budget: int = 20_000
     """States a joint search may reach when every attempt ends BLOCKED (docs/executor.md,
     "Joint search"; 0: none)."""
@@ -121,6 +129,8 @@ class ExecutionResult:
     parked: tuple[int, ...] = ()
     """Robots that never pick or place, only walk out of the way and wait: the schedule of
     fewer acting robots was the fastest (docs/executor.md, "Never slower")."""
+    segments: int = 1
+    """How many segments the plan was scheduled in, side by side (segments.py)."""
     executed: Plan | None = None
     """The plan's moves in the order the robots picked them: a valid plan with the same goal
     (the plan itself unless moves were reordered)."""
@@ -177,7 +187,12 @@ def _plan_schedule(
         return ExecutionResult(status=ExecutionStatus.REFUSED, message=str(error))
     chosen = settings.starts is None
     began = time.perf_counter()
-    scheduling, starts, attempts, used = own_scheduling(problem, plan, starts, settings, search)
+    segmented = in_segments(problem, plan, starts, settings, search)
+    if segmented is not None:
+        (scheduling, starts, attempts, used), segments = segmented
+    else:
+        scheduling, starts, attempts, used = own_scheduling(problem, plan, starts, settings, search)
+        segments = 1
     scheduling = compacted(problem, plan, starts, settings, scheduling)
     executed = Plan(tuple(used.moves[i] for i in scheduling.order))
     parked: tuple[int, ...] = ()
@@ -195,7 +210,7 @@ def _plan_schedule(
             if own.status is SchedulingStatus.FINISHED:
                 search.own[key] = (own, own_starts, executed)
             scheduling, starts, parked = embedded.scheduling, embedded.starts, embedded.parked
-            executed, fewer_acting = fewer_executed, True
+            executed, fewer_acting, segments = fewer_executed, True, 1
     # A parking as fast as the fastest schedule for fewer robots leaves nothing to gain.
     slower = quickest is None or not fewer_acting or len(scheduling.ticks) > quickest
     stuck = own.status is SchedulingStatus.BLOCKED or own.rescues
@@ -219,7 +234,7 @@ def _plan_schedule(
             joint.status is SchedulingStatus.BLOCKED and scheduling.status is joint.status
         ):
             scheduling, starts, parked, executed = joint, found_starts, (), plan
-            fewer_acting = False
+            fewer_acting, segments = False, 1
     cells = tuple(workspace.cell(c) for c in starts)
     # What the result says of the scheduling, whichever way it ended.
     work = {
@@ -231,6 +246,7 @@ def _plan_schedule(
         "attempts": attempts,
         "relays": scheduling.relays,
         "parked": parked,
+        "segments": segments,
     }
     if scheduling.status is SchedulingStatus.BLOCKED:
         known[key] = ExecutionResult(

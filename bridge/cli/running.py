@@ -293,6 +293,7 @@ def report_json(result: ExecutionResult, moves: int) -> dict:
         "attempts": result.attempts,
         "seconds": round(result.seconds, 6),
         "parked": list(result.parked),
+        "segments": result.segments,
     } | result.metrics.as_dict()
 
 
@@ -312,10 +313,11 @@ def report_lines(
     relays = f"; {result.relays} relay{'s' if result.relays != 1 else ''}" if result.relays else ""
     bound = metrics.bound
     gap = "" if bound is None else f" (lower bound {bound.value}, gap {metrics.gap:.0%})"
+    segments = f" ({result.segments} segments side by side)" if result.segments > 1 else ""
     lines = [
         f"run: {moves} moves, {robots} robot{'s' if robots > 1 else ''}; makespan "
         f"{metrics.makespan} ticks{gap}{single}{relays}; utilisation {metrics.utilisation:.0%}; "
-        f"scheduled in {result.seconds:.3f} s"
+        f"scheduled in {result.seconds:.3f} s{segments}"
     ]
     if result.parked:
         lines.append(

@@ -1,0 +1,169 @@
+"""Long plans in segments (executor/segments.py): the segments join up into one schedule that
+the independent checker accepts and that ends in the goal, the same whatever the number of
+worker processes; a worker that dies or raises only costs time; the workers are reaped when
+this process fails; a walk between segments that cannot be found gives the one-piece
+schedule."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import threading
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from tilebots.executor import segments
+from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.segments import run_side_by_side, walk_between
+from tilebots.planner.configuration import Configuration
+from tilebots.planner.validator import validate_plan
+from tilebots.robots.model import ActionKind
+
+from tests.conftest import make_problem
+from tests.executor.checker import problems_of
+from tests.executor.instances import block_instance, rooms_instance
+
+# A strip two tiles wide: robots pass each other on it.
+STRIP = """
+bbbbbbbbbbbb
+bbbbbbbbbbbb
+"""
+
+# A junction at (1, 1) with dead ends around it: a robot on the junction bars the others.
+JUNCTION = """
+.b..
+bbb.
+.b..
+.bbb
+"""
+
+
+def segmented(problem, plan, robots: int, workers: int, size: int = 8, **more):
+    settings = ExecutionSettings(robots=robots, segment_moves=size, workers=workers, **more)
+    return plan_schedule(problem, plan, settings)
+
+
+def test_a_long_plan_is_scheduled_in_segments_that_join_up():
+    problem, plan = block_instance(3, moves=24)
+    result = segmented(problem, plan, 3, 2)
+    assert result.status is ExecutionStatus.FINISHED, result.message
+    assert result.segments == 3  # 24 moves in segments of at most 8
+    assert problems_of(problem, result.schedule) == []
+    # The order the robots used, segment after segment: a valid plan to the goal.
+    assert validate_plan(problem, result.executed).valid
+    assert sorted(map(str, result.executed.moves)) == sorted(map(str, plan.moves))
+    assert result.metrics.bound.value <= result.schedule.makespan
+
+
+def test_the_schedule_is_the_same_with_any_number_of_workers():
+    problem, plan = block_instance(3, moves=24)
+    alone = segmented(problem, plan, 3, 1)
+    for workers in (2, 3):
+        other = segmented(problem, plan, 3, workers)
+        assert other.schedule.ticks == alone.schedule.ticks
+        assert other.assignments == alone.assignments
+        assert other.executed == alone.executed
+    assert multiprocessing.active_children() == []
+
+
+@settings(max_examples=6, deadline=None, derandomize=True, database=None)
+@given(maker=st.sampled_from([block_instance, rooms_instance]), seed=st.integers(0, 10**6))
+def test_segmented_schedules_pass_the_checker_for_two_to_four_robots(maker, seed):
+    problem, plan = maker(seed, moves=18)
+    joined = 0
+    for robots in range(2, min(problem.n - 1, 4) + 1):
+        # Neither the portfolio nor the joint search where the robots block each other:
+        # they are the dear part here, and the property test covers them without segments.
+        result = segmented(problem, plan, robots, 2, size=6, portfolio=False, joint_budget=0)
+        if result.status is ExecutionStatus.BLOCKED:
+            continue
+        joined += result.segments == 3
+        assert result.status is ExecutionStatus.FINISHED, result.message
+        assert problems_of(problem, result.schedule) == []
+        assert validate_plan(problem, result.executed).valid
+    assert joined  # the segments joined up for some robot count
+
+
+def test_a_worker_that_dies_costs_only_time(monkeypatch):
+    problem, plan = block_instance(3, moves=24)
+    alone = segmented(problem, plan, 3, 1)
+    monkeypatch.setattr(segments, "_work", lambda *args: os._exit(3))  # dies at once
+    other = segmented(problem, plan, 3, 2)
+    assert other.schedule.ticks == alone.schedule.ticks
+    assert multiprocessing.active_children() == []
+
+
+def test_a_job_that_raises_in_a_worker_is_run_here():
+    here = os.getpid()
+
+    def job(value: int):
+        def run() -> int:
+            if os.getpid() != here:
+                raise RuntimeError("only in a worker")
+            return value
+
+        return run
+
+    assert run_side_by_side([job(i) for i in range(5)], 2) == [0, 1, 2, 3, 4]
+    assert multiprocessing.active_children() == []
+
+
+def test_the_workers_are_reaped_when_this_process_fails():
+    here = os.getpid()
+
+    def job() -> None:
+        if os.getpid() == here:
+            raise ValueError("this process fails")
+        threading.Event().wait()  # a worker that would never end by itself
+
+    with pytest.raises(ValueError, match="this process fails"):
+        run_side_by_side([job, job], 2)
+    assert multiprocessing.active_children() == []
+
+
+def test_a_walk_between_segments_that_is_not_found_gives_the_one_piece_schedule(monkeypatch):
+    problem, plan = block_instance(3, moves=24)
+    whole = plan_schedule(problem, plan, ExecutionSettings(robots=3, segment_moves=0))
+    monkeypatch.setattr(segments, "walk_between", lambda *args: None)
+    result = segmented(problem, plan, 3, 2)
+    assert result.segments == 1
+    assert result.schedule.ticks == whole.schedule.ticks
+
+
+def walked(problem, ends, starts) -> tuple[list, list[int], dict[int, tuple[int, int]]]:
+    """The walk between two segments from ``ends`` to ``starts`` (cells) over all the
+    tiles, checked tick by tick for two robots on one cell; where each robot ends."""
+    ws = problem.workspace
+    config = Configuration.from_cells(ws, problem.start.cells)
+    index = [ws.index(cell) for cell in ends], [ws.index(cell) for cell in starts]
+    walk = walk_between(problem, config, *map(tuple, index), ExecutionSettings(robots=len(ends)))
+    assert walk is not None
+    steps, robot_of = walk
+    cells = dict(enumerate(ends))
+    for tick in steps:
+        for action in tick:
+            if action.kind is ActionKind.MOVE:
+                cells[action.robot] = action.cell
+        assert len(set(cells.values())) == len(cells)
+    return steps, robot_of, cells
+
+
+def test_the_robots_walk_to_the_next_starts_nearest_first_without_meeting():
+    problem = make_problem(STRIP)
+    steps, robot_of, cells = walked(problem, ((0, 0), (1, 4)), ((1, 8), (0, 2)))
+    # Least walking in all: robot 0 (at (0, 0)) takes the start (0, 2), 2 steps, and robot
+    # 1 (at (1, 4)) the start (1, 8), 4 steps, rather than 9 + 3.
+    assert robot_of == [1, 0]
+    assert cells == {0: (0, 2), 1: (1, 8)}
+    assert len(steps) == 4  # the longer walk, not held up
+
+
+def test_a_robot_on_a_start_that_bars_the_way_walks_on_to_the_other_start():
+    problem = make_problem(JUNCTION)
+    # Robot 0 stands on the start (1, 1), the only way out of robot 1's dead end: staying
+    # there (as little walking in all as the other way) leaves robot 1 no way.
+    steps, robot_of, cells = walked(problem, ((1, 1), (1, 2)), ((1, 1), (3, 2)))
+    assert robot_of == [1, 0]
+    assert cells == {0: (3, 2), 1: (1, 1)}
+    assert len(steps) == 3
