@@ -18,6 +18,7 @@ plan as one piece. A worker that dies only costs time: its segments are schedule
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
@@ -153,7 +154,8 @@ def run_side_by_side(jobs: Sequence[Callable[[], T]], count: int) -> list[T | No
     worker died or raised is run here; the workers are reaped on every way out."""
     results: list[T | None] = [None] * len(jobs)
     done = [False] * len(jobs)
-    children: list[tuple[multiprocessing.process.BaseProcess, Connection]] = []
+    # Each worker with both ends of its pipe and the thread that reads what it sends.
+    workers: list[tuple[multiprocessing.process.BaseProcess, Connection, Connection]] = []
     readers: list[threading.Thread] = []
 
     def read(receiving: Connection) -> None:
@@ -162,38 +164,38 @@ def run_side_by_side(jobs: Sequence[Callable[[], T]], count: int) -> list[T | No
         while True:
             try:
                 index, result, ok = receiving.recv()
-            except (EOFError, OSError):
-                return  # the worker is gone: what it did not send is done here
+            except Exception:  # the worker is gone (or garbled it): the rest is done here
+                return
             if ok:
                 results[index], done[index] = result, True
 
-    if count > 1:
-        context = multiprocessing.get_context("fork")
-        taken = context.Value("i", 0)
     try:
-        for _ in range(1, count):
-            receiving, sending = context.Pipe(duplex=False)
-            child = context.Process(target=_work, args=(jobs, taken, sending), daemon=True)
-            child.start()
-            sending.close()
-            children.append((child, receiving))
-            readers.append(threading.Thread(target=read, args=(receiving,), daemon=True))
-            readers[-1].start()
-        while count > 1:
-            index = _take(taken, len(jobs))
-            if index is None:
-                break
-            results[index], done[index] = jobs[index](), True
-        for reader in readers:
-            reader.join()
+        if count > 1:
+            context = multiprocessing.get_context("fork")
+            taken = context.Value("i", 0)
+            for _ in range(1, count):
+                receiving, sending = context.Pipe(duplex=False)
+                worker = context.Process(target=_work, args=(jobs, taken, sending), daemon=True)
+                workers.append((worker, receiving, sending))  # reaped even if start fails
+                worker.start()
+                sending.close()
+                readers.append(threading.Thread(target=read, args=(receiving,), daemon=True))
+                readers[-1].start()
+            while (index := _take(taken, len(jobs))) is not None:
+                results[index], done[index] = jobs[index](), True
+            for reader in readers:
+                reader.join()
     finally:
-        for child, receiving in children:
-            if child.is_alive():
-                child.terminate()
-            child.join()
-            receiving.close()
+        for worker, _, sending in workers:
+            if worker.pid is not None:  # started
+                if worker.is_alive():
+                    worker.terminate()
+                worker.join()
+            sending.close()
         for reader in readers:
             reader.join()
+        for _, receiving, _ in workers:
+            receiving.close()
     for index, job in enumerate(jobs):
         if not done[index]:
             results[index] = job()
@@ -212,8 +214,7 @@ def _take(taken: Synchronized, jobs: int) -> int | None:
 
 def _work(jobs: Sequence[Callable[[], object]], taken: Synchronized, sending: Connection) -> None:
     """A worker: take jobs while there are any and send each result (or that it failed)."""
-    # Ctrl-C reaches the whole process group: the parent stops the workers itself.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _plain_signals()
     try:
         while (index := _take(taken, len(jobs))) is not None:
             try:
@@ -224,6 +225,18 @@ def _work(jobs: Sequence[Callable[[], object]], taken: Synchronized, sending: Co
         pass  # the parent is gone or stopped listening: nothing left to do
     finally:
         sending.close()
+
+
+def _plain_signals() -> None:
+    """In a worker: each signal does what it does by default, for the handlers inherited
+    from this process would unwind the worker with a traceback (the CLI's turn a signal
+    into an exception); but Ctrl-C, which reaches the whole process group, is ignored: the
+    parent stops its workers itself."""
+    for signum in signal.valid_signals():
+        with contextlib.suppress(OSError, ValueError):
+            if callable(signal.getsignal(signum)):
+                signal.signal(signum, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def joined(

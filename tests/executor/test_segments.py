@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import subprocess
+import sys
 import threading
 
 import pytest
@@ -120,6 +123,72 @@ def test_the_workers_are_reaped_when_this_process_fails():
     with pytest.raises(ValueError, match="this process fails"):
         run_side_by_side([job, job], 2)
     assert multiprocessing.active_children() == []
+
+
+# A process that runs two blocking jobs side by side, its worker saying its pid when it
+# starts; with "raise" its own job raises under the CLI's signal handlers instead.
+SIDE_BY_SIDE = """
+import os, sys, threading
+from tilebots.bridge.cli.stopping import Stopped, handling_signals
+from tilebots.executor.segments import run_side_by_side
+here = os.getpid()
+def job():
+    if os.getpid() != here:
+        print(os.getpid(), flush=True)
+    elif sys.argv[1] == "raise":
+        sys.stdin.readline()  # the test has read the worker's pid
+        raise ValueError("this process fails")
+    threading.Event().wait()
+try:
+    with handling_signals():
+        run_side_by_side([job, job], 2)
+except ValueError:
+    print("failed", flush=True)
+except Stopped as stop:  # as the CLI ends on a signal
+    sys.exit(stop.status)
+"""
+
+
+def side_by_side(tmp_path, mode: str) -> tuple[subprocess.Popen, int]:
+    script = tmp_path / "side_by_side.py"
+    script.write_text(SIDE_BY_SIDE)
+    process = subprocess.Popen(
+        [sys.executable, str(script), mode],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, as a terminal's foreground job
+    )
+    assert process.stdout is not None
+    return process, int(process.stdout.readline())
+
+
+def gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    os.kill(pid, signal.SIGKILL)  # left behind: the test fails, but leaves nothing
+    return False
+
+
+def test_ctrl_c_to_the_process_group_stops_and_reaps_the_workers(tmp_path):
+    process, worker = side_by_side(tmp_path, "wait")
+    os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 130
+    assert stderr == ""  # no traceback, from this process or its worker
+    assert gone(worker)
+
+
+def test_a_worker_stopped_under_the_cli_signal_handlers_ends_quietly(tmp_path):
+    process, worker = side_by_side(tmp_path, "raise")
+    stdout, stderr = process.communicate("go\n", timeout=30)
+    assert process.returncode == 0
+    assert stdout == "failed\n"
+    assert "Traceback" not in stderr and stderr == ""
+    assert gone(worker)
 
 
 def test_a_walk_between_segments_that_is_not_found_gives_the_one_piece_schedule(monkeypatch):
