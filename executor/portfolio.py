@@ -60,11 +60,12 @@ class Search:
         return cls(None if budget is None else time.perf_counter() + budget, budget)
 
     def validation(self, problem: Problem, plan: Plan) -> Validation:
-        """:func:`validate_plan`, once per plan of the search (every robot count asks)."""
+        """:func:`validate_plan` (whether the plan is valid, no costs), once per plan of the
+        search (every robot count asks)."""
         key = id(plan)
         known = self.validated.get(key)
         if known is None or known[0] is not plan:
-            known = self.validated[key] = (plan, validate_plan(problem, plan))
+            known = self.validated[key] = (plan, validate_plan(problem, plan, costs=False))
         return known[1]
 
     def late(self) -> bool:

@@ -24,7 +24,8 @@ class ValidationStatus(enum.Enum):
 
 @dataclass(frozen=True)
 class Validation:
-    """The outcome of validating a plan; ``cost`` is set whenever every move was valid."""
+    """The outcome of validating a plan; ``cost`` is set whenever every move was valid (and
+    the costs were asked for, :func:`validate_plan`)."""
 
     status: ValidationStatus
     message: str
@@ -40,9 +41,11 @@ class Validation:
         return self.status is ValidationStatus.VALID
 
 
-def validate_plan(problem: Problem, plan: Plan) -> Validation:
-    """Validate a planner's own plan (flat indices)."""
-    return _replay(problem, plan, claimed=None)
+def validate_plan(problem: Problem, plan: Plan, costs: bool = True) -> Validation:
+    """Validate a planner's own plan (flat indices); ``costs=False``: only whether every move
+    is valid and the goal reached, without the cost figures and bounds (``cost`` stays
+    ``None``): the executor's question, for about a third of the time."""
+    return _replay(problem, plan, claimed=None, costs=costs)
 
 
 def validate_document(problem: Problem, document: PlanDocument) -> Validation:
@@ -76,7 +79,7 @@ def _invalid(index: int, rule: MoveRule, pickup: tuple, dropoff: tuple) -> Valid
     )
 
 
-def _replay(problem: Problem, plan: Plan, claimed) -> Validation:
+def _replay(problem: Problem, plan: Plan, claimed, costs: bool = True) -> Validation:
     workspace = problem.workspace
     config = problem.start
     robot = plan.robot_start
@@ -88,14 +91,17 @@ def _replay(problem: Problem, plan: Plan, claimed) -> Validation:
         rule = check_move(config, move, connected)
         if rule is not None:
             return _invalid(i, rule, workspace.cell(move.pickup), workspace.cell(move.dropoff))
-        d_p, d_d = step_cost(config, robot, move)
-        pickup_sum += d_p
-        carry_sum += d_d
+        if costs:
+            d_p, d_d = step_cost(config, robot, move)
+            pickup_sum += d_p
+            carry_sum += d_d
         config = config.moved(move.pickup, move.dropoff)
         robot = move.dropoff
-    cost = Cost(pickup_sum, carry_sum, len(plan.moves))
-    bounds = lower_bounds(problem, plan.robot_start)
-    bound, total_bound = bounds["lower_bound"], bounds["total_lower_bound"]
+    cost = Cost(pickup_sum, carry_sum, len(plan.moves)) if costs else None
+    bound = total_bound = 0
+    if costs:
+        bounds = lower_bounds(problem, plan.robot_start)
+        bound, total_bound = bounds["lower_bound"], bounds["total_lower_bound"]
     if config != problem.goal:
         missing = len(problem.goal) - config.overlap(problem.goal)
         return Validation(
@@ -106,7 +112,7 @@ def _replay(problem: Problem, plan: Plan, claimed) -> Validation:
             total_lower_bound=total_bound,
             plan=plan,
         )
-    if claimed:
+    if claimed and cost is not None:
         actual = cost.as_dict() | {"lower_bound": bound, "total_lower_bound": total_bound}
         for key in ("total", "pickup", "carry", "moves", "lower_bound", "total_lower_bound"):
             if key in claimed and claimed[key] != actual[key]:

@@ -73,6 +73,7 @@ RANGES: dict[str, Range] = {
     "pick_ticks": TICKS,
     "place_ticks": TICKS,
     "schedule_budget": Range(0.0, 86_400.0, integer=False, open_low=True),
+    "segment_moves": Range(0, 1_000_000),
     # benchmarks
     "seeds": Range(1, 1_000),
     "size": Range(2, MAX_SIDE),

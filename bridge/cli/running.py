@@ -79,6 +79,22 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="seconds the search for a shorter schedule may take once one is found "
         f"(default {SCHEDULE_BUDGET:g}; docs/executor.md, 'Fallbacks')",
     )
+    run.add_argument(
+        "--segment-moves",
+        type=int,
+        default=None,
+        metavar="MOVES",
+        help="several robots' plans of more than MOVES moves are scheduled in segments side "
+        "by side (default 600; 0: in one piece; docs/executor.md, 'Segments')",
+    )
+    run.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes that schedule the segments (default: one per core; the schedule is "
+        "the same with any number)",
+    )
     run.add_argument("--json", action="store_true", help="print the metrics as JSON")
     add_run_id_argument(run)
     add_quiet_argument(run)
@@ -168,6 +184,8 @@ def run_run(args: argparse.Namespace) -> int:
         args.durations,
         compare_single=True,
         time_budget=args.schedule_budget,
+        workers=args.workers,
+        **({} if args.segment_moves is None else {"segment_moves": args.segment_moves}),
     )
     result = plan_schedule(problem, plan, settings)
     if result.status is ExecutionStatus.REFUSED or result.status is ExecutionStatus.INVALID_PLAN:

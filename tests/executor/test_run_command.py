@@ -10,6 +10,7 @@ import pytest
 from tilebots.bridge.cli import main
 from tilebots.executor.schedule import read_schedule
 from tilebots.maps.mapfile import read_map
+from tilebots.planner.plan import PlanDocument, write_plan
 from tilebots.planner.problem import Problem
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
@@ -17,6 +18,7 @@ from tilebots.planner.termination import Never
 from tests.bridge.test_cli import PLAN, ROW_MAP
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
+from tests.executor.instances import block_instance, map_text
 
 LINE_MAP = "; name: line\nsbbbbg\n"
 WIDE_MAP = "; name: wide\ngsbbsg\nbbbbbb\n"
@@ -94,6 +96,23 @@ def test_bad_input_is_one_line_exit_2_and_no_schedule(inputs, capsys, extra, exp
     assert code == 2 and err.count("\n") == 1
     assert err.startswith("tilebots: error: ") and expected in err
     assert not out_file.exists()
+
+
+def test_a_long_plan_runs_in_segments_side_by_side(tmp_path, capsys):
+    problem, plan = block_instance(3, moves=24)
+    (tmp_path / "block.map").write_text(map_text(problem))
+    document = PlanDocument.from_plan(problem, plan, {"name": "random walk"})
+    write_plan(document, tmp_path / "plan.json", [])
+    out_file = tmp_path / "sched.json"
+    args = ["run", str(tmp_path / "block.map"), "--plan", str(tmp_path / "plan.json")]
+    args += ["--robots", "3", "--segment-moves", "8", "--workers", "2"]
+    assert main([*args, "--schedule-out", str(out_file)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("run: 24 moves, 3 robots; makespan ")
+    assert first.endswith(" s (3 segments side by side)")
+    assert problems_of(problem, read_schedule(out_file)) == []
+    assert main([*args, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["segments"] == 3
 
 
 def test_blocked_robots_exit_1_without_a_schedule(inputs, capsys):

@@ -98,3 +98,19 @@ def test_plan_that_misses_the_goal_is_reported():
     result = validate_plan(p, Plan((mv(p, (0, 0), (0, 3)),)))
     assert result.status is ValidationStatus.GOAL_NOT_REACHED
     assert "1 goal cells are still empty" in result.message
+
+
+def test_validity_alone_gives_the_same_verdicts_without_the_costs():
+    p = make_problem(ROW)
+    plans = {
+        ValidationStatus.VALID: Plan((mv(p, (0, 0), (0, 3)), mv(p, (0, 1), (0, 4)))),
+        ValidationStatus.GOAL_NOT_REACHED: Plan((mv(p, (0, 0), (0, 3)),)),
+        ValidationStatus.INVALID_MOVE: Plan((mv(p, (0, 1), (0, 3)),)),  # not a leaf
+    }
+    for status, plan in plans.items():
+        full, alone = validate_plan(p, plan), validate_plan(p, plan, costs=False)
+        assert full.status is alone.status is status
+        assert (full.message, full.move_index) == (alone.message, alone.move_index)
+        assert alone.cost is None
+    # Carries of 3 steps each; the second pickup is 2 steps back from the first dropoff.
+    assert validate_plan(p, plans[ValidationStatus.VALID]).cost == Cost(2, 6, 2)
