@@ -123,9 +123,11 @@ def in_segments(
 def workers(settings: ExecutionSettings, jobs: int) -> int:
     """Processes to schedule ``jobs`` segments with: ``settings.workers``, else the cores
     this process may run on; never more than the segments, one where forking is not at hand
-    (the results are the same with any number)."""
+    or not allowed (the results are the same with any number)."""
     if sys.platform != "linux" or "fork" not in multiprocessing.get_all_start_methods():
         return 1
+    if multiprocessing.current_process().daemon:
+        return 1  # a daemonic process (a pool's or a cluster's worker) may have no children
     wanted = settings.workers or len(os.sched_getaffinity(0))
     return max(1, min(wanted, jobs))
 
@@ -177,8 +179,12 @@ def run_side_by_side(jobs: Sequence[Callable[[], T]], count: int) -> list[T | No
                 receiving, sending = context.Pipe(duplex=False)
                 worker = context.Process(target=_work, args=(jobs, taken, sending), daemon=True)
                 workers.append((worker, receiving, sending))  # reaped even if start fails
-                worker.start()
-                sending.close()
+                try:
+                    worker.start()
+                except OSError:  # no process to be had (a limit): the others do the jobs
+                    break
+                finally:
+                    sending.close()
                 readers.append(threading.Thread(target=read, args=(receiving,), daemon=True))
                 readers[-1].start()
             while (index := _take(taken, len(jobs))) is not None:

@@ -88,6 +88,19 @@ def test_segmented_schedules_pass_the_checker_for_two_to_four_robots(maker, seed
     assert joined  # the segments joined up for some robot count
 
 
+def schedule_ticks(problem, plan) -> tuple:
+    """The segmented schedule's ticks, asking for two workers (run in a pool's worker)."""
+    return segmented(problem, plan, 3, 2).schedule.ticks
+
+
+def test_a_pool_worker_which_may_have_no_children_schedules_the_segments_itself():
+    problem, plan = block_instance(3, moves=24)
+    alone = segmented(problem, plan, 3, 1)
+    with multiprocessing.get_context("fork").Pool(1) as pool:  # daemonic workers
+        ticks = pool.apply(schedule_ticks, (problem, plan))
+    assert ticks == alone.schedule.ticks
+
+
 def test_a_worker_that_dies_costs_only_time(monkeypatch):
     problem, plan = block_instance(3, moves=24)
     alone = segmented(problem, plan, 3, 1)
