@@ -187,7 +187,7 @@ def _plan_schedule(
         return ExecutionResult(status=ExecutionStatus.REFUSED, message=str(error))
     chosen = settings.starts is None
     began = time.perf_counter()
-    segmented = in_segments(problem, plan, starts, settings, search)
+    segmented = in_segments(problem, plan, starts, settings)
     if segmented is not None:
         (scheduling, starts, attempts, used), segments = segmented
     else:

@@ -7,28 +7,30 @@ for a long plan): the first from the run's starts, the others from starts chosen
 first configuration, and in forked worker processes at the same time. Between two segments
 the robots walk from where the one left them to where the next starts (robot by robot in
 space-time, paths.py; the next segment's robots renamed to match). The result does not
-depend on how many workers ran: the same segments, the same schedules, in any case.
+depend on how many workers ran: the same segments, the same schedules (under a time budget
+each segment has its share of it from its own start).
 
 Each segment's schedule was checked by the simulator from its first configuration as it
 was built; each walk between them is checked here from where the robots stand (no robot
 carries a tile or is busy between two segments, so these checks add up to a check of the
 whole). Where a walk cannot be found, or a segment did not finish, the caller schedules the
-plan as one piece. A worker that dies only costs time: its segments are scheduled here.
+plan as one piece. A worker that dies only costs time: its segment is scheduled here.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import multiprocessing
 import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 from itertools import islice, pairwise, permutations
 from multiprocessing.connection import Connection
-from multiprocessing.sharedctypes import Synchronized
 from typing import TYPE_CHECKING, TypeVar
 
 from scipy.optimize import linear_sum_assignment
@@ -56,6 +58,10 @@ WALK_TRIES = 240
 """How many plannings (an order of the robots, for one way of sending them to the next
 starts) a walk between two segments may take before the plan is scheduled as one piece."""
 
+STOP_SECONDS = 5.0
+"""How long a worker is given to end (told it has no more jobs, or SIGTERM) before the next
+step: SIGTERM, then SIGKILL."""
+
 ALL_ASSIGNMENTS = 5
 """Up to this many robots every way of sending them to the next starts is tried (by walking
 in all); more robots go the least-walking way only."""
@@ -81,7 +87,6 @@ def in_segments(
     plan: Plan,
     starts: tuple[int, ...],
     settings: ExecutionSettings,
-    search: Search,
 ) -> tuple[Segment, int] | None:
     """The robots' own schedule of ``plan`` built in segments, as own_scheduling's result,
     and how many segments; ``None`` where the plan is not cut (one robot, a plan of at most
@@ -106,13 +111,19 @@ def in_segments(
         segment_moves=0,
         **{name: -1 for name in LONG_PLAN_FIELDS if len(moves) > getattr(settings, name)},
     )
+    # Under a time budget each segment has its share of it from its own start, so that
+    # the later segments do not get less where fewer workers start them later.
+    share = None if settings.time_budget is None else settings.time_budget / count
     jobs = []
     for index in range(count):
         part = Problem(problem.name, problem.workspace, *configurations[index : index + 2])
         steps = Plan(moves[cuts[index] : cuts[index + 1]])
-        tasks = tasks_of(steps.moves)
-        given = starts if index == 0 else choose_starts(part, settings.robots, tasks)
-        jobs.append(_job(part, steps, given, whole, search))
+        if index == 0:
+            jobs.append(_job(part, steps, starts, whole, share))
+        else:
+            # Starts chosen here, as if none were given (second choices included).
+            chosen = choose_starts(part, settings.robots, tasks_of(steps.moves))
+            jobs.append(_job(part, steps, chosen, replace(whole, starts=None), share))
     segments = run_side_by_side(jobs, workers(settings, count))
     if any(s is None or s[0].status is not SchedulingStatus.FINISHED for s in segments):
         return None
@@ -137,112 +148,174 @@ def _job(
     plan: Plan,
     starts: tuple[int, ...],
     settings: ExecutionSettings,
-    search: Search,
+    budget: float | None,
 ) -> Callable[[], Segment]:
-    """The scheduling of one segment, to run in any worker."""
+    """The scheduling of one segment, to run in any worker, with ``budget`` seconds from
+    its start (``None``: no limit)."""
 
     def schedule() -> Segment:
-        # Its own search (bounds by plan, results by robot count), the caller's deadline.
-        own = Search(search.deadline, search.budget)
-        return own_scheduling(problem, plan, starts, settings, own)
+        # Its own search (bounds by plan, results by robot count) and deadline.
+        deadline = None if budget is None else time.perf_counter() + budget
+        return own_scheduling(problem, plan, starts, settings, Search(deadline, budget))
 
     return schedule
 
 
 def run_side_by_side(jobs: Sequence[Callable[[], T]], count: int) -> list[T | None]:
     """Each job's result, the jobs run by ``count`` workers: this process and others forked
-    from it (they inherit the jobs; only results cross a pipe). Each worker takes the next
-    job not yet taken when it is free, so a faster core does more of them. A job whose
-    worker died or raised is run here; the workers are reaped on every way out."""
+    from it (they inherit the jobs; only job numbers and results cross a pipe). Each worker
+    is handed the next job not yet taken when it is free, so a faster core does more of
+    them. A job whose worker died or raised is run here; the workers are reaped on every
+    way out."""
     results: list[T | None] = [None] * len(jobs)
     done = [False] * len(jobs)
-    # Each worker with both ends of its pipe and the thread that reads what it sends.
-    workers: list[tuple[multiprocessing.process.BaseProcess, Connection, Connection]] = []
-    readers: list[threading.Thread] = []
+    left = iter(range(len(jobs)))
+    lock = threading.Lock()
 
-    def read(receiving: Connection) -> None:
-        # Results are read as they come, while this process works: a worker whose result
-        # fills the pipe would wait for it otherwise.
-        while True:
-            try:
-                index, result, ok = receiving.recv()
-            except Exception:  # the worker is gone (or garbled it): the rest is done here
-                return
-            if ok:
-                results[index], done[index] = result, True
+    def take() -> int | None:
+        with lock:
+            return next(left, None)
 
+    # Each worker with this side of its pipe, and the thread that serves it.
+    workers: list[tuple[multiprocessing.process.BaseProcess, Connection]] = []
+    servers: list[threading.Thread] = []
+
+    def serve(connection: Connection) -> None:
+        # Hands the worker its jobs one by one, reading each result as it comes.
+        try:
+            while (index := take()) is not None:
+                connection.send(index)
+                sent, result, ok = connection.recv()
+                if ok:
+                    results[sent], done[sent] = result, True
+            connection.send(None)
+        except Exception:  # the worker is gone (or garbled its answer): its job is done here
+            return
+
+    finished = False
     try:
         if count > 1:
             context = multiprocessing.get_context("fork")
-            taken = context.Value("i", 0)
             for _ in range(1, count):
-                receiving, sending = context.Pipe(duplex=False)
-                worker = context.Process(target=_work, args=(jobs, taken, sending), daemon=True)
-                workers.append((worker, receiving, sending))  # reaped even if start fails
                 try:
-                    worker.start()
+                    here, there = context.Pipe()
+                except OSError:  # no descriptors to be had: the others do the jobs
+                    break
+                # The ends of this side a worker inherits are closed in it: with them open,
+                # a worker whose parent was killed would never see its pipe close.
+                inherited = [*(connection for _, connection in workers), here]
+                arguments = (jobs, there, inherited, os.getpid())
+                worker = context.Process(target=_work, args=arguments, daemon=True)
+                workers.append((worker, here))  # reaped even if it does not start
+                try:
+                    with _signals_held():
+                        worker.start()
                 except OSError:  # no process to be had (a limit): the others do the jobs
                     break
                 finally:
-                    sending.close()
-                readers.append(threading.Thread(target=read, args=(receiving,), daemon=True))
-                readers[-1].start()
-            while (index := _take(taken, len(jobs))) is not None:
-                results[index], done[index] = jobs[index](), True
-            for reader in readers:
-                reader.join()
+                    there.close()
+                servers.append(threading.Thread(target=serve, args=(here,), daemon=True))
+                servers[-1].start()
+        while (index := take()) is not None:
+            results[index], done[index] = jobs[index](), True
+        for server in servers:
+            server.join()
+        finished = True
     finally:
-        for worker, _, sending in workers:
-            if worker.pid is not None:  # started
-                if worker.is_alive():
-                    worker.terminate()
-                worker.join()
-            sending.close()
-        for reader in readers:
-            reader.join()
-        for _, receiving, _ in workers:
-            receiving.close()
+        for worker, _ in workers:
+            _reap(worker, finished)
+        for server in servers:
+            server.join()
+        for _, here in workers:
+            here.close()
     for index, job in enumerate(jobs):
         if not done[index]:
             results[index] = job()
     return results
 
 
-def _take(taken: Synchronized, jobs: int) -> int | None:
-    """The next job no worker has taken (``None``: none left)."""
-    with taken.get_lock():
-        index = taken.value
-        if index >= jobs:
-            return None
-        taken.value = index + 1
-    return index
+def _reap(worker: multiprocessing.process.BaseProcess, finished: bool) -> None:
+    """Wait for ``worker`` to end (told it has no more jobs) or, where this process stops
+    early, stop it; kill it where it does not stop."""
+    if worker.pid is None:
+        return  # never started
+    if finished:
+        worker.join(STOP_SECONDS)
+    if worker.is_alive():
+        worker.terminate()
+        worker.join(STOP_SECONDS)
+    if worker.is_alive():
+        worker.kill()
+        worker.join()
 
 
-def _work(jobs: Sequence[Callable[[], object]], taken: Synchronized, sending: Connection) -> None:
-    """A worker: take jobs while there are any and send each result (or that it failed)."""
+def _work(
+    jobs: Sequence[Callable[[], object]],
+    connection: Connection,
+    inherited: Sequence[Connection],
+    parent: int,
+) -> None:
+    """A worker: run the jobs it is handed and send each result (or that it failed)."""
     _plain_signals()
+    for other in inherited:
+        other.close()
+    _die_with_parent()
+    if os.getppid() != parent:
+        return  # the parent died before the worker could tie itself to it
     try:
-        while (index := _take(taken, len(jobs))) is not None:
+        while (index := connection.recv()) is not None:
             try:
-                sending.send((index, jobs[index](), True))
-            except Exception:  # the parent runs it again and meets the error itself
-                sending.send((index, None, False))
-    except OSError:
-        pass  # the parent is gone or stopped listening: nothing left to do
+                connection.send((index, jobs[index](), True))
+            except (EOFError, OSError):
+                return  # the parent is gone or stopped listening: nothing left to do
+            except Exception:  # the job or its result failed: the parent meets it itself
+                connection.send((index, None, False))
+    except (EOFError, OSError):
+        pass
     finally:
-        sending.close()
+        connection.close()
 
 
-def _plain_signals() -> None:
-    """In a worker: each signal does what it does by default, for the handlers inherited
-    from this process would unwind the worker with a traceback (the CLI's turn a signal
-    into an exception); but Ctrl-C, which reaches the whole process group, is ignored: the
-    parent stops its workers itself."""
+def _held() -> set[int]:
+    """The signals held back around a fork: those this process handles in Python (the CLI's
+    turn each into an exception) and the two that stop a run."""
+    handled = set()
     for signum in signal.valid_signals():
         with contextlib.suppress(OSError, ValueError):
             if callable(signal.getsignal(signum)):
-                signal.signal(signum, signal.SIG_DFL)
+                handled.add(signum)
+    return handled | {signal.SIGINT, signal.SIGTERM}
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Those signals held back while a worker is forked: until the worker has reset the
+    handlers it inherits, a Ctrl-C would unwind it with a traceback; this process gets them
+    right after, the worker never (a pending signal is not inherited)."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _held())
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _plain_signals() -> None:
+    """In a worker: each signal does what it does by default (SIGTERM ends it, even where
+    this process ignores it), for the handlers inherited from this process would unwind the
+    worker with a traceback; but Ctrl-C, which reaches the whole process group, is ignored:
+    the parent stops its workers itself. Then the signals held for the fork are let in."""
+    held = _held()
+    for signum in held:
+        with contextlib.suppress(OSError, ValueError):
+            signal.signal(signum, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+
+
+def _die_with_parent() -> None:
+    """Have the kernel send SIGTERM to this worker when its parent dies (Linux)."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
 def joined(
@@ -379,7 +452,7 @@ def walk_between(
             steps = _steps(tracks, workspace)
             walk = Scheduling(SchedulingStatus.FINISHED, tuple(steps), (), "", 0)
             if not accepted(Problem(problem.name, workspace, config, config), ends, settings, walk):
-                return None
+                continue  # should never be: the next order, should it ever
             robot_of = [0] * len(starts)
             for r in robots:
                 robot_of[goes_to[r]] = r

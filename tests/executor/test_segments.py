@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -177,13 +178,20 @@ def side_by_side(tmp_path, mode: str) -> tuple[subprocess.Popen, int]:
     return process, int(process.stdout.readline())
 
 
-def gone(pid: int) -> bool:
+def gone(pid: int, seconds: float = 30) -> bool:
+    """Whether process ``pid`` ends within ``seconds`` (waiting on its pidfd, readable once
+    it has ended); one left behind is killed, so the test fails but leaves nothing."""
     try:
-        os.kill(pid, 0)
+        watch = os.pidfd_open(pid)
     except ProcessLookupError:
         return True
-    os.kill(pid, signal.SIGKILL)  # left behind: the test fails, but leaves nothing
-    return False
+    try:
+        if select.select([watch], [], [], seconds)[0]:
+            return True
+        signal.pidfd_send_signal(watch, signal.SIGKILL)
+        return False
+    finally:
+        os.close(watch)
 
 
 def test_ctrl_c_to_the_process_group_stops_and_reaps_the_workers(tmp_path):
@@ -193,6 +201,22 @@ def test_ctrl_c_to_the_process_group_stops_and_reaps_the_workers(tmp_path):
     assert process.returncode == 130
     assert stderr == ""  # no traceback, from this process or its worker
     assert gone(worker)
+
+
+def test_a_worker_ends_with_its_parent_killed(tmp_path):
+    process, worker = side_by_side(tmp_path, "wait")
+    watch = os.pidfd_open(worker)  # before the parent dies: the worker's pid stays its own
+    try:
+        process.kill()  # no cleanup at all in the parent
+        process.wait(timeout=30)
+        ended = bool(select.select([watch], [], [], 30)[0])
+        if not ended:
+            signal.pidfd_send_signal(watch, signal.SIGKILL)
+    finally:
+        os.close(watch)
+        for stream in (process.stdin, process.stdout, process.stderr):
+            stream.close()
+    assert ended
 
 
 def test_a_worker_stopped_under_the_cli_signal_handlers_ends_quietly(tmp_path):
