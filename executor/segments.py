@@ -4,7 +4,7 @@ A plan of more than ``segment_moves`` moves is cut into segments of about equal 
 configuration between two segments is known before any is scheduled (the plan's moves lead
 to it), so each segment is scheduled on its own (own_schedule.py, the whole plan's settings
 for a long plan): the first from the run's starts, the others from starts chosen on their
-first configuration, and in forked worker processes at the same time. Between two segments
+first configuration, and side by side in forked worker processes (workers.py). Between two segments
 the robots walk from where the one left them to where the next starts (robot by robot in
 space-time, paths.py; the next segment's robots renamed to match). The result does not
 depend on how many workers ran: the same segments, the same schedules (under a time budget
@@ -14,24 +14,16 @@ Each segment's schedule was checked by the simulator from its first configuratio
 was built; each walk between them is checked here from where the robots stand (no robot
 carries a tile or is busy between two segments, so these checks add up to a check of the
 whole). Where a walk cannot be found, or a segment did not finish, the caller schedules the
-plan as one piece. A worker that dies only costs time: its segment is scheduled here.
+plan as one piece.
 """
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
-import multiprocessing
-import os
-import signal
-import sys
-import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 from itertools import islice, pairwise, permutations
-from multiprocessing.connection import Connection
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING
 
 from scipy.optimize import linear_sum_assignment
 from tilebots.executor.acceptance import accepted
@@ -41,6 +33,7 @@ from tilebots.executor.portfolio import Search
 from tilebots.executor.scheduler import Scheduling, SchedulingStatus
 from tilebots.executor.starts import choose_starts
 from tilebots.executor.tasks import tasks_of
+from tilebots.executor.workers import run_side_by_side, worker_count
 from tilebots.planner.configuration import Configuration, tile_distances
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
@@ -58,10 +51,6 @@ WALK_TRIES = 240
 """How many plannings (an order of the robots, for one way of sending them to the next
 starts) a walk between two segments may take before the plan is scheduled as one piece."""
 
-STOP_SECONDS = 5.0
-"""How long a worker is given to end (told it has no more jobs, or SIGTERM) before the next
-step: SIGTERM, then SIGKILL."""
-
 ALL_ASSIGNMENTS = 5
 """Up to this many robots every way of sending them to the next starts is tried (by walking
 in all); more robots go the least-walking way only."""
@@ -78,8 +67,6 @@ LONG_PLAN_FIELDS = (
 Segment = tuple[Scheduling, tuple[int, ...], int, Plan]
 """A segment's schedule, its starts, the schedules built for it and the order of its moves
 (own_scheduling's result)."""
-
-T = TypeVar("T")
 
 
 def in_segments(
@@ -124,23 +111,11 @@ def in_segments(
             # Starts chosen here, as if none were given (second choices included).
             chosen = choose_starts(part, settings.robots, tasks_of(steps.moves))
             jobs.append(_job(part, steps, chosen, replace(whole, starts=None), share))
-    segments = run_side_by_side(jobs, workers(settings, count))
+    segments = run_side_by_side(jobs, worker_count(settings.workers, count))
     if any(s is None or s[0].status is not SchedulingStatus.FINISHED for s in segments):
         return None
     whole_plan = joined(problem, configurations, segments, settings)  # type: ignore[arg-type]
     return None if whole_plan is None else (whole_plan, count)
-
-
-def workers(settings: ExecutionSettings, jobs: int) -> int:
-    """Processes to schedule ``jobs`` segments with: ``settings.workers``, else the cores
-    this process may run on; never more than the segments, one where forking is not at hand
-    or not allowed (the results are the same with any number)."""
-    if sys.platform != "linux" or "fork" not in multiprocessing.get_all_start_methods():
-        return 1
-    if multiprocessing.current_process().daemon:
-        return 1  # a daemonic process (a pool's or a cluster's worker) may have no children
-    wanted = settings.workers or len(os.sched_getaffinity(0))
-    return max(1, min(wanted, jobs))
 
 
 def _job(
@@ -159,163 +134,6 @@ def _job(
         return own_scheduling(problem, plan, starts, settings, Search(deadline, budget))
 
     return schedule
-
-
-def run_side_by_side(jobs: Sequence[Callable[[], T]], count: int) -> list[T | None]:
-    """Each job's result, the jobs run by ``count`` workers: this process and others forked
-    from it (they inherit the jobs; only job numbers and results cross a pipe). Each worker
-    is handed the next job not yet taken when it is free, so a faster core does more of
-    them. A job whose worker died or raised is run here; the workers are reaped on every
-    way out."""
-    results: list[T | None] = [None] * len(jobs)
-    done = [False] * len(jobs)
-    left = iter(range(len(jobs)))
-    lock = threading.Lock()
-
-    def take() -> int | None:
-        with lock:
-            return next(left, None)
-
-    # Each worker with this side of its pipe, and the thread that serves it.
-    workers: list[tuple[multiprocessing.process.BaseProcess, Connection]] = []
-    servers: list[threading.Thread] = []
-
-    def serve(connection: Connection) -> None:
-        # Hands the worker its jobs one by one, reading each result as it comes.
-        try:
-            while (index := take()) is not None:
-                connection.send(index)
-                sent, result, ok = connection.recv()
-                if ok:
-                    results[sent], done[sent] = result, True
-            connection.send(None)
-        except Exception:  # the worker is gone (or garbled its answer): its job is done here
-            return
-
-    finished = False
-    try:
-        if count > 1:
-            context = multiprocessing.get_context("fork")
-            for _ in range(1, count):
-                try:
-                    here, there = context.Pipe()
-                except OSError:  # no descriptors to be had: the others do the jobs
-                    break
-                # The ends of this side a worker inherits are closed in it: with them open,
-                # a worker whose parent was killed would never see its pipe close.
-                inherited = [*(connection for _, connection in workers), here]
-                arguments = (jobs, there, inherited, os.getpid())
-                worker = context.Process(target=_work, args=arguments, daemon=True)
-                workers.append((worker, here))  # reaped even if it does not start
-                try:
-                    with _signals_held():
-                        worker.start()
-                except OSError:  # no process to be had (a limit): the others do the jobs
-                    break
-                finally:
-                    there.close()
-                servers.append(threading.Thread(target=serve, args=(here,), daemon=True))
-                servers[-1].start()
-        while (index := take()) is not None:
-            results[index], done[index] = jobs[index](), True
-        for server in servers:
-            server.join()
-        finished = True
-    finally:
-        for worker, _ in workers:
-            _reap(worker, finished)
-        for server in servers:
-            server.join()
-        for _, here in workers:
-            here.close()
-    for index, job in enumerate(jobs):
-        if not done[index]:
-            results[index] = job()
-    return results
-
-
-def _reap(worker: multiprocessing.process.BaseProcess, finished: bool) -> None:
-    """Wait for ``worker`` to end (told it has no more jobs) or, where this process stops
-    early, stop it; kill it where it does not stop."""
-    if worker.pid is None:
-        return  # never started
-    if finished:
-        worker.join(STOP_SECONDS)
-    if worker.is_alive():
-        worker.terminate()
-        worker.join(STOP_SECONDS)
-    if worker.is_alive():
-        worker.kill()
-        worker.join()
-
-
-def _work(
-    jobs: Sequence[Callable[[], object]],
-    connection: Connection,
-    inherited: Sequence[Connection],
-    parent: int,
-) -> None:
-    """A worker: run the jobs it is handed and send each result (or that it failed)."""
-    _plain_signals()
-    for other in inherited:
-        other.close()
-    _die_with_parent()
-    if os.getppid() != parent:
-        return  # the parent died before the worker could tie itself to it
-    try:
-        while (index := connection.recv()) is not None:
-            try:
-                connection.send((index, jobs[index](), True))
-            except (EOFError, OSError):
-                return  # the parent is gone or stopped listening: nothing left to do
-            except Exception:  # the job or its result failed: the parent meets it itself
-                connection.send((index, None, False))
-    except (EOFError, OSError):
-        pass
-    finally:
-        connection.close()
-
-
-def _held() -> set[int]:
-    """The signals held back around a fork: those this process handles in Python (the CLI's
-    turn each into an exception) and the two that stop a run."""
-    handled = set()
-    for signum in signal.valid_signals():
-        with contextlib.suppress(OSError, ValueError):
-            if callable(signal.getsignal(signum)):
-                handled.add(signum)
-    return handled | {signal.SIGINT, signal.SIGTERM}
-
-
-@contextlib.contextmanager
-def _signals_held() -> Iterator[None]:
-    """Those signals held back while a worker is forked: until the worker has reset the
-    handlers it inherits, a Ctrl-C would unwind it with a traceback; this process gets them
-    right after, the worker never (a pending signal is not inherited)."""
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _held())
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-
-def _plain_signals() -> None:
-    """In a worker: each signal does what it does by default (SIGTERM ends it, even where
-    this process ignores it), for the handlers inherited from this process would unwind the
-    worker with a traceback; but Ctrl-C, which reaches the whole process group, is ignored:
-    the parent stops its workers itself. Then the signals held for the fork are let in."""
-    held = _held()
-    for signum in held:
-        with contextlib.suppress(OSError, ValueError):
-            signal.signal(signum, signal.SIG_DFL)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
-
-
-def _die_with_parent() -> None:
-    """Have the kernel send SIGTERM to this worker when its parent dies (Linux)."""
-    with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
 def joined(

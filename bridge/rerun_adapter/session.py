@@ -22,7 +22,6 @@ What the session promises:
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import importlib.util
 import os
 import signal
@@ -42,6 +41,7 @@ from tilebots.bridge.rerun_adapter import scene
 from tilebots.bridge.rerun_adapter.execution import ExecutionLogger, ExecutionLogSettings
 from tilebots.bridge.rerun_adapter.planning import PlanningLogger
 from tilebots.executor.events import Event, Observer
+from tilebots.executor.workers import die_with_parent
 from tilebots.planner.problem import Problem
 from tilebots.planner.termination import Progress
 
@@ -84,11 +84,6 @@ def accepts(host: str, port: int, timeout: float = 0.2) -> bool:
         return False
 
 
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
-    with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-
-
 def grpc_url(port: int) -> str:
     return f"rerun+http://127.0.0.1:{port}/proxy"
 
@@ -110,7 +105,7 @@ class ViewerProcess:
             stderr=self._log,
             # Its own session: the terminal's Ctrl-C reaches us, and we stop it in order.
             start_new_session=True,
-            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+            preexec_fn=die_with_parent if sys.platform.startswith("linux") else None,
         )
 
     @classmethod

@@ -17,9 +17,10 @@ import threading
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.executor import segments
+from tilebots.executor import segments, workers
 from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
-from tilebots.executor.segments import run_side_by_side, walk_between
+from tilebots.executor.segments import walk_between
+from tilebots.executor.workers import run_side_by_side
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.validator import validate_plan
 from tilebots.robots.model import ActionKind
@@ -63,8 +64,8 @@ def test_a_long_plan_is_scheduled_in_segments_that_join_up():
 def test_the_schedule_is_the_same_with_any_number_of_workers():
     problem, plan = block_instance(3, moves=24)
     alone = segmented(problem, plan, 3, 1)
-    for workers in (2, 3):
-        other = segmented(problem, plan, 3, workers)
+    for count in (2, 3):
+        other = segmented(problem, plan, 3, count)
         assert other.schedule.ticks == alone.schedule.ticks
         assert other.assignments == alone.assignments
         assert other.executed == alone.executed
@@ -105,7 +106,7 @@ def test_a_pool_worker_which_may_have_no_children_schedules_the_segments_itself(
 def test_a_worker_that_dies_costs_only_time(monkeypatch):
     problem, plan = block_instance(3, moves=24)
     alone = segmented(problem, plan, 3, 1)
-    monkeypatch.setattr(segments, "_work", lambda *args: os._exit(3))  # dies at once
+    monkeypatch.setattr(workers, "_work", lambda *args: os._exit(3))  # dies at once
     other = segmented(problem, plan, 3, 2)
     assert other.schedule.ticks == alone.schedule.ticks
     assert multiprocessing.active_children() == []
@@ -144,7 +145,7 @@ def test_the_workers_are_reaped_when_this_process_fails():
 SIDE_BY_SIDE = """
 import os, sys, threading
 from tilebots.bridge.cli.stopping import Stopped, handling_signals
-from tilebots.executor.segments import run_side_by_side
+from tilebots.executor.workers import run_side_by_side
 here = os.getpid()
 def job():
     if os.getpid() != here:
