@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tilebots.bench.registry import benchmark
-from tilebots.executor.execution import ExecutionSettings, plan_schedule, plan_schedules
-from tilebots.executor.walks import COMPILED
+from tilebots.executor.planning import ExecutionSettings, plan_schedule, plan_schedules
+from tilebots.executor.search.walks import COMPILED
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.maps.mapfile import read_map
 from tilebots.planner.move import Move, check_move
@@ -199,7 +199,7 @@ def long_plan_lines(first: Problem) -> None:
     """Schedule the long plan on ``first`` for 1 and 4 robots and print the times (wall and
     CPU: the machine may be shared)."""
     problem, plan = long_plan(first)
-    searches = "compiled (executor/c/)" if COMPILED else "Python (the C part not built)"
+    searches = "compiled (executor/search/c/)" if COMPILED else "Python (the C part not built)"
     print(f"  long plan: the scheduler's searches {searches}")
     for k in (1, 4):
         began, cpu, workers = time.perf_counter(), time.process_time(), _children_cpu()

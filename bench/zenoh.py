@@ -24,8 +24,8 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     loopback_endpoint,
     open_session,
 )
-from tilebots.executor.events import RunStarted, TickEnded
-from tilebots.executor.journal import Journal
+from tilebots.executor.core.events import RunStarted, TickEnded
+from tilebots.executor.core.journal import Journal
 from tilebots.robots.model import Action
 
 

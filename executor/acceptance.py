@@ -8,16 +8,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-from tilebots.executor.retiming import retimed
-from tilebots.executor.schedule import Schedule
-from tilebots.executor.scheduler import Scheduling, SchedulingStatus
-from tilebots.executor.simulator import ScheduleViolation, World, replay, start_world
+from tilebots.executor.check.rules import ScheduleViolation, World, replay, start_world
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.improve.retiming import retimed
+from tilebots.executor.scheduler.loop import Scheduling, SchedulingStatus
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
 
 if TYPE_CHECKING:
-    from tilebots.executor.execution import ExecutionSettings
+    from tilebots.executor.planning import ExecutionSettings
 
 
 def world_of(problem: Problem, starts: Sequence[Cell]) -> World:

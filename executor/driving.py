@@ -1,6 +1,6 @@
 """Driving the robots through a checked schedule, tick by tick, telling observers.
 
-:func:`execute` is the whole job (:func:`~tilebots.executor.execution.plan_schedule`, then
+:func:`execute` is the whole job (:func:`~tilebots.executor.planning.plan_schedule`, then
 :func:`drive`); :func:`drive` alone carries out a schedule already built and checked, from any
 tick (a resumed run starts after the last tick an earlier process carried out);
 :func:`run_started` is the static first event every observer gets.
@@ -12,16 +12,16 @@ from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
 from tilebots.executor.acceptance import goal_cells, world_of
-from tilebots.executor.events import Observer, RunStarted
-from tilebots.executor.execution import (
+from tilebots.executor.check.rules import RobotFailure, replay
+from tilebots.executor.core.events import Observer, RunStarted
+from tilebots.executor.core.observers import Observers
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.planning import (
     ExecutionResult,
     ExecutionSettings,
     ExecutionStatus,
     plan_schedule,
 )
-from tilebots.executor.observers import Observers
-from tilebots.executor.schedule import Schedule
-from tilebots.executor.simulator import RobotFailure, replay
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
 from tilebots.robots.model import UNIT_DURATIONS, Durations

@@ -13,11 +13,11 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
-from tilebots.executor.bounds import makespan_bound, single_robot_bound
-from tilebots.executor.reorder import scheduled_order, spread_order
-from tilebots.executor.scheduler import Scheduling, SchedulingStatus
+from tilebots.executor.core.bounds import makespan_bound, single_robot_bound
+from tilebots.executor.core.tasks import tasks_of
+from tilebots.executor.improve.reorder import scheduled_order, spread_order
+from tilebots.executor.scheduler.loop import Scheduling, SchedulingStatus
 from tilebots.executor.starts import spread_starts
-from tilebots.executor.tasks import tasks_of
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
@@ -25,7 +25,7 @@ from tilebots.planner.validator import Validation, validate_plan
 from tilebots.robots.model import Durations
 
 if TYPE_CHECKING:
-    from tilebots.executor.execution import ExecutionResult, ExecutionSettings
+    from tilebots.executor.planning import ExecutionResult, ExecutionSettings
 
 
 @dataclass

@@ -27,12 +27,12 @@ from typing import TYPE_CHECKING
 
 from scipy.optimize import linear_sum_assignment
 from tilebots.executor.acceptance import accepted
-from tilebots.executor.own_schedule import own_scheduling
-from tilebots.executor.paths import Reservations, Track, plan_path
+from tilebots.executor.core.tasks import tasks_of
+from tilebots.executor.descent import own_scheduling
 from tilebots.executor.portfolio import Search
-from tilebots.executor.scheduler import Scheduling, SchedulingStatus
+from tilebots.executor.scheduler.loop import Scheduling, SchedulingStatus
+from tilebots.executor.search.paths import Reservations, Track, plan_path
 from tilebots.executor.starts import choose_starts
-from tilebots.executor.tasks import tasks_of
 from tilebots.executor.workers import run_side_by_side, worker_count
 from tilebots.planner.configuration import Configuration, tile_distances
 from tilebots.planner.plan import Plan
@@ -41,7 +41,7 @@ from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import Action, ActionKind, Durations
 
 if TYPE_CHECKING:
-    from tilebots.executor.execution import ExecutionSettings
+    from tilebots.executor.planning import ExecutionSettings
 
 WALK_ORDERS = 24
 """How many orders of the robots a walk between two segments is planned in, one robot after

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from tilebots.executor.tasks import Task
+from tilebots.executor.core.tasks import Task
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.configuration import tile_distances
 from tilebots.planner.problem import Problem

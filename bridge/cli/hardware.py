@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli.errors import CommandError
-from tilebots.executor.events import (
+from tilebots.executor.core.events import (
     Event,
     EventFormatError,
     Finished,
@@ -38,11 +38,11 @@ from tilebots.executor.events import (
     event_from_json,
     start_view,
 )
-from tilebots.executor.journal import Journal, journal_header
+from tilebots.executor.core.journal import Journal, journal_header
 from tilebots.robots.simulated import SimulatedRobot
 
 if TYPE_CHECKING:  # the executor (numpy, scipy) is imported when a run starts: fast --help
-    from tilebots.executor.execution import ExecutionResult
+    from tilebots.executor.planning import ExecutionResult
 
 ZENOH_OPTIONS = ("zenoh_listen", "zenoh_connect", "zenoh_config")
 

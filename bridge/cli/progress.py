@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-from tilebots.executor.events import Event, Finished, RunStarted, TickEnded, TilePlaced
+from tilebots.executor.core.events import Event, Finished, RunStarted, TickEnded, TilePlaced
 
 
 def wanted(quiet: bool) -> bool:

@@ -33,7 +33,7 @@ from tilebots.maps.text import one_line
 from tilebots.planner.registry import planner_names
 
 if TYPE_CHECKING:
-    from tilebots.executor.execution import ExecutionResult
+    from tilebots.executor.planning import ExecutionResult
     from tilebots.planner.plan import Plan, PlanDocument
     from tilebots.planner.problem import Problem
 
@@ -151,9 +151,9 @@ def run_run(args: argparse.Namespace) -> int:
         return resume_run(args)
     if args.map is None:
         raise CommandError("run: give a map (or --resume JOURNAL)")
+    from tilebots.executor.core.schedule import write_schedule
     from tilebots.executor.driving import drive
-    from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
-    from tilebots.executor.schedule import write_schedule
+    from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
     from tilebots.planner.plan import PlanDocument, write_plan
     from tilebots.planner.problem import Problem
     from tilebots.robots.model import Durations
@@ -220,7 +220,7 @@ def run_run(args: argparse.Namespace) -> int:
 def report_run(
     args: argparse.Namespace, result: ExecutionResult, moves: int, journal: str | None
 ) -> int:
-    from tilebots.executor.execution import ExecutionStatus
+    from tilebots.executor.planning import ExecutionStatus
 
     if result.status is ExecutionStatus.ROBOT_FAILED:
         print(f"tilebots: robot failed: {one_line(result.message)}", file=sys.stderr, flush=True)
@@ -246,10 +246,10 @@ def report_run(
 
 def resume_run(args: argparse.Namespace) -> int:
     """Go on with the run a journal recorded, from the tick after its last acknowledged one."""
-    from tilebots.executor.events import RunStatus
-    from tilebots.executor.execution import ExecutionResult, ExecutionStatus
-    from tilebots.executor.journal import JournalError, read_journal
-    from tilebots.executor.metrics import measure
+    from tilebots.executor.core.events import RunStatus
+    from tilebots.executor.core.journal import JournalError, read_journal
+    from tilebots.executor.core.metrics import measure
+    from tilebots.executor.planning import ExecutionResult, ExecutionStatus
     from tilebots.planner.plan import plan_from_json
     from tilebots.planner.problem import Problem
     from tilebots.planner.validator import validate_document

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.runs import new_run_id
-from tilebots.executor.events import Observer
+from tilebots.executor.core.events import Observer
 from tilebots.maps.atomic import check_writable
 from tilebots.planner.termination import Progress
 

@@ -1,7 +1,7 @@
 """The Rerun adapter: a run drawn in the Rerun viewer, live and as a saved ``.rrd`` recording.
 
 - :class:`~tilebots.bridge.rerun_adapter.execution.ExecutionLogger` is a plain executor
-  observer: it needs nothing but the event stream (``tilebots.executor.events``), so the same
+  observer: it needs nothing but the event stream (``tilebots.executor.core.events``), so the same
   logger draws a run executed here or one whose events arrive over the network.
 - :class:`~tilebots.bridge.rerun_adapter.planning.PlanningLogger` is a planner progress
   callback; it reads the RRT* tree read-only and draws it batched (snapshots every k nodes).

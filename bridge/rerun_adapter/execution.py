@@ -1,6 +1,6 @@
 """The execution logger: an executor observer that draws a run from its event stream alone.
 
-It needs no ``Problem`` and no ``Plan``: :class:`~tilebots.executor.events.RunStarted` carries
+It needs no ``Problem`` and no ``Plan``: :class:`~tilebots.executor.core.events.RunStarted` carries
 the map, the start and goal tiles and the whole schedule (the one the executor checked and
 drives, tick for tick), and the events that follow say how far the run got, which tiles were
 relayed, which robot took which move and how it ended. So the same logger serves ``tilebots
@@ -30,7 +30,8 @@ import numpy as np
 import rerun as rr
 from tilebots.bridge.rerun_adapter import layout, scene
 from tilebots.bridge.rerun_adapter.columns import Rows
-from tilebots.executor.events import (
+from tilebots.executor.check.rules import busy_ticks
+from tilebots.executor.core.events import (
     Event,
     Finished,
     RunStarted,
@@ -40,7 +41,6 @@ from tilebots.executor.events import (
     TilePicked,
     TilePlaced,
 )
-from tilebots.executor.simulator import busy_ticks
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import ActionKind, Durations
 

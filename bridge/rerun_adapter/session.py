@@ -40,7 +40,7 @@ import rerun as rr
 from tilebots.bridge.rerun_adapter import scene
 from tilebots.bridge.rerun_adapter.execution import ExecutionLogger, ExecutionLogSettings
 from tilebots.bridge.rerun_adapter.planning import PlanningLogger
-from tilebots.executor.events import Event, Observer
+from tilebots.executor.core.events import Event, Observer
 from tilebots.executor.workers import die_with_parent
 from tilebots.planner.problem import Problem
 from tilebots.planner.termination import Progress

@@ -34,7 +34,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     state_from_json,
     undeclare_all,
 )
-from tilebots.executor.events import Event, Finished, RunStarted, event_to_json
+from tilebots.executor.core.events import Event, Finished, RunStarted, event_to_json
 from tilebots.robots.model import Action, ActionKind, RobotState
 from tilebots.robots.port import RobotError
 

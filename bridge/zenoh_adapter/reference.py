@@ -43,7 +43,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     state_json,
     undeclare_all,
 )
-from tilebots.executor.events import (
+from tilebots.executor.core.events import (
     EventFormatError,
     Finished,
     RunStarted,

@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tilebots.executor.schedule import read_schedule
+from tilebots.executor.core.schedule import read_schedule
 from tilebots.maps.mapfile import read_map
 from tilebots.planner.plan import read_plan
 from tilebots.planner.problem import Problem

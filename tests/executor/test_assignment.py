@@ -4,10 +4,10 @@ jump the plan's order only when the moves stay valid."""
 
 from __future__ import annotations
 
-from tilebots.executor.assignment import TaskBook
-from tilebots.executor.ground import Ground
-from tilebots.executor.runners import Phase, Runner, stop
-from tilebots.executor.walks import distances_to
+from tilebots.executor.scheduler.ground import Ground
+from tilebots.executor.scheduler.runners import Phase, Runner, stop
+from tilebots.executor.scheduler.task_book import TaskBook
+from tilebots.executor.search.walks import distances_to
 from tilebots.planner.move import Move
 
 from tests.conftest import make_problem

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 from tilebots.executor.acceptance import goal_cells, world_of
-from tilebots.executor.driving import execute
-from tilebots.executor.events import (
+from tilebots.executor.check.rules import replay
+from tilebots.executor.core.events import (
     EventFormatError,
     Finished,
     RunStarted,
@@ -23,8 +23,8 @@ from tilebots.executor.events import (
     event_from_json,
     event_to_json,
 )
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus
-from tilebots.executor.simulator import replay
+from tilebots.executor.driving import execute
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus
 from tilebots.robots.model import Durations
 
 from tests.executor.instances import block_instance, paper_instance

@@ -6,8 +6,7 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
-from tilebots.executor.driving import execute
-from tilebots.executor.events import (
+from tilebots.executor.core.events import (
     Finished,
     RobotMoved,
     RobotWaited,
@@ -17,9 +16,10 @@ from tilebots.executor.events import (
     TilePicked,
     TilePlaced,
 )
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus
-from tilebots.executor.metrics import measure
-from tilebots.executor.schedule import Schedule
+from tilebots.executor.core.metrics import measure
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.driving import execute
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus
 from tilebots.robots.model import Action, ActionKind, Durations
 from tilebots.robots.port import RobotError
 from tilebots.robots.simulated import SimulatedRobot

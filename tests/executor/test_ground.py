@@ -6,8 +6,8 @@ from __future__ import annotations
 import random
 
 import pytest
-from tilebots.executor import walks
-from tilebots.executor.ground import Ground
+from tilebots.executor.scheduler.ground import Ground
+from tilebots.executor.search import walks
 
 from tests.conftest import make_problem
 

@@ -6,16 +6,16 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
-from tilebots.executor.joint import (
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.joint.rescue import MOST_ROBOTS
+from tilebots.executor.joint.search import (
     JointStatus,
     joint_search,
     situation_after,
     start_situation,
 )
-from tilebots.executor.joint_rescue import MOST_ROBOTS
-from tilebots.executor.schedule import Schedule
-from tilebots.executor.scheduler import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings, SchedulingStatus
 from tilebots.planner.validator import validate_plan
 from tilebots.robots.model import ActionKind, Durations
 
@@ -101,7 +101,7 @@ def test_at_a_stall_the_joint_search_gets_the_robots_past_each_other_before_any_
 
 
 def test_no_joint_search_without_a_stall(monkeypatch):
-    from tilebots.executor import joint
+    from tilebots.executor.joint import search as joint
 
     def refuse(*args, **kwargs):
         raise AssertionError("the joint search ran without a stall")

@@ -4,11 +4,11 @@ every robot still behind any proof. Every schedule passes the independent checke
 
 from __future__ import annotations
 
-from tilebots.executor import joint_rescue
-from tilebots.executor.joint import JointStatus, start_situation
-from tilebots.executor.joint_rescue import MOST_ROBOTS, involved
-from tilebots.executor.schedule import Schedule
-from tilebots.executor.scheduler import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.joint import rescue as joint_rescue
+from tilebots.executor.joint.rescue import MOST_ROBOTS, involved
+from tilebots.executor.joint.search import JointStatus, start_situation
+from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings, SchedulingStatus
 from tilebots.planner.validator import validate_plan
 
 from tests.conftest import make_problem

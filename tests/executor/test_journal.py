@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 
 import pytest
-from tilebots.executor.events import Finished, RunStatus, TickEnded
-from tilebots.executor.journal import Journal, JournalError, journal_header, read_journal
-from tilebots.executor.schedule import Schedule
+from tilebots.executor.core.events import Finished, RunStatus, TickEnded
+from tilebots.executor.core.journal import Journal, JournalError, journal_header, read_journal
+from tilebots.executor.core.schedule import Schedule
 from tilebots.robots.model import Action, ActionKind
 
 SCHEDULE = Schedule("m", ((0, 0),), tuple((Action(0, ActionKind.WAIT),) for _ in range(4)), "run-1")

@@ -8,10 +8,11 @@ from dataclasses import replace
 from types import SimpleNamespace
 
 import pytest
-from tilebots.executor import own_schedule, portfolio
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
-from tilebots.executor.metrics import measure
-from tilebots.executor.scheduler import SchedulerSettings, SchedulingStatus
+from tilebots.executor import descent as own_schedule
+from tilebots.executor import portfolio
+from tilebots.executor.core.metrics import measure
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.scheduler.loop import SchedulerSettings, SchedulingStatus
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.robots.model import Action, ActionKind, Durations

@@ -14,8 +14,8 @@ from collections import Counter
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.executor import execution
-from tilebots.executor.execution import (
+from tilebots.executor import planning as execution
+from tilebots.executor.planning import (
     ExecutionSettings,
     ExecutionStatus,
     plan_schedule,

@@ -7,19 +7,19 @@ from __future__ import annotations
 
 from itertools import pairwise
 
-from tilebots.executor import parking
 from tilebots.executor.acceptance import goal_cells, world_of
-from tilebots.executor.execution import (
+from tilebots.executor.check.rules import Assignment, replay
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.improve import parking
+from tilebots.executor.improve.extra_robot import exchange_ticks
+from tilebots.executor.improve.parking import parking_candidates, with_parked
+from tilebots.executor.improve.retiming import retimed
+from tilebots.executor.planning import (
     ExecutionSettings,
     ExecutionStatus,
     plan_schedule,
 )
-from tilebots.executor.extra_robot import exchange_ticks
-from tilebots.executor.parking import parking_candidates, with_parked
-from tilebots.executor.retiming import retimed
-from tilebots.executor.schedule import Schedule
-from tilebots.executor.scheduler import Scheduler, Scheduling, SchedulingStatus
-from tilebots.executor.simulator import Assignment, replay
+from tilebots.executor.scheduler.loop import Scheduler, Scheduling, SchedulingStatus
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations

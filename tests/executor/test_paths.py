@@ -7,9 +7,9 @@ import random
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from tilebots.executor import _searches, paths
-from tilebots.executor.paths import Reservations, Track, plan_path
-from tilebots.executor.walks import distances_to, walk
+from tilebots.executor.search import _searches, paths
+from tilebots.executor.search.paths import Reservations, Track, plan_path
+from tilebots.executor.search.walks import distances_to, walk
 from tilebots.planner.workspace import Workspace
 
 # A corridor of 5 cells with one side cell above the middle:

@@ -3,8 +3,8 @@ reachable, moves valid in a new order, and a task's precedences."""
 
 from __future__ import annotations
 
-from tilebots.executor.pick_rules import order_allows, safe_to_pick, valid_in_order
-from tilebots.executor.tasks import Task
+from tilebots.executor.check.pick_rules import order_allows, safe_to_pick, valid_in_order
+from tilebots.executor.core.tasks import Task
 from tilebots.planner.move import Move
 
 from tests.conftest import make_problem

@@ -4,10 +4,10 @@ starts are distinct start tiles."""
 from __future__ import annotations
 
 import pytest
+from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.driving import execute
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.executor.starts import choose_starts, spread_starts
-from tilebots.executor.tasks import tasks_of
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 

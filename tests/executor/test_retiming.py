@@ -4,10 +4,10 @@ does, and picks and places keep their order (so the tiles stay one piece)."""
 
 from __future__ import annotations
 
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
-from tilebots.executor.retiming import retimed
-from tilebots.executor.scheduler import Scheduler, Scheduling, SchedulingStatus
-from tilebots.executor.simulator import Assignment
+from tilebots.executor.check.rules import Assignment
+from tilebots.executor.improve.retiming import retimed
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.scheduler.loop import Scheduler, Scheduling, SchedulingStatus
 from tilebots.robots.model import Action, ActionKind, Durations
 
 from tests.conftest import make_problem

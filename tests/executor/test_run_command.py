@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 from tilebots.bridge.cli import main
-from tilebots.executor.schedule import read_schedule
+from tilebots.executor.core.schedule import read_schedule
 from tilebots.maps.mapfile import read_map
 from tilebots.planner.plan import PlanDocument, write_plan
 from tilebots.planner.problem import Problem

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from tilebots.executor.schedule import (
+from tilebots.executor.core.schedule import (
     Schedule,
     ScheduleFormatError,
     parse_schedule,

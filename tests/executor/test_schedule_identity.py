@@ -20,11 +20,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from tilebots.executor.execution import ExecutionSettings, plan_schedule
-from tilebots.executor.schedule import Schedule, read_schedule, write_schedule
-from tilebots.executor.scheduler import Scheduler, SchedulerSettings
+from tilebots.executor.core.schedule import Schedule, read_schedule, write_schedule
+from tilebots.executor.core.tasks import tasks_of
+from tilebots.executor.planning import ExecutionSettings, plan_schedule
+from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
 from tilebots.executor.starts import choose_starts
-from tilebots.executor.tasks import tasks_of
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.maps.mapfile import read_map, write_map
 from tilebots.planner.move import Move

@@ -3,12 +3,12 @@ fewer act on tasks, and a stall with one acting robot ends BLOCKED with no ticks
 
 from __future__ import annotations
 
-from tilebots.executor import traffic
-from tilebots.executor.paths import Reservations
-from tilebots.executor.scheduler import Scheduler, SchedulerSettings, SchedulingStatus
-from tilebots.executor.sleepers import Sleepers
+from tilebots.executor.core.tasks import tasks_of
+from tilebots.executor.scheduler import traffic
+from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.executor.scheduler.sleepers import Sleepers
+from tilebots.executor.search.paths import Reservations
 from tilebots.executor.starts import choose_starts
-from tilebots.executor.tasks import tasks_of
 from tilebots.planner.move import Move
 
 from tests.conftest import make_problem

@@ -6,8 +6,8 @@ from __future__ import annotations
 import re
 
 import pytest
-from tilebots.executor.schedule import Schedule
-from tilebots.executor.simulator import ScheduleViolation, replay, start_world, step
+from tilebots.executor.check.rules import ScheduleViolation, replay, start_world, step
+from tilebots.executor.core.schedule import Schedule
 from tilebots.robots.model import Action, ActionKind
 
 LINE = frozenset({(0, 0), (0, 1), (0, 2), (0, 3)})

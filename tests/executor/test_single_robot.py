@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections import deque
 
 import pytest
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.robots.model import ActionKind, Durations

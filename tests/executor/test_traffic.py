@@ -4,11 +4,11 @@ meet the stopped one."""
 
 from __future__ import annotations
 
-from tilebots.executor.assignment import TaskBook
-from tilebots.executor.ground import Ground
-from tilebots.executor.paths import Track
-from tilebots.executor.runners import Phase, Runner, stop
-from tilebots.executor.traffic import Traffic
+from tilebots.executor.scheduler.ground import Ground
+from tilebots.executor.scheduler.runners import Phase, Runner, stop
+from tilebots.executor.scheduler.task_book import TaskBook
+from tilebots.executor.scheduler.traffic import Traffic
+from tilebots.executor.search.paths import Track
 from tilebots.planner.move import Move
 from tilebots.robots.model import UNIT_DURATIONS, ActionKind
 

@@ -10,8 +10,8 @@ import types
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.executor import _searches, walks
-from tilebots.executor.walks import distances_to, walk
+from tilebots.executor.search import _searches, walks
+from tilebots.executor.search.walks import distances_to, walk
 from tilebots.planner.workspace import Workspace
 
 from tests.executor.test_paths import MASK, NB, at
@@ -69,7 +69,7 @@ def test_a_spread_from_a_start_gives_every_walk_from_there():
             assert walks.walk_back(parent, order, start, targets) == expected
 
 
-# The compiled searches (executor/c/walks.c) against the Python versions ------
+# The compiled searches (executor/search/c/walks.c) against the Python versions ------
 
 
 def searches(seed: int) -> tuple:
@@ -155,9 +155,9 @@ def test_the_compiled_searches_refuse_cells_outside_the_mask():
 def test_a_build_older_than_the_sources_is_not_used(monkeypatch):
     # A build that lacks a search (the sources moved on, nobody reinstalled): the Python
     # versions serve instead of failing halfway through a schedule.
-    stale = types.ModuleType("tilebots.executor._searches")
+    stale = types.ModuleType("tilebots.executor.search._searches")
     stale.walk = _searches.walk
-    monkeypatch.setitem(sys.modules, "tilebots.executor._searches", stale)
+    monkeypatch.setitem(sys.modules, "tilebots.executor.search._searches", stale)
     assert walks.compiled_searches() is None
-    monkeypatch.setitem(sys.modules, "tilebots.executor._searches", _searches)
+    monkeypatch.setitem(sys.modules, "tilebots.executor.search._searches", _searches)
     assert walks.compiled_searches() is _searches

@@ -20,9 +20,9 @@ from tilebots.bridge.rerun_adapter.session import (
     ViewerProcess,
     partial_path,
 )
+from tilebots.executor.core.events import TickEnded
 from tilebots.executor.driving import execute
-from tilebots.executor.events import TickEnded
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 from tilebots.bridge.rerun_adapter import scene
 from tilebots.bridge.rerun_adapter.execution import ExecutionLogger
+from tilebots.executor.core.events import TilePlaced, event_from_json, event_to_json
 from tilebots.executor.driving import execute
-from tilebots.executor.events import TilePlaced, event_from_json, event_to_json
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
 

@@ -16,7 +16,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     open_session,
 )
 from tilebots.bridge.zenoh_adapter.reference import BridgeSettings, ReferenceBridge
-from tilebots.executor.events import RunStarted
+from tilebots.executor.core.events import RunStarted
 from tilebots.maps.mapfile import parse_map
 from tilebots.planner.problem import Problem
 from tilebots.planner.registry import make_planner

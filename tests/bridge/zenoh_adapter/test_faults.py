@@ -20,8 +20,8 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     free_loopback_port,
     loopback_endpoint,
 )
-from tilebots.executor.events import TickEnded, event_from_json
-from tilebots.executor.journal import read_journal
+from tilebots.executor.core.events import TickEnded, event_from_json
+from tilebots.executor.core.journal import read_journal
 
 from tests.bridge.zenoh_adapter.harness import SMALL_MAP, client
 

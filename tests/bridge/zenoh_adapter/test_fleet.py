@@ -16,9 +16,9 @@ from tilebots.bridge.zenoh_adapter.fleet import BridgesMissing, EventPublisher, 
 from tilebots.bridge.zenoh_adapter.protocol import encode, events_key, robot_key
 from tilebots.bridge.zenoh_adapter.reference import BridgeSettings
 from tilebots.executor.acceptance import goal_cells
+from tilebots.executor.core.events import RunStatus
 from tilebots.executor.driving import drive, run_started
-from tilebots.executor.events import RunStatus
-from tilebots.executor.execution import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
 from tilebots.robots.model import Action, ActionKind, Durations
 from tilebots.robots.port import RobotError
 

@@ -10,7 +10,7 @@ import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from tilebots.executor.paths import Track
+from tilebots.executor.search.paths import Track
 from tilebots.robots.model import ActionKind
 
 

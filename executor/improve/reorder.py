@@ -21,8 +21,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from tilebots.executor.pick_rules import valid_in_order
-from tilebots.executor.tasks import tasks_of
+from tilebots.executor.check.pick_rules import valid_in_order
+from tilebots.executor.core.tasks import tasks_of
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.move import Move

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from tilebots.executor.events import (
+from tilebots.executor.core.events import (
     Event,
     Finished,
     Observer,
@@ -25,8 +25,8 @@ from tilebots.executor.events import (
     TilePicked,
     TilePlaced,
 )
-from tilebots.executor.observers import Observers
-from tilebots.executor.schedule import Schedule
+from tilebots.executor.core.observers import Observers
+from tilebots.executor.core.schedule import Schedule
 from tilebots.maps.tilemap import Cell, neighbours
 from tilebots.planner.configuration import RING, RING_JOINED
 from tilebots.robots.model import (

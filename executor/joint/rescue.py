@@ -9,7 +9,8 @@ from collections.abc import Sequence
 from dataclasses import replace
 from math import comb
 
-from tilebots.executor.joint import (
+from tilebots.executor.check.rules import Assignment
+from tilebots.executor.joint.search import (
     JointResult,
     JointStatus,
     Situation,
@@ -18,15 +19,14 @@ from tilebots.executor.joint import (
     situation_after,
     start_situation,
 )
-from tilebots.executor.scheduler import (
+from tilebots.executor.scheduler.loop import (
     ONE_ACTING,
     Scheduler,
     Scheduling,
     SchedulingStatus,
     blocked_message,
 )
-from tilebots.executor.simulator import Assignment
-from tilebots.executor.walks import walk
+from tilebots.executor.search.walks import walk
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.move import Move
 from tilebots.planner.problem import Problem

@@ -13,12 +13,17 @@ from typing import TYPE_CHECKING
 
 from tilebots.executor.acceptance import accepted
 from tilebots.executor.portfolio import Search, reorders, second_choices, with_eager_relays
-from tilebots.executor.scheduler import Scheduler, SchedulerSettings, Scheduling, SchedulingStatus
+from tilebots.executor.scheduler.loop import (
+    Scheduler,
+    SchedulerSettings,
+    Scheduling,
+    SchedulingStatus,
+)
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
 
 if TYPE_CHECKING:
-    from tilebots.executor.execution import ExecutionSettings
+    from tilebots.executor.planning import ExecutionSettings
 
 
 def own_scheduling(

@@ -7,7 +7,7 @@ stands (vertex conflict) nor trade cells with one (swap conflict), and it only s
 on a cell that no other robot needs afterwards, so holding there never blocks a later tick.
 
 Where the optional extension is built, the search (:func:`find_track` past its estimate) and
-the reservation tables are compiled (executor/c/tracks.c), with the same results; the Python
+the reservation tables are compiled (executor/search/c/tracks.c), with the same results; the Python
 versions here (:func:`_find_track`, :func:`_reserve`) stay as the reference and fallback.
 """
 
@@ -17,7 +17,7 @@ import heapq
 from collections.abc import Iterable, Mapping, Sequence
 from itertools import pairwise
 
-from tilebots.executor.walks import compiled_searches, distances_to
+from tilebots.executor.search.walks import compiled_searches, distances_to
 
 # The compiled search and tables where they are built (walks.compiled_searches), else Python.
 _searches = compiled_searches()
@@ -111,7 +111,7 @@ def _reserve(
     tracks: Iterable[Track], now: int
 ) -> tuple[dict[int, int], dict[int, int], dict[int, int], int]:
     """:class:`Reservations`' tables (``at``, ``final``, ``last_use``, ``horizon``) in Python:
-    the reference of the compiled ``reserve`` (executor/c/tracks.c), which builds the
+    the reference of the compiled ``reserve`` (executor/search/c/tracks.c), which builds the
     same dicts in the same order."""
     at: dict[int, int] = {}
     final: dict[int, int] = {}
@@ -202,7 +202,7 @@ def _find_track(
     heuristic: Mapping[int, int],
 ) -> tuple[Track | None, bool]:
     """:func:`find_track` once ``start`` has an estimate, in Python: the reference of the
-    compiled search (executor/c/tracks.c), which gives the same tracks."""
+    compiled search (executor/search/c/tracks.c), which gives the same tracks."""
     if move_ticks == 1:
         dived = _dive(neighbours, start, start_tick, goals, reservations, budget, heuristic)
         if dived is not None:

@@ -34,15 +34,15 @@ import enum
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from tilebots.executor.assignment import TaskBook
-from tilebots.executor.ground import Ground
-from tilebots.executor.pick_rules import order_allows, safe_to_pick
-from tilebots.executor.relays import Relays
-from tilebots.executor.runners import Phase, Runner
-from tilebots.executor.simulator import Assignment
-from tilebots.executor.sleepers import Sleepers
-from tilebots.executor.tasks import Task
-from tilebots.executor.traffic import Traffic
+from tilebots.executor.check.pick_rules import order_allows, safe_to_pick
+from tilebots.executor.check.rules import Assignment
+from tilebots.executor.core.tasks import Task
+from tilebots.executor.scheduler.ground import Ground
+from tilebots.executor.scheduler.relays import Relays
+from tilebots.executor.scheduler.runners import Phase, Runner
+from tilebots.executor.scheduler.sleepers import Sleepers
+from tilebots.executor.scheduler.task_book import TaskBook
+from tilebots.executor.scheduler.traffic import Traffic
 from tilebots.planner.move import Move
 from tilebots.planner.problem import Problem
 from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
@@ -204,7 +204,7 @@ class Scheduler:
                 if late is not None:
                     return self._blocked(late)
                 if self._may_rescue():
-                    from tilebots.executor.joint_rescue import rescue  # it builds on this module
+                    from tilebots.executor.joint.rescue import rescue  # it builds on this module
 
                     rescued = rescue(self)
                     if rescued is not None:

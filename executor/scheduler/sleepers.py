@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from tilebots.executor.ground import Ground
-from tilebots.executor.paths import FOREVER
-from tilebots.executor.relays import Relays
-from tilebots.executor.runners import Runner
-from tilebots.executor.traffic import Traffic
+from tilebots.executor.scheduler.ground import Ground
+from tilebots.executor.scheduler.relays import Relays
+from tilebots.executor.scheduler.runners import Runner
+from tilebots.executor.scheduler.traffic import Traffic
+from tilebots.executor.search.paths import FOREVER
 
 
 class Sleepers:

@@ -22,8 +22,8 @@ from bisect import bisect_left
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import replace
 
-from tilebots.executor.scheduler import Scheduling
-from tilebots.executor.simulator import Assignment
+from tilebots.executor.check.rules import Assignment
+from tilebots.executor.scheduler.loop import Scheduling
 from tilebots.planner.problem import Problem
 from tilebots.robots.model import Action, ActionKind, Durations
 

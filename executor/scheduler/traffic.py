@@ -18,12 +18,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from collections.abc import Set as AbstractSet
 
-from tilebots.executor.assignment import TaskBook
-from tilebots.executor.ground import Ground
-from tilebots.executor.paths import FOREVER, Reservations, Track, find_track
-from tilebots.executor.runners import Phase, Runner, priority, stop
-from tilebots.executor.tasks import Task
-from tilebots.executor.walks import walk
+from tilebots.executor.core.tasks import Task
+from tilebots.executor.scheduler.ground import Ground
+from tilebots.executor.scheduler.runners import Phase, Runner, priority, stop
+from tilebots.executor.scheduler.task_book import TaskBook
+from tilebots.executor.search.paths import FOREVER, Reservations, Track, find_track
+from tilebots.executor.search.walks import walk
 from tilebots.robots.model import ActionKind, Durations
 
 

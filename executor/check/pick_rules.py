@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Collection, Iterable, Sequence
 
-from tilebots.executor.tasks import Task
+from tilebots.executor.core.tasks import Task
 from tilebots.planner.configuration import (
     RING,
     RING_JOINED,

@@ -17,8 +17,8 @@ import os
 from dataclasses import dataclass
 from typing import IO, Any
 
-from tilebots.executor.events import Event, Finished, TickEnded
-from tilebots.executor.schedule import Schedule, schedule_from_json
+from tilebots.executor.core.events import Event, Finished, TickEnded
+from tilebots.executor.core.schedule import Schedule, schedule_from_json
 
 JOURNAL_FORMAT = "tilebots-journal/1"
 

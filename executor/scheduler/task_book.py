@@ -14,12 +14,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from tilebots.executor.ground import Ground
-from tilebots.executor.pick_rules import valid_in_order
-from tilebots.executor.runners import Phase, Runner
-from tilebots.executor.simulator import Assignment
-from tilebots.executor.tasks import Task, tasks_of
-from tilebots.executor.walks import changed_distances, distances_to
+from tilebots.executor.check.pick_rules import valid_in_order
+from tilebots.executor.check.rules import Assignment
+from tilebots.executor.core.tasks import Task, tasks_of
+from tilebots.executor.scheduler.ground import Ground
+from tilebots.executor.scheduler.runners import Phase, Runner
+from tilebots.executor.search.walks import changed_distances, distances_to
 from tilebots.planner.configuration import Configuration, cells_of
 from tilebots.planner.move import Move
 

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import pairwise
 
-from tilebots.executor.tasks import tasks_of
+from tilebots.executor.core.tasks import tasks_of
 from tilebots.planner.move import Move
 from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import Durations

@@ -6,8 +6,9 @@ answers the scheduler asks most (paths.py plans in space-time on top of these).
 Every step costs the same, so the searches go level by level rather than with a heap.
 
 Where the optional extension is built, the names ``distances_to``, ``changed_distances``,
-``walk``, ``spread`` and ``connects`` are its compiled versions (executor/c/walks.c), with the
-same results; the Python ones here stay as the reference (:data:`REFERENCE`) and fallback.
+``walk``, ``spread`` and ``connects`` are its compiled versions (executor/search/c/walks.c),
+with the same results; the Python ones here stay as the reference (:data:`REFERENCE`) and
+fallback.
 """
 
 from __future__ import annotations
@@ -306,7 +307,7 @@ def descends(
 
 
 REFERENCE = {f.__name__: f for f in (distances_to, changed_distances, walk, spread, connects)}
-"""The Python versions of the searches that executor/c/walks.c compiles: the reference its
+"""The Python versions of the searches that executor/search/c/walks.c compiles: the reference its
 versions are tested against (the same results, dict order included)."""
 
 SEARCHES = ("distances_to", "changed_distances", "walk", "spread", "connects", "search", "reserve")
@@ -314,11 +315,11 @@ SEARCHES = ("distances_to", "changed_distances", "walk", "spread", "connects", "
 
 
 def compiled_searches() -> ModuleType | None:
-    """The compiled searches (the extension ``tilebots.executor._searches``), where they are
+    """The compiled searches (the extension ``tilebots.executor.search._searches``), where they are
     built and current: a build older than these sources may lack some, and then the Python
     versions serve, as where none is built (reinstall, ``pip install -e .``, to rebuild)."""
     try:
-        module = importlib.import_module("tilebots.executor._searches")
+        module = importlib.import_module("tilebots.executor.search._searches")
     except ImportError:
         return None
     if all(callable(getattr(module, name, None)) for name in SEARCHES):

@@ -15,10 +15,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import replace
 
-from tilebots.executor.assignment import FAR, TaskBook
-from tilebots.executor.ground import Ground
-from tilebots.executor.runners import Meeting, Phase, Relay, Runner
-from tilebots.executor.traffic import Traffic
+from tilebots.executor.scheduler.ground import Ground
+from tilebots.executor.scheduler.runners import Meeting, Phase, Relay, Runner
+from tilebots.executor.scheduler.task_book import FAR, TaskBook
+from tilebots.executor.scheduler.traffic import Traffic
 from tilebots.planner.configuration import tile_distances
 from tilebots.robots.model import ActionKind
 

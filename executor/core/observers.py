@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Iterable
 
-from tilebots.executor.events import Event, Observer
+from tilebots.executor.core.events import Event, Observer
 
 LOG = logging.getLogger("tilebots.executor")
 

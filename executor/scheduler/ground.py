@@ -13,7 +13,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from tilebots.executor.walks import (
+from tilebots.executor.search.walks import (
     changed_distances,
     connects,
     descends,

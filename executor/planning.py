@@ -14,24 +14,24 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 from tilebots.executor.acceptance import accepted, compacted
-from tilebots.executor.bounds import makespan_bound
-from tilebots.executor.joint_rescue import jointly
-from tilebots.executor.metrics import Metrics, measure
-from tilebots.executor.own_schedule import own_scheduling
-from tilebots.executor.parking import Parked, parking_candidates, with_parked
+from tilebots.executor.check.rules import Assignment
+from tilebots.executor.core.bounds import makespan_bound
+from tilebots.executor.core.metrics import Metrics, measure
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.core.tasks import tasks_of
+from tilebots.executor.descent import own_scheduling
+from tilebots.executor.improve.parking import Parked, parking_candidates, with_parked
+from tilebots.executor.improve.retiming import retimed
+from tilebots.executor.joint.rescue import jointly
 from tilebots.executor.portfolio import Search
-from tilebots.executor.retiming import retimed
-from tilebots.executor.schedule import Schedule
-from tilebots.executor.scheduler import SchedulerSettings, Scheduling, SchedulingStatus
+from tilebots.executor.scheduler.loop import SchedulerSettings, Scheduling, SchedulingStatus
 from tilebots.executor.segments import in_segments
-from tilebots.executor.simulator import Assignment
 from tilebots.executor.starts import (
     StartError,
     check_count,
     check_starts,
     choose_starts,
 )
-from tilebots.executor.tasks import tasks_of
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem

@@ -1,4 +1,4 @@
-/* The module tilebots.executor._searches: the scheduler's hottest searches compiled, the
+/* The module tilebots.executor.search._searches: the scheduler's hottest searches compiled, the
  * same functions with the same results as their Python versions (the same dict insertion
  * order, the same walk or track among equal ones): walks.py's breadth-first searches
  * (walks.c) and paths.py's space-time search (tracks.c). walks.py and paths.py use these when

@@ -1,0 +1,3 @@
+"""The rules of a schedule, apart from any way of making one: the tick rules (rules.py), a
+whole schedule replayed against them (replay.py), and the rules of picks (pick_rules.py).
+Imports only the core."""
