@@ -20,8 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tilebots.bench.registry import benchmark
-from tilebots.executor.planning import ExecutionSettings, plan_schedule, plan_schedules
+from tilebots.executor.planning import plan_schedule, plan_schedules
 from tilebots.executor.search.walks import COMPILED
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.maps.mapfile import read_map
 from tilebots.planner.move import Move, check_move

@@ -27,7 +27,8 @@ from pathlib import Path
 from tilebots.bench.executor import OWN_INSTANCES, long_plan
 from tilebots.bench.registry import benchmark, instances
 from tilebots.executor.driving import drive
-from tilebots.executor.planning import ExecutionSettings, plan_schedule
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.planner.problem import Problem
 from tilebots.planner.rrt import RRTParameters, RRTStar

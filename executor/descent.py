@@ -1,4 +1,4 @@
-"""The robots' own best schedule, every robot free to act, as the front door (execution.py)
+"""The robots' own best schedule, every robot free to act, as the front door (planning.py)
 builds it: attempts with ``m`` robots acting at once, ``m`` from all of them down to one (the
 descent, docs/executor.md "Fallbacks"); with several robots, the plan's moves in other valid
 orders too (reorder.py); eager relays where the robots got in each other's way, and second
@@ -9,21 +9,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
-from typing import TYPE_CHECKING
 
-from tilebots.executor.acceptance import accepted
+from tilebots.executor.check.replay import accepted
+from tilebots.executor.core.records import Scheduling, SchedulingStatus
+from tilebots.executor.joint.rescue import rescue
 from tilebots.executor.portfolio import Search, reorders, second_choices, with_eager_relays
-from tilebots.executor.scheduler.loop import (
-    Scheduler,
-    SchedulerSettings,
-    Scheduling,
-    SchedulingStatus,
-)
+from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
-
-if TYPE_CHECKING:
-    from tilebots.executor.planning import ExecutionSettings
 
 
 def own_scheduling(
@@ -124,7 +118,14 @@ def _best_scheduling(
         longest = min((len(f.ticks) for f in finished), default=None) if active == 1 else None
         began = time.perf_counter()
         attempt = Scheduler(
-            problem, plan.moves, starts, settings.durations, scheduler, search.out_of_time, longest
+            problem,
+            plan.moves,
+            starts,
+            settings.durations,
+            scheduler,
+            search.out_of_time,
+            longest,
+            on_stall=rescue,
         ).run()
         search.last_attempt = time.perf_counter() - began
         if attempt.status is SchedulingStatus.LONGER:
@@ -144,21 +145,27 @@ def _best_scheduling(
             continue  # fewer acting robots may help further
         # Checking is as dear as scheduling: check only the best, when it is time to stop.
         for candidate in sorted(finished, key=lambda f: len(f.ticks)):
-            if accepted(problem, starts, settings, candidate):
+            if accepted(problem, starts, candidate):
                 return candidate, attempts
         finished.clear()
         searching = False  # every schedule so far broke a rule: take the next that does not
     for candidate in sorted(finished, key=lambda f: len(f.ticks)):
-        if accepted(problem, starts, settings, candidate):
+        if accepted(problem, starts, candidate):
             return candidate, attempts
     if cut is not None:
         # Every shorter schedule broke a rule after all: the last resort to its end.
         again = Scheduler(
-            problem, plan.moves, starts, settings.durations, cut, search.out_of_time
+            problem,
+            plan.moves,
+            starts,
+            settings.durations,
+            cut,
+            search.out_of_time,
+            on_stall=rescue,
         ).run()
         if again.status is not SchedulingStatus.FINISHED:
             blocked = blocked or again
-        elif accepted(problem, starts, settings, again):
+        elif accepted(problem, starts, again):
             return again, attempts
     if blocked is None:
         raise RuntimeError("every schedule broke a rule: this is a scheduler bug")

@@ -11,22 +11,44 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
-from tilebots.executor.acceptance import goal_cells, world_of
-from tilebots.executor.check.rules import RobotFailure, replay
-from tilebots.executor.core.events import Observer, RunStarted
-from tilebots.executor.core.observers import Observers
-from tilebots.executor.core.schedule import Schedule
-from tilebots.executor.planning import (
-    ExecutionResult,
-    ExecutionSettings,
-    ExecutionStatus,
-    plan_schedule,
+from tilebots.executor.check.replay import check_goal, goal_cells, world_of
+from tilebots.executor.check.rules import World, step
+from tilebots.executor.core.events import (
+    Event,
+    Finished,
+    Observer,
+    RobotMoved,
+    RobotWaited,
+    RunStarted,
+    RunStatus,
+    TaskAssigned,
+    TickEnded,
+    TickStarted,
+    TilePicked,
+    TilePlaced,
 )
+from tilebots.executor.core.observers import Observers
+from tilebots.executor.core.records import Assignment, busy_ticks
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionResult, ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
+from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
-from tilebots.robots.model import UNIT_DURATIONS, Durations
-from tilebots.robots.port import PortFleet, RobotFleet, RobotPort
+from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
+from tilebots.robots.port import PortFleet, RobotError, RobotFleet, RobotPort
 from tilebots.robots.simulated import SimulatedRobot
+
+
+class RobotFailure(RuntimeError):
+    """A robot port refused an action, failed, or reports a state the schedule does not
+    expect; the ticks before ``tick`` were carried out."""
+
+    def __init__(self, tick: int, robot: int, reason: str) -> None:
+        super().__init__(f"robot {robot} at tick {tick}: {reason}")
+        self.tick = tick
+        self.robot = robot
 
 
 def execute(
@@ -103,7 +125,7 @@ def drive(
     audience = Observers(observers)
     started = run_started(problem, plan, schedule, durations, run_id, first_tick)
     try:
-        replay(
+        carry_out(
             world_of(problem, schedule.starts),
             schedule,
             goal_cells(problem),
@@ -123,3 +145,150 @@ def drive(
             dropped_observers=tuple(audience.dropped),
         )
     return replace(result, dropped_observers=tuple(audience.dropped))
+
+
+def carry_out(
+    world: World,
+    schedule: Schedule,
+    goal: frozenset[Cell],
+    durations: Durations = UNIT_DURATIONS,
+    ports: Sequence[RobotPort] | None = None,
+    observers: Iterable[Observer] | Observers = (),
+    assignments: Iterable[Assignment] = (),
+    *,
+    fleet: RobotFleet | None = None,
+    started: RunStarted | None = None,
+    first_tick: int = 1,
+) -> World:
+    """Carry ``schedule`` out tick by tick: check every rule, drive the robots, emit events.
+
+    The robots are ``fleet`` (or ``ports``, driven one after the other), all of a tick's
+    actions at once; ``started`` is sent to the observers first. Ticks before ``first_tick``
+    (a resumed run: an earlier process carried them out) are applied and checked without
+    driving anything or telling anyone. Raises :class:`ScheduleViolation` at the first broken
+    rule, or when the last tick does not leave exactly ``goal`` with no robot carrying; an
+    interrupt (Ctrl-C) is passed on after a :class:`Finished` ``INTERRUPTED`` event.
+    """
+    audience = observers if isinstance(observers, Observers) else Observers(observers)
+    emit = audience.emit
+    if fleet is None and ports is not None:
+        fleet = PortFleet(ports)
+    last_done = first_tick - 1
+
+    def fail(tick: int, robot: int, reason: str) -> RobotFailure:
+        failure = RobotFailure(tick, robot, reason)
+        emit(Finished(last_done, RunStatus.ROBOT_FAILED, str(failure)))
+        return failure
+
+    for index in range(first_tick - 1):
+        world = step(world, index + 1, schedule.ticks[index])
+    if started is not None:
+        emit(started)
+    if fleet is not None:
+        # A resumed run's robots may already have carried out the first tick it sends (the
+        # earlier process died before every acknowledgement was in): they acknowledge it
+        # again without doing it twice, so either state is where they may be.
+        ahead = (
+            step(world, first_tick, schedule.ticks[first_tick - 1]).robots
+            if 1 < first_tick <= schedule.makespan
+            else world.robots
+        )
+        for state, expected, later in zip(fleet.states(), world.robots, ahead, strict=True):
+            if (state.cell, state.carrying) not in (
+                (expected.cell, expected.carrying),
+                (later.cell, later.carrying),
+            ):
+                raise fail(
+                    first_tick - 1,
+                    expected.robot,
+                    f"reports {state}, the schedule has it on {list(expected.cell)} "
+                    + ("carrying a tile" if expected.carrying else "carrying nothing"),
+                )
+
+    by_tick: dict[int, list[Assignment]] = {}
+    for assignment in assignments:
+        by_tick.setdefault(assignment.tick, []).append(assignment)
+    columns = [[tick[r] for tick in schedule.ticks] for r in range(schedule.robots)]
+    busy = [busy_ticks(column, durations) for column in columns]
+    tasks = _Tasks()
+    try:
+        for index in range(first_tick - 1, schedule.makespan):
+            actions = schedule.ticks[index]
+            tick = index + 1
+            emit(TickStarted(tick))
+            for a in by_tick.get(tick, ()):
+                tasks.assigned[a.robot] = a
+                emit(TaskAssigned(tick, a.robot, a.task, a.pickup, a.dropoff))
+            following = step(world, tick, actions)
+            if fleet is not None:
+                try:
+                    states = fleet.perform(actions, tick)
+                except RobotError as error:
+                    if error.robot is None or not 0 <= error.robot < len(actions):
+                        raise fail(tick, -1, f"the fleet failed: {error}") from None
+                    kind = actions[error.robot].kind.value
+                    raise fail(tick, error.robot, f"{kind} failed: {error}") from None
+                for state, expected in zip(states, following.robots, strict=True):
+                    if (state.cell, state.carrying) != (expected.cell, expected.carrying):
+                        raise fail(
+                            tick,
+                            expected.robot,
+                            f"reports {state} after {actions[expected.robot].kind.value}, "
+                            f"expected {expected}",
+                        )
+            for action in actions:
+                emit(_event(world, following, tick, action, busy, index, tasks))
+            world = following
+            last_done = tick
+            emit(TickEnded(tick))
+    except BaseException as stop:
+        # Ctrl-C, a signal turned into an exception by the caller, a SystemExit: the ticks so
+        # far were carried out; say so before passing it on. (Errors are not interruptions.)
+        if not isinstance(stop, Exception):
+            message = f"interrupted after tick {last_done}"
+            emit(Finished(last_done, RunStatus.INTERRUPTED, message))
+        raise
+    check_goal(world, schedule, goal)
+    emit(Finished(schedule.makespan, RunStatus.FINISHED, "the goal configuration is reached"))
+    return world
+
+
+class _Tasks:
+    """Which task each robot holds, and where relayed tiles rest (to mark relay events)."""
+
+    def __init__(self) -> None:
+        self.assigned: dict[int, Assignment] = {}
+        self.relay_cells: set[Cell] = set()
+
+    def task(self, robot: int) -> int | None:
+        held = self.assigned.get(robot)
+        return None if held is None else held.task
+
+
+def _event(
+    before: World,
+    after: World,
+    tick: int,
+    action: Action,
+    busy: Sequence[Sequence[bool]],
+    index: int,
+    tasks: _Tasks,
+) -> Event:
+    robot = action.robot
+    if action.kind is ActionKind.MOVE:
+        assert action.cell is not None
+        state = after.robots[robot]
+        return RobotMoved(tick, robot, before.robots[robot].cell, action.cell, state.carrying)
+    if action.kind is ActionKind.PICK:
+        assert action.cell is not None
+        relayed = action.cell in tasks.relay_cells
+        tasks.relay_cells.discard(action.cell)
+        return TilePicked(tick, robot, action.cell, tasks.task(robot), relayed)
+    if action.kind is ActionKind.PLACE:
+        assert action.cell is not None
+        held = tasks.assigned.get(robot)
+        relay = held is not None and action.cell != held.dropoff
+        if relay:
+            tasks.relay_cells.add(action.cell)
+        return TilePlaced(tick, robot, action.cell, tasks.task(robot), relay)
+    return RobotWaited(tick, robot, busy[robot][index])

@@ -8,15 +8,14 @@ is the first tick sent to the robots. A refusal therefore always comes before an
 
 from __future__ import annotations
 
-import enum
 import time
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
-from tilebots.executor.acceptance import accepted, compacted
-from tilebots.executor.check.rules import Assignment
+from tilebots.executor.check.replay import accepted
 from tilebots.executor.core.bounds import makespan_bound
-from tilebots.executor.core.metrics import Metrics, measure
+from tilebots.executor.core.metrics import measure
+from tilebots.executor.core.records import Scheduling, SchedulingStatus
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.descent import own_scheduling
@@ -24,18 +23,17 @@ from tilebots.executor.improve.parking import Parked, parking_candidates, with_p
 from tilebots.executor.improve.retiming import retimed
 from tilebots.executor.joint.rescue import jointly
 from tilebots.executor.portfolio import Search
-from tilebots.executor.scheduler.loop import SchedulerSettings, Scheduling, SchedulingStatus
+from tilebots.executor.results import ExecutionResult, ExecutionStatus
 from tilebots.executor.segments import in_segments
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import (
     StartError,
     check_count,
     check_starts,
     choose_starts,
 )
-from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
-from tilebots.robots.model import Durations
 
 PARKING_TRIES = 6
 """How many start tiles a parked robot is tried on, best first, when the starts are chosen."""
@@ -48,100 +46,11 @@ REGAINED = 8
 so far, in the hope that retiming wins them back (it delays only the robots that meet them)."""
 
 
-class ExecutionStatus(enum.Enum):
-    FINISHED = "finished"
-    INVALID_PLAN = "invalid plan"
-    REFUSED = "refused"
-    """Bad robot count or starts; nothing was scheduled."""
-    BLOCKED = "blocked"
-    """The robots block each other on this structure; nothing was executed."""
-    ROBOT_FAILED = "robot failed"
-    """A robot port failed mid-run (or disagreed with the schedule); the schedule is kept and
-    the ticks before the failure were carried out (the message names the tick)."""
-
-
-@dataclass(frozen=True)
-class ExecutionSettings:
-    """``robots`` robots on ``starts`` (``None``: chosen on start tiles and reported; a plan's
-    ``robot_start`` is used for a single robot); ``durations`` of the actions;
-    ``compare_single`` also schedules one robot to report the speed-up; ``portfolio`` goes on
-    trying fewer robots acting at once while that shortens the schedule, instead of stopping
-    at the first schedule that finishes; with it, a plan of at most ``eager_relay_moves``
-    moves whose schedule needed relays or fallbacks is scheduled again with eager relays
-    (docs/executor.md, "Relays") and the shorter schedule kept, and the best schedules for
-    fewer robots are tried with the others parked (docs/executor.md, "Never slower")."""
-
-    robots: int = 1
-    starts: tuple[Cell, ...] | None = None
-    durations: Durations = field(default_factory=Durations)
-    scheduler: SchedulerSettings = field(default_factory=SchedulerSettings)
-    compare_single: bool = False
-    portfolio: bool = True
-    eager_relay_moves: int = 500
-    reorder_moves: int = 500
-    """Plans of at most this many moves are also scheduled in other valid orders (reorder.py:
-    by list scheduling, spread out) when several robots act, and the fastest order is kept."""
-    retime_moves: int = 500
-    """Several robots' schedules of plans of at most this many moves are retimed (retiming.py:
-    each action as early as the actions it depends on allow) where that shortens them."""
-    fewer_robots_moves: int = 500
-    """Plans of at most this many moves are scheduled for every smaller robot count too, to
-    park the surplus robots (never slower than fewer robots); longer ones for one robot only
-    (never slower than one robot)."""
-    descent_moves: int = 500
-    """On plans of more than this many moves the descent to fewer acting robots stops at the
-    first schedule that finishes without a stall (docs/executor.md, "Fallbacks"): there, on
-    wide structures, fewer acting robots were never faster, and each attempt costs seconds."""
-    segment_moves: int = 600
-    """Several robots' plans of more than this many moves are scheduled in segments of about
-    equal length, at most this many moves each, side by side on the machine's cores
-    (segments.py; docs/executor.md, "Segments"; 0: never)."""
-    workers: int | None = None
-    """Processes that schedule the segments (``None``: one per core this process may use);
-    the schedule is the same with any number."""
-    joint_budget: int = 20_000
-    """States a joint search may reach when every attempt ends BLOCKED (docs/executor.md,
-    "Joint search"; 0: none)."""
-    time_budget: float | None = None
-    """Seconds the portfolio may spend (``None``: no limit): once a schedule has finished, no
-    further attempt is started past it, nor one that would likely end past it (the last
-    attempt's time ahead); the first attempt of each kind always runs."""
-
-
-@dataclass(frozen=True)
-class ExecutionResult:
-    status: ExecutionStatus
-    message: str
-    schedule: Schedule | None = None
-    metrics: Metrics | None = None
-    starts: tuple[Cell, ...] = ()
-    starts_chosen: bool = False
-    fallbacks: int = 0
-    seconds: float = 0.0
-    """Time spent building the schedule (without the single-robot comparison)."""
-    assignments: tuple[Assignment, ...] = ()
-    attempts: int = 0
-    """Schedules built (with fewer robots acting at once each time) to find this one."""
-    relays: int = 0
-    """Tiles put down by one robot for another to carry on (docs/executor.md, "Relays")."""
-    dropped_observers: tuple[str, ...] = ()
-    """Observers detached because they raised (name and error), while the run went on."""
-    parked: tuple[int, ...] = ()
-    """Robots that never pick or place, only walk out of the way and wait: the schedule of
-    fewer acting robots was the fastest (docs/executor.md, "Never slower")."""
-    segments: int = 1
-    """How many segments the plan was scheduled in, side by side (segments.py)."""
-    executed: Plan | None = None
-    """The plan's moves in the order the robots picked them: a valid plan with the same goal
-    (the plan itself unless moves were reordered)."""
-
-    @property
-    def finished(self) -> bool:
-        return self.status is ExecutionStatus.FINISHED
+DEFAULT_SETTINGS = ExecutionSettings()
 
 
 def plan_schedule(
-    problem: Problem, plan: Plan, settings: ExecutionSettings = ExecutionSettings()
+    problem: Problem, plan: Plan, settings: ExecutionSettings = DEFAULT_SETTINGS
 ) -> ExecutionResult:
     """Validate, check the robots, build and check the schedule; no robot is driven."""
     return _plan_schedule(problem, plan, settings, Search.of(settings))
@@ -206,7 +115,7 @@ def _plan_schedule(
     if fewer is not None:
         embedded, fewer_executed = fewer
         # The parked robots' waits are new ticks of the schedule: checked like any other.
-        if accepted(problem, embedded.starts, settings, embedded.scheduling):
+        if accepted(problem, embedded.starts, embedded.scheduling):
             if own.status is SchedulingStatus.FINISHED:
                 search.own[key] = (own, own_starts, executed)
             scheduling, starts, parked = embedded.scheduling, embedded.starts, embedded.parked
@@ -216,7 +125,7 @@ def _plan_schedule(
     stuck = own.status is SchedulingStatus.BLOCKED or own.rescues
     if settings.joint_budget and stuck and slower:
         # The scheduler's verdict is no proof, and where it needed the joint search at a
-        # stall a search over the whole plan may do better (joint.py); where robots were
+        # stall a search over the whole plan may do better (joint/search.py); where robots were
         # parked at a cost, it may beat them too.
         budget, durations = settings.joint_budget, settings.durations
         # Only a schedule shorter than the one in hand is of use: the search cuts the rest.
@@ -230,7 +139,7 @@ def _plan_schedule(
             scheduling.status is SchedulingStatus.BLOCKED
             or len(joint.ticks) < len(scheduling.ticks)
         )
-        if (better and accepted(problem, found_starts, settings, joint)) or (
+        if (better and accepted(problem, found_starts, joint)) or (
             joint.status is SchedulingStatus.BLOCKED and scheduling.status is joint.status
         ):
             scheduling, starts, parked, executed = joint, found_starts, (), plan
@@ -416,3 +325,29 @@ def _own_of(
     """Where the result for ``count`` robots has robots parked, those robots' own best
     schedule, its starts and the order of its moves (``None`` otherwise)."""
     return search.own.get((count, None if settings.starts is None else settings.starts[:count]))
+
+
+def compacted(
+    problem: Problem,
+    plan: Plan,
+    starts: tuple[int, ...],
+    settings: ExecutionSettings,
+    scheduling: Scheduling,
+    check: bool = True,
+) -> Scheduling:
+    """``scheduling`` retimed (retiming.py: every action as early as the actions it depends
+    on allow) where that shortens it and the simulator accepts it (unless ``check`` is
+    false: the caller checks), for several robots and a plan of at most
+    ``settings.retime_moves`` moves; else as it is."""
+    if (
+        settings.robots == 1
+        or scheduling.status is not SchedulingStatus.FINISHED
+        or len(plan.moves) > settings.retime_moves
+    ):
+        return scheduling
+    again = retimed(problem, scheduling, starts, settings.durations)
+    if len(again.ticks) < len(scheduling.ticks) and (
+        not check or accepted(problem, starts, again)
+    ):
+        return again
+    return scheduling

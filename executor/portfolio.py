@@ -1,4 +1,4 @@
-"""The portfolio of the executor's front door (execution.py): the state of one call across
+"""The portfolio of the executor's front door (planning.py): the state of one call across
 its attempts (the results by robot count and starts, for the result for ``k`` robots builds
 on those for fewer; the time budget and how long the last attempt took; the plan validations
 and lower bounds on the makespan, each computed once; whether another attempt may still beat
@@ -11,21 +11,19 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
 
 from tilebots.executor.core.bounds import makespan_bound, single_robot_bound
+from tilebots.executor.core.records import Scheduling, SchedulingStatus
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.improve.reorder import scheduled_order, spread_order
-from tilebots.executor.scheduler.loop import Scheduling, SchedulingStatus
+from tilebots.executor.results import ExecutionResult
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import spread_starts
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
 from tilebots.planner.validator import Validation, validate_plan
 from tilebots.robots.model import Durations
-
-if TYPE_CHECKING:
-    from tilebots.executor.planning import ExecutionResult, ExecutionSettings
 
 
 @dataclass
@@ -48,7 +46,7 @@ class Search:
     own: dict[tuple[int, tuple[Cell, ...] | None], tuple[Scheduling, tuple[int, ...], Plan]] = (
         field(default_factory=dict)
     )
-    """Where a result is a schedule for fewer robots with the others parked (execution.py),
+    """Where a result is a schedule for fewer robots with the others parked (planning.py),
     the robots' own best schedule, its starts and the order of its moves, by the result's key:
     robots parked into it may come out faster than into the result."""
     """The lower bound on the makespan by plan (its identity), robot count (0: one robot

@@ -2,7 +2,7 @@
 
 A plan of more than ``segment_moves`` moves is cut into segments of about equal length. The
 configuration between two segments is known before any is scheduled (the plan's moves lead
-to it), so each segment is scheduled on its own (own_schedule.py, the whole plan's settings
+to it), so each segment is scheduled on its own (descent.py, the whole plan's settings
 for a long plan): the first from the run's starts, the others from starts chosen on their
 first configuration, and side by side in forked worker processes (workers.py). Between two segments
 the robots walk from where the one left them to where the next starts (robot by robot in
@@ -23,15 +23,15 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 from itertools import islice, pairwise, permutations
-from typing import TYPE_CHECKING
 
 from scipy.optimize import linear_sum_assignment
-from tilebots.executor.acceptance import accepted
+from tilebots.executor.check.replay import accepted
+from tilebots.executor.core.records import Scheduling, SchedulingStatus
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.descent import own_scheduling
 from tilebots.executor.portfolio import Search
-from tilebots.executor.scheduler.loop import Scheduling, SchedulingStatus
 from tilebots.executor.search.paths import Reservations, Track, plan_path
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import choose_starts
 from tilebots.executor.workers import run_side_by_side, worker_count
 from tilebots.planner.configuration import Configuration, tile_distances
@@ -39,9 +39,6 @@ from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
 from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import Action, ActionKind, Durations
-
-if TYPE_CHECKING:
-    from tilebots.executor.planning import ExecutionSettings
 
 WALK_ORDERS = 24
 """How many orders of the robots a walk between two segments is planned in, one robot after
@@ -269,7 +266,7 @@ def walk_between(
                 continue
             steps = _steps(tracks, workspace)
             walk = Scheduling(SchedulingStatus.FINISHED, tuple(steps), (), "", 0)
-            if not accepted(Problem(problem.name, workspace, config, config), ends, settings, walk):
+            if not accepted(Problem(problem.name, workspace, config, config), ends, walk):
                 continue  # should never be: the next order, should it ever
             robot_of = [0] * len(starts)
             for r in robots:

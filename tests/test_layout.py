@@ -10,6 +10,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+import networkx as nx
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,6 +25,11 @@ ALLOWED = {
 }
 FOREIGN = {"rerun", "zenoh"}
 
+# The executor's stages, lowest first: a module may import the modules of its own stage and of
+# lower ones only ("": the front door, the modules at the top of executor/). Stages of one rank
+# are apart: neither imports the other.
+STAGES = {"core": 0, "search": 1, "check": 1, "scheduler": 2, "joint": 3, "improve": 3, "": 4}
+
 
 def imports_of(path: Path) -> list[str]:
     names: list[str] = []
@@ -33,6 +39,23 @@ def imports_of(path: Path) -> list[str]:
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             names.append(node.module)
     return names
+
+
+def executor_modules() -> dict[str, Path]:
+    """The executor's modules by dotted name (``tilebots.executor.core.tasks``)."""
+    found = {}
+    for path in (ROOT / "executor").rglob("*.py"):
+        parts = path.relative_to(ROOT / "executor").with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        found[".".join(("tilebots", "executor", *parts))] = path
+    return found
+
+
+def stage_of(module: str) -> str:
+    """The stage of an executor module: its sub-package, or "" for the front door."""
+    rest = module.split(".")[2:]
+    return rest[0] if len(rest) > 1 and rest[0] in STAGES else ""
 
 
 def sources() -> list[Path]:
@@ -75,3 +98,64 @@ def test_only_the_namespace_is_importable_outside_the_repository(tmp_path):
         [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True
     )
     assert done.stdout.strip() == str([True] * len(FOLDERS))
+
+
+def test_every_executor_folder_is_a_stage():
+    folders = {p.name for p in (ROOT / "executor").iterdir() if (p / "__init__.py").exists()}
+    assert folders == set(STAGES) - {""}
+
+
+@pytest.mark.parametrize("stage", sorted(STAGES))
+def test_executor_stages_import_only_their_own_and_lower_ones(stage):
+    modules = executor_modules()
+    for name, path in modules.items():
+        if stage_of(name) != stage or name == "tilebots.executor":
+            continue
+        for imported in imports_of(path):
+            if not imported.startswith("tilebots.executor.") or imported not in modules:
+                continue
+            other = stage_of(imported)
+            allowed = other == stage or STAGES[other] < STAGES[stage]
+            assert allowed, f"{path.relative_to(ROOT)} ({stage or 'front door'}) imports {imported}"
+
+
+def test_the_executor_has_no_import_cycle_and_imports_nothing_lazily():
+    modules = executor_modules()
+    graph = nx.DiGraph()
+    for name, path in modules.items():
+        tree = ast.parse(path.read_text())
+        graph.add_node(name)
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module in modules:
+                graph.add_edge(name, node.module)
+        # An import inside a function hides an edge from this check (and a cycle with it).
+        for function in ast.walk(tree):
+            if isinstance(function, ast.FunctionDef | ast.AsyncFunctionDef):
+                inner = [
+                    n for n in ast.walk(function) if isinstance(n, ast.Import | ast.ImportFrom)
+                ]
+                assert not inner, f"{path.relative_to(ROOT)}: import inside {function.name}()"
+    cycles = list(nx.simple_cycles(graph))
+    assert not cycles, f"import cycles: {cycles[:3]}"
+
+
+def test_the_executor_exports_its_public_api():
+    code = (
+        "import sys, tilebots.executor as e\n"
+        "names = {n: getattr(e, n) for n in e.__all__}\n"
+        "print(sorted(names) == sorted(e.__all__), callable(names['plan_schedule']))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["True", "True"]
+    for name in ("plan_schedule", "plan_schedules", "execute", "drive", "ExecutionSettings"):
+        assert name in __import__("tilebots.executor", fromlist=["__all__"]).__all__
+
+
+def test_a_record_of_the_core_does_not_import_the_scheduler():
+    # A bridge process imports the events alone: the front door (scipy) stays out.
+    code = (
+        "import sys, tilebots.executor.core.events\n"
+        "print(any(m in sys.modules for m in ('scipy', 'tilebots.executor.planning')))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "False"

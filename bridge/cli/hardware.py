@@ -42,7 +42,7 @@ from tilebots.executor.core.journal import Journal, journal_header
 from tilebots.robots.simulated import SimulatedRobot
 
 if TYPE_CHECKING:  # the executor (numpy, scipy) is imported when a run starts: fast --help
-    from tilebots.executor.planning import ExecutionResult
+    from tilebots.executor.results import ExecutionResult
 
 ZENOH_OPTIONS = ("zenoh_listen", "zenoh_connect", "zenoh_config")
 

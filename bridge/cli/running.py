@@ -33,7 +33,7 @@ from tilebots.maps.text import one_line
 from tilebots.planner.registry import planner_names
 
 if TYPE_CHECKING:
-    from tilebots.executor.planning import ExecutionResult
+    from tilebots.executor.results import ExecutionResult
     from tilebots.planner.plan import Plan, PlanDocument
     from tilebots.planner.problem import Problem
 
@@ -153,7 +153,9 @@ def run_run(args: argparse.Namespace) -> int:
         raise CommandError("run: give a map (or --resume JOURNAL)")
     from tilebots.executor.core.schedule import write_schedule
     from tilebots.executor.driving import drive
-    from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
+    from tilebots.executor.planning import plan_schedule
+    from tilebots.executor.results import ExecutionStatus
+    from tilebots.executor.settings import ExecutionSettings
     from tilebots.planner.plan import PlanDocument, write_plan
     from tilebots.planner.problem import Problem
     from tilebots.robots.model import Durations
@@ -220,7 +222,7 @@ def run_run(args: argparse.Namespace) -> int:
 def report_run(
     args: argparse.Namespace, result: ExecutionResult, moves: int, journal: str | None
 ) -> int:
-    from tilebots.executor.planning import ExecutionStatus
+    from tilebots.executor.results import ExecutionStatus
 
     if result.status is ExecutionStatus.ROBOT_FAILED:
         print(f"tilebots: robot failed: {one_line(result.message)}", file=sys.stderr, flush=True)
@@ -249,7 +251,7 @@ def resume_run(args: argparse.Namespace) -> int:
     from tilebots.executor.core.events import RunStatus
     from tilebots.executor.core.journal import JournalError, read_journal
     from tilebots.executor.core.metrics import measure
-    from tilebots.executor.planning import ExecutionResult, ExecutionStatus
+    from tilebots.executor.results import ExecutionResult, ExecutionStatus
     from tilebots.planner.plan import plan_from_json
     from tilebots.planner.problem import Problem
     from tilebots.planner.validator import validate_document

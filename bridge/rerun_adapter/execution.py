@@ -30,7 +30,6 @@ import numpy as np
 import rerun as rr
 from tilebots.bridge.rerun_adapter import layout, scene
 from tilebots.bridge.rerun_adapter.columns import Rows
-from tilebots.executor.check.rules import busy_ticks
 from tilebots.executor.core.events import (
     Event,
     Finished,
@@ -41,6 +40,7 @@ from tilebots.executor.core.events import (
     TilePicked,
     TilePlaced,
 )
+from tilebots.executor.core.records import busy_ticks
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import ActionKind, Durations
 

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from tilebots.executor.check.rules import busy_ticks
 from tilebots.executor.core.bounds import MakespanBound
+from tilebots.executor.core.records import busy_ticks
 from tilebots.executor.core.schedule import Schedule
 from tilebots.robots.model import UNIT_DURATIONS, ActionKind, Durations
 

@@ -16,8 +16,7 @@ import enum
 from collections.abc import Sequence
 from dataclasses import replace
 
-from tilebots.executor.check.rules import Assignment
-from tilebots.executor.scheduler.loop import Scheduling
+from tilebots.executor.core.records import Assignment, Scheduling
 from tilebots.planner.problem import Problem
 from tilebots.robots.model import Action, ActionKind, Durations
 

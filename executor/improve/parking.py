@@ -39,8 +39,8 @@ import enum
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+from tilebots.executor.core.records import Scheduling
 from tilebots.executor.improve.extra_robot import Step, Steps, embed, exchange_ticks
-from tilebots.executor.scheduler.loop import Scheduling
 from tilebots.planner.problem import Problem
 from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
 

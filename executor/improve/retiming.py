@@ -22,8 +22,7 @@ from bisect import bisect_left
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import replace
 
-from tilebots.executor.check.rules import Assignment
-from tilebots.executor.scheduler.loop import Scheduling
+from tilebots.executor.core.records import Assignment, Scheduling
 from tilebots.planner.problem import Problem
 from tilebots.robots.model import Action, ActionKind, Durations
 
@@ -40,7 +39,7 @@ def retimed(
     Then the actions of the robots in ``late`` are put off as late as the actions that
     depend on them allow within that makespan (they wait first and act just in time; each
     dependency still holds, so the schedule stays as valid and as long): an extra robot may
-    find room to pass where they would have stood waiting (execution.py)."""
+    find room to pass where they would have stood waiting (planning.py)."""
     index = problem.workspace.index
     robots = len(starts)
     # The actions, in tick order: (tick, action).

@@ -1,4 +1,4 @@
-"""The joint search put to use (joint.py): at a scheduler's stall, before any fallback, over
+"""The joint search put to use (joint/search.py): at a scheduler's stall, before any fallback, over
 the robots involved in it, the rest frozen (:func:`involved`, :func:`rescue`), and where every
 attempt ended BLOCKED, over the whole plan with every robot (:func:`jointly`); with the labels
 that turn its ticks into the executor's assignments (docs/executor.md, "Joint search")."""
@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 from math import comb
 
-from tilebots.executor.check.rules import Assignment
+from tilebots.executor.core.records import Assignment, Scheduling, SchedulingStatus
 from tilebots.executor.joint.search import (
     JointResult,
     JointStatus,
@@ -19,13 +19,7 @@ from tilebots.executor.joint.search import (
     situation_after,
     start_situation,
 )
-from tilebots.executor.scheduler.loop import (
-    ONE_ACTING,
-    Scheduler,
-    Scheduling,
-    SchedulingStatus,
-    blocked_message,
-)
+from tilebots.executor.scheduler.loop import ONE_ACTING, Stall, blocked_message
 from tilebots.executor.search.walks import walk
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.move import Move
@@ -234,22 +228,23 @@ def involved(
     return tuple(dict.fromkeys(g for g in (frozenset(group), wider) if g))
 
 
-def rescue(scheduler: Scheduler) -> Scheduling | None:
-    """At a stall of ``scheduler``, before any fallback: a joint search until the move stalled
-    is carried out and every tile in flight is placed, from the last tick with progress (or,
-    when that state is a dead end or too far from it, from the start), acting with the robots
-    involved (:func:`involved`, the others frozen) and with more only when that finds
-    nothing; then a new scheduler (same settings) from there on. The whole schedule, or
+def rescue(stall: Stall) -> Scheduling | None:
+    """The scheduler's stall hook (:data:`~tilebots.executor.scheduler.loop.StallHook`): at a
+    stall, before any fallback, a joint search until the move stalled is carried out and
+    every tile in flight is placed, from the last tick with progress (or, when that state is
+    a dead end or too far from it, from the start), acting with the robots involved
+    (:func:`involved`, the others frozen) and with more only when that finds nothing; then a
+    new scheduler that carries the attempt on from there. The whole schedule, or
     ``None`` when the searches find nothing within ``settings.stall_search`` states each or
-    the rest blocks. The searches count into ``scheduler.stall_searches``."""
-    problem, moves, starts = scheduler.problem, scheduler.moves, scheduler.starts
+    the rest blocks. The searches count into the attempt's stall searches."""
+    problem, moves, starts = stall.problem, stall.moves, stall.starts
     workspace = problem.workspace
-    stalled = scheduler.book.done.index(False)
+    stalled = stall.stalled
     robots = frozenset(range(len(starts)))
-    searches = scheduler.stall_searches
+    searches = stall.attempt.searches
     found = None
-    for cut in dict.fromkeys((scheduler.last_progress, 0)):
-        prefix = scheduler.ticks[:cut]
+    for cut in dict.fromkeys((stall.last_progress, 0)):
+        prefix = stall.ticks[:cut]
         situation, started = situation_after(workspace, problem.start.bits, starts, moves, prefix)
         waiting = [m for m in range(len(moves)) if m not in started]
         # Every move up to the stalled one in the order they start, and the tiles in flight.
@@ -261,8 +256,8 @@ def rescue(scheduler: Scheduler) -> Scheduling | None:
             found = joint_search(
                 workspace,
                 situation,
-                scheduler.durations,
-                scheduler.settings.stall_search,
+                stall.durations,
+                stall.settings.stall_search,
                 frozen=robots - group,
                 until=until,
             )
@@ -279,32 +274,21 @@ def rescue(scheduler: Scheduler) -> Scheduling | None:
     rest = waiting[found.started :]
     middle = Configuration(workspace, found.tiles)
     sub_problem = Problem(problem.name, workspace, middle, problem.goal)
-    follower = Scheduler(
-        sub_problem,
-        [moves[m] for m in rest],
-        found.cells,
-        scheduler.durations,
-        scheduler.settings,
-        scheduler.out_of_time,
-    )
     # The follower goes on as this attempt: its stall searches and its acting count.
-    follower.stall_searches = searches
-    follower.active = scheduler.active
-    follower.completed_since_fallback = scheduler.completed_since_fallback
-    sub = follower.run()
+    sub = stall.carried_on(sub_problem, [moves[m] for m in rest], found.cells).run()
     if sub.status is not SchedulingStatus.FINISHED:
         return None
     shift = cut + len(found.ticks)
     later = tuple(replace(a, tick=a.tick + shift, task=rest[a.task]) for a in sub.assignments)
     ticks = (*prefix, *found.ticks, *sub.ticks)
     places = sum(a.kind is ActionKind.PLACE for tick in ticks for a in tick)
-    before = tuple(a for a in scheduler.book.assignments if a.tick <= cut)
+    before = tuple(a for a in stall.assignments if a.tick <= cut)
     return Scheduling(
         SchedulingStatus.FINISHED,
         ticks,
         (*before, *joint_assignments, *later),
         f"{len(moves)} moves in {len(ticks)} ticks",
-        scheduler.fallbacks + sub.fallbacks,
+        stall.fallbacks + sub.fallbacks,
         places - len(moves),
         (*started, *waiting[: found.started], *(rest[i] for i in sub.order)),
         rescues=1 + sub.rescues,

@@ -21,8 +21,8 @@ The search is A* on the ticks (the heuristic: the work left shared among the rob
 states that differ only in which robot is where counted once. It either finds a schedule, or
 explores every state reachable under these rules (then no schedule exists that starts the
 moves in this order), or stops at its budget of states. Every schedule it finds goes through
-the simulator's rule check like any other (execution.py). Where the scheduler and the front
-door call it: joint_rescue.py.
+the simulator's rule check like any other (planning.py). Where the scheduler and the front
+door call it: rescue.py.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ own module:
 - the ground state: tiles, walkable tiles, picks under way, relay tiles (ground.py);
 - the robots' state: phases, tracks, actions under way (runners.py);
 - tasks are handed to the nearest free robots in plan order, and handed over again when a
-  robot that is closer becomes free (target swapping, assignment.py);
+  robot that is closer becomes free (target swapping, task_book.py);
 - robots walk along space-time tracks planned with reservations (paths.py); a robot that holds
   a tile another robot must cross, or the tile to be picked, is asked to step out of the way
   (traffic.py);
@@ -30,12 +30,11 @@ Inside, cells are the workspace's flat indices; the actions it emits use ``(row,
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from tilebots.executor.check.pick_rules import order_allows, safe_to_pick
-from tilebots.executor.check.rules import Assignment
+from tilebots.executor.core.records import Assignment, Scheduling, SchedulingStatus
 from tilebots.executor.core.tasks import Task
 from tilebots.executor.scheduler.ground import Ground
 from tilebots.executor.scheduler.relays import Relays
@@ -46,15 +45,6 @@ from tilebots.executor.scheduler.traffic import Traffic
 from tilebots.planner.move import Move
 from tilebots.planner.problem import Problem
 from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
-
-
-class SchedulingStatus(enum.Enum):
-    FINISHED = "finished"
-    BLOCKED = "blocked"
-    """The robots kept each other from moving even with one robot acting on tasks."""
-    LONGER = "longer"
-    """Stopped at the caller's ``longest`` ticks: it could not be shorter than a schedule the
-    caller already has."""
 
 
 @dataclass(frozen=True)
@@ -77,7 +67,7 @@ class SchedulerSettings:
     relays: bool = True
     relay_patience: int | None = None
     stall_search: int = 500
-    """States a joint search may reach at a stall, before any fallback (joint_rescue.py; 0:
+    """States a joint search may reach at a stall, before any fallback (joint/rescue.py; 0:
     none)."""
     stall_search_misses: int = 2
     """Stalls of one attempt are searched (also after fallbacks) until this many searches
@@ -87,33 +77,10 @@ class SchedulerSettings:
     """Plans of at most this many moves get the joint search at a stall."""
 
 
-@dataclass(frozen=True)
-class Scheduling:
-    """What the scheduler produced; ``ticks`` is empty unless the status is FINISHED."""
-
-    status: SchedulingStatus
-    ticks: tuple[tuple[Action, ...], ...]
-    assignments: tuple[Assignment, ...]
-    message: str
-    fallbacks: int
-    """How many times a stall made one robot fewer act on tasks."""
-    relays: int = 0
-    """How many times a carrier put its tile down for another robot to carry on."""
-    order: tuple[int, ...] = ()
-    """The plan's moves in the order their tiles were first picked: a valid plan with the
-    same goal (docs/executor.md, "The concurrency rule")."""
-    stalled: int | None = None
-    """BLOCKED: the move that could not be carried out."""
-    rescues: int = 0
-    """How many stalls a joint search resolved (joint_rescue.py, ``rescue``)."""
-    why: str = ""
-    """BLOCKED: why, in words (the end of the message)."""
-
-
 @dataclass
 class StallSearches:
     """What the joint searches at the stalls of one attempt have spent and found nothing
-    for (joint_rescue.py), shared by the schedulers that carry on after a rescue: a
+    for (joint/rescue.py), shared by the schedulers that carry on after a rescue: a
     deterministic search that found nothing once is not run again."""
 
     misses: int = 0
@@ -123,8 +90,61 @@ class StallSearches:
     """The searches (situation, moves to start, acting robots) that found nothing."""
 
 
+@dataclass(frozen=True)
+class Attempt:
+    """Where an attempt stands: how many robots act on tasks, the moves completed since the
+    last fallback, and its stall searches (shared by the schedulers that carry it on)."""
+
+    active: int
+    completed_since_fallback: int
+    searches: StallSearches
+
+
+@dataclass(frozen=True)
+class Stall:
+    """What a stall hook is told of a scheduler that stalled, before any fallback: its
+    problem, moves, starts, durations, settings and time budget, the move that could not be
+    carried out, the last tick with progress, the ticks and assignments so far, the fallbacks
+    taken, the attempt to carry on (:meth:`carried_on`) and the hook itself."""
+
+    problem: Problem
+    moves: tuple[Move, ...]
+    starts: tuple[int, ...]
+    durations: Durations
+    settings: SchedulerSettings
+    out_of_time: Callable[[], str | None] | None
+    stalled: int
+    last_progress: int
+    ticks: tuple[tuple[Action, ...], ...]
+    assignments: tuple[Assignment, ...]
+    fallbacks: int
+    attempt: Attempt
+    hook: StallHook
+
+    def carried_on(
+        self, problem: Problem, moves: Sequence[Move], starts: Sequence[int]
+    ) -> Scheduler:
+        """A scheduler of ``moves`` from ``problem``'s start with the robots on ``starts``
+        that goes on as this attempt: the same settings, time budget, acting count, stall
+        searches and hook."""
+        return Scheduler(
+            problem,
+            moves,
+            starts,
+            self.durations,
+            self.settings,
+            self.out_of_time,
+            on_stall=self.hook,
+            attempt=self.attempt,
+        )
+
+
+StallHook = Callable[[Stall], "Scheduling | None"]
+"""Called at a stall before any fallback (the joint search's rescue, joint/rescue.py): the
+whole schedule, or ``None`` to fall back as usual."""
+
 ONE_ACTING = "they block each other on the tiles even with one robot acting"
-"""Why the scheduler reports BLOCKED (a joint search may say more, joint.py)."""
+"""Why the scheduler reports BLOCKED (a joint search may say more, joint/search.py)."""
 
 
 def blocked_message(problem: Problem, robots: int, move: Move, index: int, why: str) -> str:
@@ -148,11 +168,17 @@ class Scheduler:
         settings: SchedulerSettings = SchedulerSettings(),
         out_of_time: Callable[[], str | None] | None = None,
         longest: int | None = None,
+        *,
+        on_stall: StallHook | None = None,
+        attempt: Attempt | None = None,
     ) -> None:
         """``out_of_time`` says, at a stall, whether the caller's time budget is spent (and
         why, in words): then the attempt ends BLOCKED at once, without the fallbacks; with
-        ``longest`` the run ends LONGER once the schedule has that many ticks."""
+        ``longest`` the run ends LONGER once the schedule has that many ticks; ``on_stall``
+        is asked at a stall before any fallback (while ``settings`` allow a stall search);
+        ``attempt`` carries on an attempt another scheduler began (:meth:`Stall.carried_on`)."""
         self.problem = problem
+        self.on_stall = on_stall
         self.out_of_time = out_of_time
         self.longest = longest
         self.moves = tuple(moves)
@@ -180,6 +206,10 @@ class Scheduler:
         self.completed_since_fallback = 0
         self.fallbacks = 0
         self.stall_searches = StallSearches()
+        if attempt is not None:
+            self.active = attempt.active
+            self.completed_since_fallback = attempt.completed_since_fallback
+            self.stall_searches = attempt.searches
         self.ticks: list[tuple[Action, ...]] = []
         self.waits = [Action.wait(r.robot) for r in self.runners]  # values: one per robot
         self.moves_to: dict[tuple[int, int], Action] = {}  # by robot and cell, made once
@@ -203,10 +233,8 @@ class Scheduler:
                 late = self.out_of_time() if self.out_of_time is not None else None
                 if late is not None:
                     return self._blocked(late)
-                if self._may_rescue():
-                    from tilebots.executor.joint.rescue import rescue  # it builds on this module
-
-                    rescued = rescue(self)
+                if self.on_stall is not None and self._may_rescue():
+                    rescued = self.on_stall(self._stall())
                     if rescued is not None:
                         return rescued
                     self.stall_searches.misses += 1
@@ -232,6 +260,24 @@ class Scheduler:
             self.fallbacks,
             self.relays.count,
             tuple(book.order),
+        )
+
+    def _stall(self) -> Stall:
+        assert self.on_stall is not None
+        return Stall(
+            self.problem,
+            self.moves,
+            self.starts,
+            self.durations,
+            self.settings,
+            self.out_of_time,
+            self.book.done.index(False),
+            self.last_progress,
+            tuple(self.ticks),
+            tuple(self.book.assignments),
+            self.fallbacks,
+            Attempt(self.active, self.completed_since_fallback, self.stall_searches),
+            self.on_stall,
         )
 
     def _may_rescue(self) -> bool:

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from tilebots.executor.check.pick_rules import valid_in_order
-from tilebots.executor.check.rules import Assignment
+from tilebots.executor.core.records import Assignment
 from tilebots.executor.core.tasks import Task, tasks_of
 from tilebots.executor.scheduler.ground import Ground
 from tilebots.executor.scheduler.runners import Phase, Runner

@@ -4,7 +4,8 @@ other's tile; no schedule beats it."""
 from __future__ import annotations
 
 from tilebots.executor.core.bounds import makespan_bound, move_work, single_robot_bound
-from tilebots.executor.planning import ExecutionSettings, plan_schedule
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.move import Move
 from tilebots.robots.model import Durations
 

@@ -9,8 +9,7 @@ import logging
 from pathlib import Path
 
 import pytest
-from tilebots.executor.acceptance import goal_cells, world_of
-from tilebots.executor.check.rules import replay
+from tilebots.executor.check.replay import goal_cells, replay, world_of
 from tilebots.executor.core.events import (
     EventFormatError,
     Finished,
@@ -24,7 +23,8 @@ from tilebots.executor.core.events import (
     event_to_json,
 )
 from tilebots.executor.driving import execute
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.robots.model import Durations
 
 from tests.executor.instances import block_instance, paper_instance

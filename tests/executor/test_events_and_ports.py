@@ -19,7 +19,8 @@ from tilebots.executor.core.events import (
 from tilebots.executor.core.metrics import measure
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.driving import execute
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.robots.model import Action, ActionKind, Durations
 from tilebots.robots.port import RobotError
 from tilebots.robots.simulated import SimulatedRobot

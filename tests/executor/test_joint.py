@@ -1,4 +1,4 @@
-"""The joint search (executor/joint.py): schedules where the scheduler alone blocks, proofs
+"""The joint search (executor/joint/search.py): schedules where the scheduler alone blocks, proofs
 that none exists, its budget, determinism, longer actions; every schedule passes the
 independent checker."""
 
@@ -6,16 +6,19 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.core.schedule import Schedule
-from tilebots.executor.joint.rescue import MOST_ROBOTS
+from tilebots.executor.joint.rescue import MOST_ROBOTS, rescue
 from tilebots.executor.joint.search import (
     JointStatus,
     joint_search,
     situation_after,
     start_situation,
 )
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
-from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.validator import validate_plan
 from tilebots.robots.model import ActionKind, Durations
 
@@ -90,7 +93,7 @@ def test_at_a_stall_the_joint_search_gets_the_robots_past_each_other_before_any_
     starts = (0, 8, 9)
     alone = Scheduler(problem, plan.moves, starts, settings=NO_STALL_SEARCH).run()
     assert alone.status is SchedulingStatus.BLOCKED
-    rescued = Scheduler(problem, plan.moves, starts).run()
+    rescued = Scheduler(problem, plan.moves, starts, on_stall=rescue).run()
     assert rescued.status is SchedulingStatus.FINISHED
     assert rescued.rescues >= 1 and rescued.fallbacks == 0
     assert rescued.order == tuple(range(len(plan.moves)))

@@ -1,14 +1,15 @@
-"""The joint search at a stall (executor/joint_rescue.py): over the robots involved, the rest
+"""The joint search at a stall (executor/joint/rescue.py): over the robots involved, the rest
 frozen, widened only when that finds nothing; the same schedule every time; a search over
 every robot still behind any proof. Every schedule passes the independent checker."""
 
 from __future__ import annotations
 
+from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.joint import rescue as joint_rescue
 from tilebots.executor.joint.rescue import MOST_ROBOTS, involved
 from tilebots.executor.joint.search import JointStatus, start_situation
-from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
 from tilebots.planner.validator import validate_plan
 
 from tests.conftest import make_problem
@@ -53,7 +54,7 @@ def test_a_stall_is_solved_by_the_two_robots_involved_with_the_third_frozen(monk
     alone = Scheduler(problem, plan.moves, starts, settings=SchedulerSettings(stall_search=0))
     assert alone.run().status is SchedulingStatus.BLOCKED  # the scheduler by itself gives up
     searches = recorded_searches(monkeypatch)
-    rescued = Scheduler(problem, plan.moves, starts).run()
+    rescued = Scheduler(problem, plan.moves, starts, on_stall=joint_rescue.rescue).run()
     assert rescued.status is SchedulingStatus.FINISHED
     assert rescued.rescues >= 1 and rescued.fallbacks == 0
     # The first search found it, with the robot on the arm frozen: no wider search ran.
@@ -66,8 +67,8 @@ def test_a_stall_is_solved_by_the_two_robots_involved_with_the_third_frozen(monk
 
 def test_the_rescued_schedule_is_the_same_every_time():
     problem, plan, starts = arm_instance()
-    first = Scheduler(problem, plan.moves, starts).run()
-    again = Scheduler(problem, plan.moves, starts).run()
+    first = Scheduler(problem, plan.moves, starts, on_stall=joint_rescue.rescue).run()
+    again = Scheduler(problem, plan.moves, starts, on_stall=joint_rescue.rescue).run()
     assert first.status is SchedulingStatus.FINISHED and first == again
 
 
@@ -111,7 +112,7 @@ def test_stalls_after_a_fallback_are_searched_too_and_no_search_twice(monkeypatc
 
     monkeypatch.setattr(joint_rescue, "rescue", counting_rescue)
     monkeypatch.setattr(joint_rescue, "joint_search", recording)
-    result = Scheduler(problem, plan.moves, (1, 2)).run()
+    result = Scheduler(problem, plan.moves, (1, 2), on_stall=joint_rescue.rescue).run()
     assert result.status is SchedulingStatus.BLOCKED and result.fallbacks == 1
     assert len(stalls) == SchedulerSettings().stall_search_misses == 2
     assert searches and len(set(searches)) == len(searches)

@@ -11,8 +11,11 @@ import pytest
 from tilebots.executor import descent as own_schedule
 from tilebots.executor import portfolio
 from tilebots.executor.core.metrics import measure
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
-from tilebots.executor.scheduler.loop import SchedulerSettings, SchedulingStatus
+from tilebots.executor.core.records import SchedulingStatus
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.scheduler.loop import SchedulerSettings
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.robots.model import Action, ActionKind, Durations

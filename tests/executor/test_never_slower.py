@@ -15,12 +15,9 @@ from collections import Counter
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from tilebots.executor import planning as execution
-from tilebots.executor.planning import (
-    ExecutionSettings,
-    ExecutionStatus,
-    plan_schedule,
-    plan_schedules,
-)
+from tilebots.executor.planning import plan_schedule, plan_schedules
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.planner.validator import validate_plan

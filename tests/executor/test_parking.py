@@ -7,19 +7,18 @@ from __future__ import annotations
 
 from itertools import pairwise
 
-from tilebots.executor.acceptance import goal_cells, world_of
-from tilebots.executor.check.rules import Assignment, replay
+from tilebots.executor.check.replay import goal_cells, replay, world_of
+from tilebots.executor.core.records import Assignment, Scheduling, SchedulingStatus
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.improve import parking
 from tilebots.executor.improve.extra_robot import exchange_ticks
 from tilebots.executor.improve.parking import parking_candidates, with_parked
 from tilebots.executor.improve.retiming import retimed
-from tilebots.executor.planning import (
-    ExecutionSettings,
-    ExecutionStatus,
-    plan_schedule,
-)
-from tilebots.executor.scheduler.loop import Scheduler, Scheduling, SchedulingStatus
+from tilebots.executor.joint.rescue import rescue
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.scheduler.loop import Scheduler
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
@@ -43,7 +42,7 @@ def line_with_pocket():
 
 def test_a_robot_parked_on_a_tile_no_one_needs_only_waits():
     problem, plan, at = line_with_pocket()
-    alone = Scheduler(problem, plan.moves, (at((0, 1)),)).run()
+    alone = Scheduler(problem, plan.moves, (at((0, 1)),), on_stall=rescue).run()
     spots = parking_candidates(problem, alone, (at((0, 1)),))
     assert spots[0] in {at((1, 2)), at((1, 3)), at((2, 2)), at((2, 3))}  # the pocket
     parked = with_parked(problem, alone, [0], 2, (at((0, 1)),), [spots])
@@ -56,7 +55,7 @@ def test_a_robot_parked_on_a_tile_no_one_needs_only_waits():
 
 def test_a_parked_robot_leaves_the_line_before_the_carrier_comes():
     problem, plan, at = line_with_pocket()
-    alone = Scheduler(problem, plan.moves, (at((0, 1)),)).run()
+    alone = Scheduler(problem, plan.moves, (at((0, 1)),), on_stall=rescue).run()
     parked = with_parked(problem, alone, [0], 2, (at((0, 1)),), [[at((0, 3))]])
     assert parked is not None and parked.starts == (at((0, 1)), at((0, 3)))
     assert len(parked.scheduling.ticks) == len(alone.ticks)
@@ -67,7 +66,9 @@ def test_a_parked_robot_leaves_the_line_before_the_carrier_comes():
 def test_a_robot_that_cannot_get_off_the_line_cannot_be_parked():
     problem = make_problem("sbbbbg")
     at = problem.workspace.index
-    alone = Scheduler(problem, (Move(at((0, 0)), at((0, 5))),), (at((0, 1)),)).run()
+    alone = Scheduler(
+        problem, (Move(at((0, 0)), at((0, 5))),), (at((0, 1)),), on_stall=rescue
+    ).run()
     # Nowhere to step aside, and nowhere beside the carrier to put its tile down for it.
     for slack in (0, 100):
         assert with_parked(problem, alone, [0], 2, (at((0, 1)),), [[at((0, 3))]], slack) is None
@@ -78,7 +79,7 @@ def replayed(problem, scheduling, starts, durations=UNIT_DURATIONS):
     simulator's replay and the independent checker."""
     cells = tuple(problem.workspace.cell(c) for c in starts)
     schedule = Schedule(problem.name, cells, scheduling.ticks)
-    replay(world_of(problem, cells), schedule, goal_cells(problem), durations)
+    replay(world_of(problem, cells), schedule, goal_cells(problem))
     assert problems_of(problem, schedule) == []
     return schedule
 
@@ -112,7 +113,7 @@ def test_a_robot_too_far_from_the_pocket_is_parked_with_a_pause():
     problem = make_problem(FAR_FROM_THE_POCKET)
     at = problem.workspace.index
     plan = (Move(at((1, 1)), at((1, 6))),)
-    alone = Scheduler(problem, plan, (at((1, 2)),)).run()
+    alone = Scheduler(problem, plan, (at((1, 2)),), on_stall=rescue).run()
     assert len(alone.ticks) == 5
     start, far = (at((1, 2)),), [[at((1, 5))]]
     assert with_parked(problem, alone, [0], 2, start, far) is None  # not without a pause
@@ -137,7 +138,7 @@ def test_with_longer_moves_the_robot_far_from_the_pocket_needs_more_pauses():
     at = problem.workspace.index
     slow = Durations(move=2, pick=3, place=1)
     plan = (Move(at((1, 1)), at((1, 6))),)
-    alone = Scheduler(problem, plan, (at((1, 2)),), slow).run()
+    alone = Scheduler(problem, plan, (at((1, 2)),), slow, on_stall=rescue).run()
     start, far = (at((1, 2)),), [[at((1, 5))]]
     parked = with_parked(problem, alone, [0], 2, start, far, 10, slow)
     # Its moves take two ticks each, the first one too: it is on [1, 3] until tick 6, the
@@ -145,7 +146,7 @@ def test_with_longer_moves_the_robot_far_from_the_pocket_needs_more_pauses():
     assert parked is not None and parked.pauses == 1
     cells = tuple(problem.workspace.cell(c) for c in parked.starts)
     schedule = Schedule(problem.name, cells, parked.scheduling.ticks)
-    replay(world_of(problem, cells), schedule, goal_cells(problem), slow)
+    replay(world_of(problem, cells), schedule, goal_cells(problem))
     assert [t for t, *_ in moves_of(schedule, 1)] == [2, 4, 6]
 
 
@@ -158,7 +159,7 @@ def test_an_acting_robot_walking_onto_the_extra_one_hands_its_part_over():
     )
     at = problem.workspace.index
     plan = (Move(at((0, 4)), at((1, 3))),)
-    alone = Scheduler(problem, plan, (at((0, 0)),)).run()
+    alone = Scheduler(problem, plan, (at((0, 0)),), on_stall=rescue).run()
     parked = with_parked(problem, alone, [0], 2, (at((0, 0)),), [[at((0, 2))]])
     # No tick more: where robot 0 would step onto robot 1, robot 1 goes on in its place.
     assert parked is not None and parked.pauses == 0 and parked.parked == (0,)
@@ -213,7 +214,9 @@ def test_a_carrier_hands_its_tile_to_the_robot_in_its_way():
         """
     )
     at = problem.workspace.index
-    alone = Scheduler(problem, (Move(at((0, 0)), at((0, 5))),), (at((0, 1)),)).run()
+    alone = Scheduler(
+        problem, (Move(at((0, 0)), at((0, 5))),), (at((0, 1)),), on_stall=rescue
+    ).run()
     start, blocking = (at((0, 1)),), [[at((0, 3))]]
     relay = exchange_ticks(Durations(), carrying=True)
     assert relay == 3  # the tile down, the two steps, the tile up
@@ -241,12 +244,14 @@ def test_a_relay_for_the_extra_robot_waits_out_longer_actions():
     )
     at = problem.workspace.index
     slow = Durations(move=2, pick=3, place=2)
-    alone = Scheduler(problem, (Move(at((0, 0)), at((0, 5))),), (at((0, 1)),), slow).run()
+    alone = Scheduler(
+        problem, (Move(at((0, 0)), at((0, 5))),), (at((0, 1)),), slow, on_stall=rescue
+    ).run()
     parked = with_parked(problem, alone, [0], 2, (at((0, 1)),), [[at((0, 3))]], 100, slow)
     assert parked is not None and parked.pauses == exchange_ticks(slow, carrying=True)
     cells = tuple(problem.workspace.cell(c) for c in parked.starts)
     schedule = Schedule(problem.name, cells, parked.scheduling.ticks)
-    replay(world_of(problem, cells), schedule, goal_cells(problem), slow)
+    replay(world_of(problem, cells), schedule, goal_cells(problem))
     assert problems_of(problem, schedule) == []
     for robot in (0, 1):
         # Every action has at least its duration's waits before it, the first one too.
@@ -305,7 +310,7 @@ def test_the_tiles_of_any_tick_come_from_the_snapshots_as_from_a_replay(monkeypa
     problem = make_problem(FAR_FROM_THE_POCKET)
     at = problem.workspace.index
     plan = (Move(at((1, 1)), at((1, 6))),)
-    alone = Scheduler(problem, plan, (at((1, 2)),)).run()
+    alone = Scheduler(problem, plan, (at((1, 2)),), on_stall=rescue).run()
     monkeypatch.setattr(parking, "SNAPSHOT_TICKS", 2)
     timeline = parking._Timeline(problem, alone.ticks, (at((1, 2)),))
     tiles = set(problem.start.cells)

@@ -34,7 +34,9 @@ from collections import Counter
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedules
+from tilebots.executor.planning import plan_schedules
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
 
 from tests.executor.checker import problems_of
 from tests.executor.instances import (

@@ -6,7 +6,9 @@ from __future__ import annotations
 import pytest
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.driving import execute
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import choose_starts, spread_starts
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan

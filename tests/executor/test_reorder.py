@@ -8,7 +8,8 @@ from dataclasses import replace
 
 import pytest
 from tilebots.executor.improve.reorder import scheduled_order, spread_order
-from tilebots.executor.planning import ExecutionSettings, plan_schedule
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.planner.validator import validate_plan

@@ -4,10 +4,13 @@ does, and picks and places keep their order (so the tiles stay one piece)."""
 
 from __future__ import annotations
 
-from tilebots.executor.check.rules import Assignment
+from tilebots.executor.core.records import Assignment, Scheduling, SchedulingStatus
 from tilebots.executor.improve.retiming import retimed
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
-from tilebots.executor.scheduler.loop import Scheduler, Scheduling, SchedulingStatus
+from tilebots.executor.joint.rescue import rescue
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.scheduler.loop import Scheduler
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.robots.model import Action, ActionKind, Durations
 
 from tests.conftest import make_problem
@@ -93,7 +96,7 @@ def test_a_schedule_of_several_robots_keeps_its_actions_and_the_order_of_picks_a
         problem, plan = rooms_instance(seed)
         for robots in (2, 3):
             starts = tuple(sorted(problem.start.cells)[-robots:])
-            scheduling = Scheduler(problem, plan.moves, starts).run()
+            scheduling = Scheduler(problem, plan.moves, starts, on_stall=rescue).run()
             if scheduling.status is not SchedulingStatus.FINISHED:
                 continue
             fast = retimed(problem, scheduling, starts, Durations())

@@ -22,8 +22,10 @@ from typing import Any
 import pytest
 from tilebots.executor.core.schedule import Schedule, read_schedule, write_schedule
 from tilebots.executor.core.tasks import tasks_of
-from tilebots.executor.planning import ExecutionSettings, plan_schedule
+from tilebots.executor.joint.rescue import rescue
+from tilebots.executor.planning import plan_schedule
 from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import choose_starts
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.maps.mapfile import read_map, write_map
@@ -135,7 +137,9 @@ def run(case: Case) -> dict[str, Any]:
         summary |= {"fallbacks": result.fallbacks, "relays": result.relays}
         return summary | {"schedule": result.schedule}
     starts = choose_starts(problem, case.robots, tasks_of(plan.moves))
-    scheduling = Scheduler(problem, plan.moves, starts, case.durations, case.scheduler).run()
+    scheduling = Scheduler(
+        problem, plan.moves, starts, case.durations, case.scheduler, on_stall=rescue
+    ).run()
     ws = problem.workspace
     schedule = Schedule(problem.name, tuple(ws.cell(c) for c in starts), scheduling.ticks)
     summary = {"status": scheduling.status.value, "message": scheduling.message}

@@ -3,9 +3,11 @@ fewer act on tasks, and a stall with one acting robot ends BLOCKED with no ticks
 
 from __future__ import annotations
 
+from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.core.tasks import tasks_of
+from tilebots.executor.joint.rescue import rescue
 from tilebots.executor.scheduler import traffic
-from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings, SchedulingStatus
+from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
 from tilebots.executor.scheduler.sleepers import Sleepers
 from tilebots.executor.search.paths import Reservations
 from tilebots.executor.starts import choose_starts
@@ -24,7 +26,7 @@ def test_every_tick_has_one_action_per_robot_in_robot_order():
     problem = make_problem(WIDE)
     at = problem.workspace.index
     moves = (Move(at((0, 1)), at((0, 0))), Move(at((0, 10)), at((0, 11))))
-    scheduling = Scheduler(problem, moves, (at((1, 2)), at((1, 9)))).run()
+    scheduling = Scheduler(problem, moves, (at((1, 2)), at((1, 9))), on_stall=rescue).run()
     assert scheduling.status is SchedulingStatus.FINISHED and scheduling.fallbacks == 0
     assert all([a.robot for a in tick] == [0, 1] for tick in scheduling.ticks)
     assert scheduling.message == f"2 moves in {len(scheduling.ticks)} ticks"
@@ -37,7 +39,9 @@ def test_stalls_fall_back_to_fewer_acting_robots_then_block():
     at = problem.workspace.index
     moves = (Move(at((0, 0)), at((0, 5))),)
     settings = SchedulerSettings(stall_ticks=5)
-    scheduling = Scheduler(problem, moves, (at((0, 1)), at((0, 4))), settings=settings).run()
+    scheduling = Scheduler(
+        problem, moves, (at((0, 1)), at((0, 4))), settings=settings, on_stall=rescue
+    ).run()
     assert scheduling.status is SchedulingStatus.BLOCKED and scheduling.ticks == ()
     assert scheduling.fallbacks == 1
     assert scheduling.message.startswith("2 robots cannot carry out move 0 (pickup [0, 0]")
@@ -48,11 +52,11 @@ def test_a_run_given_longest_stops_there_and_is_unchanged_below_it():
     at = problem.workspace.index
     moves = (Move(at((0, 1)), at((0, 0))), Move(at((0, 10)), at((0, 11))))
     starts = (at((1, 2)), at((1, 9)))
-    full = Scheduler(problem, moves, starts).run()
+    full = Scheduler(problem, moves, starts, on_stall=rescue).run()
     length = len(full.ticks)
-    cut = Scheduler(problem, moves, starts, longest=length).run()
+    cut = Scheduler(problem, moves, starts, longest=length, on_stall=rescue).run()
     assert cut.status is SchedulingStatus.LONGER and cut.ticks == ()
-    assert Scheduler(problem, moves, starts, longest=length + 1).run() == full
+    assert Scheduler(problem, moves, starts, longest=length + 1, on_stall=rescue).run() == full
 
 
 def _schedules(cases):
@@ -60,7 +64,7 @@ def _schedules(cases):
     found = []
     for problem, plan, robots in cases:
         starts = choose_starts(problem, robots, tasks_of(plan.moves))
-        found.append(Scheduler(problem, plan.moves, starts).run().ticks)
+        found.append(Scheduler(problem, plan.moves, starts, on_stall=rescue).run().ticks)
     return found
 
 

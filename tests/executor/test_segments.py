@@ -18,8 +18,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from tilebots.executor import segments, workers
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionStatus
 from tilebots.executor.segments import walk_between
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.workers import run_side_by_side
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.validator import validate_plan

@@ -6,7 +6,8 @@ from __future__ import annotations
 import re
 
 import pytest
-from tilebots.executor.check.rules import ScheduleViolation, replay, start_world, step
+from tilebots.executor.check.replay import replay
+from tilebots.executor.check.rules import ScheduleViolation, start_world, step
 from tilebots.executor.core.schedule import Schedule
 from tilebots.robots.model import Action, ActionKind
 

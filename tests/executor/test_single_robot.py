@@ -6,7 +6,9 @@ from __future__ import annotations
 from collections import deque
 
 import pytest
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.robots.model import ActionKind, Durations

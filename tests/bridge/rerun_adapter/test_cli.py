@@ -22,7 +22,8 @@ from tilebots.bridge.rerun_adapter.session import (
 )
 from tilebots.executor.core.events import TickEnded
 from tilebots.executor.driving import execute
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
 

@@ -8,7 +8,8 @@ from tilebots.bridge.rerun_adapter import scene
 from tilebots.bridge.rerun_adapter.execution import ExecutionLogger
 from tilebots.executor.core.events import TilePlaced, event_from_json, event_to_json
 from tilebots.executor.driving import execute
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
 

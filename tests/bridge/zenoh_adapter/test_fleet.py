@@ -15,10 +15,12 @@ from tilebots.bridge.cli.hardware import RunFollower
 from tilebots.bridge.zenoh_adapter.fleet import BridgesMissing, EventPublisher, FleetSettings
 from tilebots.bridge.zenoh_adapter.protocol import encode, events_key, robot_key
 from tilebots.bridge.zenoh_adapter.reference import BridgeSettings
-from tilebots.executor.acceptance import goal_cells
+from tilebots.executor.check.replay import goal_cells
 from tilebots.executor.core.events import RunStatus
 from tilebots.executor.driving import drive, run_started
-from tilebots.executor.planning import ExecutionSettings, ExecutionStatus, plan_schedule
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.robots.model import Action, ActionKind, Durations
 from tilebots.robots.port import RobotError
 
