@@ -551,6 +551,8 @@ class RunFollower:
         from tilebots.bridge.zenoh_adapter.protocol import (
             GarbageLog,
             PayloadError,
+            alive_executor_key,
+            alive_watcher_key,
             decode_json,
             events_key,
         )
@@ -567,12 +569,10 @@ class RunFollower:
         self._subscriber = session.declare_subscriber(events_key(run), self._on_event)
         self.executor_gone = False
         self._executor = session.liveliness().declare_subscriber(
-            f"tilebots/{run}/alive/executor", self._on_executor, history=True
+            alive_executor_key(run), self._on_executor, history=True
         )
         # Declared after the subscriber: whoever sees the token knows the follower listens.
-        self._token = session.liveliness().declare_token(
-            f"tilebots/{run}/alive/watcher/{session.zid()}"
-        )
+        self._token = session.liveliness().declare_token(alive_watcher_key(run, str(session.zid())))
 
     def _on_event(self, sample) -> None:
         key = str(sample.key_expr)

@@ -26,6 +26,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     PayloadError,
     ack_from_json,
     alive_executor_key,
+    alive_robot_key,
     decode_json,
     encode,
     events_key,
@@ -94,12 +95,10 @@ class ZenohFleet:
         self._declared.append(session.declare_queryable(started_key(run), self._on_run_query))
         self._declared.append(
             session.liveliness().declare_subscriber(
-                f"tilebots/{run}/alive/robot/*", self._on_alive, history=True
+                alive_robot_key(run, "*"), self._on_alive, history=True
             )
         )
-        self._declared.append(
-            session.declare_subscriber(f"tilebots/{run}/robot/*/ack", self._on_ack)
-        )
+        self._declared.append(session.declare_subscriber(robot_key(run, "*", "ack"), self._on_ack))
         self._publishers = [
             session.declare_publisher(robot_key(run, r, "cmd"), **COMMAND_QOS)
             for r in range(self.robots)

@@ -4,14 +4,17 @@ lives here, so a real driver can import it rather than copy it.
 
 Keys, the run id first and the robot id before the verb::
 
-    tilebots/<run>/robot/<id>/cmd     executor -> bridge   a command (reliable, BLOCK, real time)
-    tilebots/<run>/robot/<id>/ack     bridge -> executor   its acknowledgement (same QoS)
-    tilebots/<run>/robot/<id>/state   bridge -> anyone     the robot's state (DROP); also a
-                                                           queryable answering with it
-    tilebots/<run>/run                executor queryable   the run's RunStarted event (JSON)
-    tilebots/<run>/events             executor -> anyone   every executor event (DROP)
-    tilebots/<run>/alive/robot/<id>   bridge token         the robot's bridge is up
-    tilebots/<run>/alive/executor     executor token       the executor is up
+    tilebots/<run>/robot/<id>/cmd       executor -> bridge   a command (reliable, BLOCK, real time)
+    tilebots/<run>/robot/<id>/ack       bridge -> executor   its acknowledgement (same QoS)
+    tilebots/<run>/robot/<id>/state     bridge -> anyone     the robot's state (DROP); also a
+                                                             queryable answering with it
+    tilebots/<run>/run                  executor queryable   the run's RunStarted event (JSON)
+    tilebots/<run>/events               executor -> anyone   every executor event (DROP)
+    tilebots/<run>/alive/robot/<id>     bridge token         the robot's bridge is up
+    tilebots/<run>/alive/executor       executor token       the executor is up
+    tilebots/<run>/alive/watcher/<zid>  follower token       a follower listens to the events
+
+Every key is built by the functions below, nowhere else.
 """
 
 from __future__ import annotations
@@ -37,27 +40,36 @@ LOG = logging.getLogger("tilebots.zenoh")
 
 
 def run_key(run: str) -> str:
+    """The prefix of every key of ``run``; the other keys are built on it."""
     return f"tilebots/{run}"
 
 
 def robot_key(run: str, robot: int | str, verb: str) -> str:
-    return f"tilebots/{run}/robot/{robot}/{verb}"
+    """``robot``'s ``verb`` (``cmd``, ``ack`` or ``state``); ``robot="*"`` matches them all."""
+    return f"{run_key(run)}/robot/{robot}/{verb}"
 
 
 def alive_robot_key(run: str, robot: int | str) -> str:
-    return f"tilebots/{run}/alive/robot/{robot}"
+    """The liveliness token of ``robot``'s bridge; ``robot="*"`` matches every bridge's."""
+    return f"{run_key(run)}/alive/robot/{robot}"
 
 
 def alive_executor_key(run: str) -> str:
-    return f"tilebots/{run}/alive/executor"
+    return f"{run_key(run)}/alive/executor"
+
+
+def alive_watcher_key(run: str, watcher: str) -> str:
+    """The liveliness token of a follower of the events (its session's id); ``watcher="*"``
+    matches every follower's."""
+    return f"{run_key(run)}/alive/watcher/{watcher}"
 
 
 def events_key(run: str) -> str:
-    return f"tilebots/{run}/events"
+    return f"{run_key(run)}/events"
 
 
 def started_key(run: str) -> str:
-    return f"tilebots/{run}/run"
+    return f"{run_key(run)}/run"
 
 
 def check_run_id(run: str) -> str:

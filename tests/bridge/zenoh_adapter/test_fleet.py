@@ -13,7 +13,7 @@ import threading
 import pytest
 from tilebots.bridge.cli.hardware import RunFollower
 from tilebots.bridge.zenoh_adapter.fleet import BridgesMissing, EventPublisher, FleetSettings
-from tilebots.bridge.zenoh_adapter.protocol import encode, events_key, robot_key
+from tilebots.bridge.zenoh_adapter.protocol import alive_watcher_key, encode, events_key, robot_key
 from tilebots.bridge.zenoh_adapter.reference import BridgeSettings
 from tilebots.executor.acceptance import goal_cells
 from tilebots.executor.driving import drive, run_started
@@ -186,7 +186,7 @@ def test_watch_in_another_process_prints_the_final_state(tmp_path):
             publisher = EventPublisher(zenoh.session, run)
             listening = threading.Event()
             token = zenoh.session.liveliness().declare_subscriber(
-                f"tilebots/{run}/alive/watcher/*", lambda _sample: listening.set(), history=True
+                alive_watcher_key(run, "*"), lambda _sample: listening.set(), history=True
             )
             assert listening.wait(30)  # the watcher listens: nothing is missed
             token.undeclare()
