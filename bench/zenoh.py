@@ -16,7 +16,7 @@ import tempfile
 import time
 
 from tilebots.bench.registry import benchmark
-from tilebots.bridge.cli.hardware import bridge_command
+from tilebots.bridge.cli.spawning import bridge_command
 from tilebots.bridge.zenoh_adapter.fleet import FleetSettings, ZenohFleet
 from tilebots.bridge.zenoh_adapter.protocol import (
     SessionSettings,

@@ -35,13 +35,14 @@ def build_parser(benchmarks: bool = True) -> argparse.ArgumentParser:
     imports) for every command but ``bench``."""
     from tilebots.bridge.cli import (
         bench,
+        bridging,
         demo,
-        hardware,
         improving,
         inspect,
         planning,
         running,
         viewing,
+        watching,
     )
 
     parser = Parser(
@@ -53,7 +54,8 @@ def build_parser(benchmarks: bool = True) -> argparse.ArgumentParser:
     planning.register(commands)
     improving.register(commands)
     running.register(commands)
-    hardware.register(commands)
+    bridging.register(commands)
+    watching.register(commands)
     viewing.register(commands)
     demo.register(commands)
     bench.register(commands, benchmarks)
@@ -73,7 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tilebots: {stop.describe()}", file=sys.stderr)
         return stop.status
     except KeyboardInterrupt as interrupt:
-        # A command with its own handlers (bridge/cli/hardware.py) unwinds with this one.
+        # A command with its own SIGTERM handler (stopping.terminating_on_sigterm) unwinds here.
         stop = Stopped(_signal_of(interrupt))
         print(f"tilebots: {stop.describe()}", file=sys.stderr)
         return stop.status

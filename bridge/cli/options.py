@@ -86,7 +86,7 @@ RANGES: dict[str, Range] = {
     "workers": Range(1, 64),
     "rrt_nodes": Range(1, 10_000_000),
     "repeat": Range(1, 1_000),
-    # the Zenoh run and its bridges (bridge/cli/hardware.py)
+    # the Zenoh run and its bridges (bridge/cli/network.py, bridging.py, watching.py)
     "ack_timeout": Range(0.0, 3_600.0, integer=False, open_low=True),
     "retries": Range(0, 1_000),
     "presence_timeout": Range(0.0, 86_400.0, integer=False, open_low=True),

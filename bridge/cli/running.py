@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli import viewing
 from tilebots.bridge.cli.errors import CommandError
-from tilebots.bridge.cli.hardware import add_zenoh_arguments, drive_over_zenoh, wants_zenoh
 from tilebots.bridge.cli.inspect import warn_if_other_map
+from tilebots.bridge.cli.network import add_zenoh_arguments, wants_zenoh
 from tilebots.bridge.cli.planning import (
     add_planner_arguments,
     add_quiet_argument,
@@ -27,6 +27,7 @@ from tilebots.bridge.cli.planning import (
 from tilebots.bridge.cli.progress import ExecutionProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
 from tilebots.bridge.cli.runs import add_run_id_argument, new_run_id
+from tilebots.bridge.cli.zenoh_run import drive_over_zenoh
 from tilebots.maps.atomic import check_writable, is_stdout
 from tilebots.maps.mapfile import parse_map, read_map, render_map
 from tilebots.maps.text import one_line

@@ -4,7 +4,8 @@ status ``128 + signal`` and no temporary file left behind.
 The handler raises :class:`Stopped`, which unwinds through the output writer (it removes its
 temporary file) to :func:`tilebots.bridge.cli.main`. Inside :func:`soft_stop` (an anytime
 planner at work) the first SIGINT or SIGTERM only sets a flag the planner polls between
-iterations, so it stops cleanly with its best plan; a second signal stops at once.
+iterations, so it stops cleanly with its best plan; a second signal stops at once. Inside
+:func:`terminating_on_sigterm` (a run over Zenoh, a watch) SIGTERM unwinds like Ctrl-C.
 """
 
 from __future__ import annotations
@@ -98,3 +99,20 @@ def soft_stop(request: Callable[[], None]) -> Iterator[None]:
 def requested_signal() -> int | None:
     """The signal that made the last :func:`soft_stop` request a stop."""
     return _State.signum
+
+
+@contextlib.contextmanager
+def terminating_on_sigterm() -> Iterator[None]:
+    """SIGTERM unwinds like Ctrl-C, so every `finally` (bridges, sessions, files) runs."""
+
+    def interrupt(signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -14,7 +14,7 @@ import threading
 from pathlib import Path
 
 import pytest
-from tilebots.bridge.cli.hardware import bridge_command
+from tilebots.bridge.cli.spawning import bridge_command
 from tilebots.bridge.zenoh_adapter.protocol import (
     events_key,
     free_loopback_port,

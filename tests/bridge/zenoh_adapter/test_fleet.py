@@ -11,7 +11,7 @@ import sys
 import threading
 
 import pytest
-from tilebots.bridge.cli.hardware import RunFollower
+from tilebots.bridge.cli.watching import RunFollower
 from tilebots.bridge.zenoh_adapter.fleet import BridgesMissing, EventPublisher, FleetSettings
 from tilebots.bridge.zenoh_adapter.protocol import alive_watcher_key, encode, events_key, robot_key
 from tilebots.bridge.zenoh_adapter.reference import BridgeSettings

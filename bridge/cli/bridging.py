@@ -1,0 +1,102 @@
+"""`tilebots bridge`: a reference hardware bridge, simulated robots driven over Zenoh (one
+process per robot in the embedded default of `run --zenoh`; docs/zenoh.md).
+
+SIGTERM and Ctrl-C are how a bridge is told to stop: it ends quietly, with status 0. Such a
+process imports neither numpy nor the planners (its start-up is paid per robot); the adapter,
+and zenoh with it, is imported when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+
+from tilebots.bridge.cli.errors import CommandError
+from tilebots.bridge.cli.network import add_client_arguments, open_client_session
+from tilebots.bridge.cli.runs import run_id_argument
+
+
+def robots_argument(text: str) -> tuple[int, ...]:
+    try:
+        robots = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected robot ids like 0,1, found {text!r}") from None
+    if not robots or any(r < 0 or r > 9999 for r in robots) or len(set(robots)) != len(robots):
+        raise argparse.ArgumentTypeError(f"expected distinct robot ids 0..9999, found {text!r}")
+    return robots
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    bridge = commands.add_parser(
+        "bridge", help="a reference hardware bridge: simulated robots driven over Zenoh"
+    )
+    bridge.add_argument(
+        "--run", dest="run_id", required=True, type=run_id_argument, help="the run id"
+    )
+    bridge.add_argument("--robots", required=True, type=robots_argument, help="ids, e.g. 0,1")
+    add_client_arguments(bridge, listen=True)
+    bridge.add_argument("--latency", type=float, default=0.0, metavar="MS")
+    bridge.add_argument("--jitter", type=float, default=0.0, metavar="MS")
+    bridge.add_argument("--drop-rate", type=float, default=0.0, metavar="P")
+    bridge.add_argument("--seed", type=int, default=0)
+    bridge.add_argument(
+        "--idle-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="stop after this long without an executor",
+    )
+    bridge.add_argument(
+        "--log",
+        default=None,
+        help="the bridge's memory: a JSON line per command carried out; started again with "
+        "the same file, a bridge goes on from it (no command carried out twice)",
+    )
+    bridge.set_defaults(run=run_bridge)
+
+
+class _Quit(Exception):
+    """SIGTERM or Ctrl-C before a bridge serves, or while it closes: just end."""
+
+
+def run_bridge(args: argparse.Namespace) -> int:
+    # The adapter imports zenoh: only when the command runs (fast --help).
+    from tilebots.bridge.zenoh_adapter.reference import BridgeSettings, ReferenceBridge
+
+    try:
+        settings = BridgeSettings(
+            args.latency, args.jitter, args.drop_rate, args.seed, args.idle_timeout, args.log
+        )
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    serving: list[ReferenceBridge] = []
+
+    def stop(_signum: int, _frame: object) -> None:
+        # SIGTERM and Ctrl-C are how a bridge is told to stop: while it serves, it finishes
+        # the command at hand; before or after, it just ends. Never a message: it was asked.
+        if serving:
+            serving[0].stop()
+        else:
+            raise _Quit
+
+    previous = {signum: signal.signal(signum, stop) for signum in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        session = open_client_session(args)
+        try:
+            bridge = ReferenceBridge(session, args.run_id, args.robots, settings)
+            serving.append(bridge)
+            try:
+                bridge.serve()
+            finally:
+                serving.clear()
+                bridge.close()
+        finally:
+            session.close()
+    except _Quit:
+        return 0
+    except ConnectionError as error:
+        raise CommandError(str(error)) from None
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    return 0
