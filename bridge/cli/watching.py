@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import threading
 import time
 from collections.abc import Sequence
 
@@ -19,18 +18,7 @@ from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.network import add_client_arguments, open_client_session
 from tilebots.bridge.cli.runs import run_id_argument
 from tilebots.bridge.cli.stopping import terminating_on_sigterm
-from tilebots.executor.events import (
-    Event,
-    EventFormatError,
-    Finished,
-    RunStarted,
-    RunStatus,
-    RunView,
-    TickEnded,
-    advance_to,
-    apply_event,
-    event_from_json,
-)
+from tilebots.executor.events import Observer, RunStatus, RunView
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -46,120 +34,6 @@ def register(commands: argparse._SubParsersAction) -> None:
     watch.add_argument("--quiet", action="store_true", help="no progress lines")
     viewing.add_viewer_arguments(watch, connect="--rerun-connect")
     watch.set_defaults(run=viewing.with_view(run_watch))
-
-
-class RunFollower:
-    """Rebuilds a run from its event stream (and its ``run`` queryable, for a late joiner):
-    the static part from ``RunStarted``, the state from the schedule as ticks end; every event
-    also goes to ``observers`` (a Rerun view)."""
-
-    def __init__(self, session, run: str, observers: Sequence = ()) -> None:
-        from tilebots.bridge.zenoh_adapter.protocol import (
-            GarbageLog,
-            PayloadError,
-            alive_executor_key,
-            alive_watcher_key,
-            decode_json,
-            events_key,
-        )
-
-        self.session = session
-        self.run = run
-        self.view: RunView | None = None
-        self.observers = list(observers)
-        self._decode = decode_json
-        self._payload_error = PayloadError
-        self.garbage = GarbageLog("watch")
-        self._changed = threading.Condition()
-        self._pending: list[Event] = []
-        self._subscriber = session.declare_subscriber(events_key(run), self._on_event)
-        self.executor_gone = False
-        self._executor = session.liveliness().declare_subscriber(
-            alive_executor_key(run), self._on_executor, history=True
-        )
-        # Declared after the subscriber: whoever sees the token knows the follower listens.
-        self._token = session.liveliness().declare_token(alive_watcher_key(run, str(session.zid())))
-
-    def _on_event(self, sample) -> None:
-        key = str(sample.key_expr)
-        try:
-            event = event_from_json(self._decode(sample.payload.to_bytes(), self.run))
-        except self._payload_error as error:
-            self.garbage(key, error)
-            return
-        except EventFormatError as error:
-            self.garbage(key, self._payload_error("bad event", str(error)))
-            return
-        with self._changed:
-            self._pending.append(event)
-            self._changed.notify_all()
-
-    def _on_executor(self, sample) -> None:
-        import zenoh
-
-        with self._changed:
-            self.executor_gone = sample.kind == zenoh.SampleKind.DELETE
-            self._changed.notify_all()
-
-    def fetch_started(self) -> RunStarted | None:
-        from tilebots.bridge.zenoh_adapter.protocol import started_key
-
-        for reply in self.session.get(started_key(self.run), timeout=1.0):
-            if reply.ok is not None:
-                try:
-                    event = event_from_json(json.loads(reply.ok.payload.to_bytes()))
-                except (ValueError, EventFormatError):
-                    continue
-                if isinstance(event, RunStarted):
-                    return event
-        return None
-
-    def follow(self, deadline: float, progress=None) -> RunView | None:
-        """Apply events until the run's ``Finished`` or ``deadline`` (monotonic seconds)."""
-        while time.monotonic() < deadline:
-            if self.view is None:
-                started = self.fetch_started()
-                if started is not None:
-                    self._apply(started)
-            with self._changed:
-                if not self._pending:
-                    if self.executor_gone and self.view is not None:
-                        return self.view  # the executor went away without a last word
-                    self._changed.wait(min(0.5, max(deadline - time.monotonic(), 0)))
-                events, self._pending = self._pending, []
-            for event in events:
-                self._apply(event)
-                if progress is not None and isinstance(event, TickEnded) and self.view:
-                    progress(self.view)
-            if self.view is not None and self.view.finished is not None:
-                return self.view
-        return self.view
-
-    def _apply(self, event: Event) -> None:
-        if (
-            isinstance(event, RunStarted)
-            and self.view is not None
-            and event.ticks == self.view.started.ticks
-        ):
-            return  # a resumed run's new start: what we have is further along
-        if isinstance(event, RunStarted):
-            self.view = apply_event(self.view, event)
-        elif isinstance(event, TickEnded | Finished) and self.view is not None:
-            # The state comes from the schedule, tick by tick as they end: a dropped event
-            # (the stream may drop) leaves no gap, and nothing is applied twice.
-            last = event.tick if isinstance(event, TickEnded) else event.makespan
-            view = advance_to(self.view, last)
-            self.view = view if isinstance(event, TickEnded) else apply_event(view, event)
-        for observer in tuple(self.observers):
-            try:
-                observer(event)
-            except Exception as error:  # a viewer that dies must not stop the watch
-                self.observers.remove(observer)
-                print(f"tilebots: warning: watch: observer dropped: {error}", file=sys.stderr)
-
-    def close(self) -> None:
-        for entity in (self._token, self._executor, self._subscriber):
-            entity.undeclare()
 
 
 def view_json(view: RunView) -> dict:
@@ -180,7 +54,10 @@ def run_watch(args: argparse.Namespace) -> int:
     return follow_run(args, viewing.execution_observers(args))
 
 
-def follow_run(args: argparse.Namespace, observers: Sequence) -> int:
+def follow_run(args: argparse.Namespace, observers: Sequence[Observer]) -> int:
+    # The adapter imports zenoh: only when the command runs (fast --help).
+    from tilebots.bridge.zenoh_adapter.follower import RunFollower
+
     deadline = time.monotonic() + args.timeout
     with terminating_on_sigterm():
         try:

@@ -1,2 +1,3 @@
-"""The Zenoh adapter: robots driven through hardware bridges, the run's events published, and
-a reference bridge that behaves like hardware (protocol: docs/zenoh.md)."""
+"""The Zenoh adapter: robots driven through hardware bridges, the run's events published, a
+follower that rebuilds a run from them, and a reference bridge that behaves like hardware
+(protocol: docs/zenoh.md)."""

@@ -11,8 +11,8 @@ import sys
 import threading
 
 import pytest
-from tilebots.bridge.cli.watching import RunFollower
 from tilebots.bridge.zenoh_adapter.fleet import BridgesMissing, EventPublisher, FleetSettings
+from tilebots.bridge.zenoh_adapter.follower import RunFollower
 from tilebots.bridge.zenoh_adapter.protocol import alive_watcher_key, encode, events_key, robot_key
 from tilebots.bridge.zenoh_adapter.reference import BridgeSettings
 from tilebots.executor.acceptance import goal_cells

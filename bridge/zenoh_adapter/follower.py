@@ -1,0 +1,138 @@
+"""A follower of a run over Zenoh (what `tilebots watch` shows): it rebuilds the run's state
+from the executor's event stream, from any machine that reaches the executor, joining late
+or not, and passes every event on to observers (a Rerun view). Keys and payloads:
+docs/zenoh.md."""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+
+import zenoh
+from tilebots.bridge.zenoh_adapter.protocol import (
+    GarbageLog,
+    PayloadError,
+    alive_executor_key,
+    alive_watcher_key,
+    decode_json,
+    events_key,
+    started_key,
+)
+from tilebots.executor.events import (
+    Event,
+    EventFormatError,
+    Finished,
+    Observer,
+    RunStarted,
+    RunView,
+    TickEnded,
+    advance_to,
+    apply_event,
+    event_from_json,
+)
+
+
+class RunFollower:
+    """Rebuilds a run from its event stream (and its ``run`` queryable, for a late joiner):
+    the static part from ``RunStarted``, the state from the schedule as ticks end; every event
+    also goes to ``observers`` (a Rerun view)."""
+
+    def __init__(
+        self, session: zenoh.Session, run: str, observers: Sequence[Observer] = ()
+    ) -> None:
+        self.session = session
+        self.run = run
+        self.view: RunView | None = None
+        self.observers = list(observers)
+        self.garbage = GarbageLog("watch")
+        self._changed = threading.Condition()
+        self._pending: list[Event] = []
+        self._subscriber = session.declare_subscriber(events_key(run), self._on_event)
+        self.executor_gone = False
+        self._executor = session.liveliness().declare_subscriber(
+            alive_executor_key(run), self._on_executor, history=True
+        )
+        # Declared after the subscriber: whoever sees the token knows the follower listens.
+        self._token = session.liveliness().declare_token(alive_watcher_key(run, str(session.zid())))
+
+    def _on_event(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        try:
+            event = event_from_json(decode_json(sample.payload.to_bytes(), self.run))
+        except PayloadError as error:
+            self.garbage(key, error)
+            return
+        except EventFormatError as error:
+            self.garbage(key, PayloadError("bad event", str(error)))
+            return
+        with self._changed:
+            self._pending.append(event)
+            self._changed.notify_all()
+
+    def _on_executor(self, sample: zenoh.Sample) -> None:
+        with self._changed:
+            self.executor_gone = sample.kind == zenoh.SampleKind.DELETE
+            self._changed.notify_all()
+
+    def fetch_started(self) -> RunStarted | None:
+        for reply in self.session.get(started_key(self.run), timeout=1.0):
+            if reply.ok is not None:
+                try:
+                    event = event_from_json(json.loads(reply.ok.payload.to_bytes()))
+                except (ValueError, EventFormatError):
+                    continue
+                if isinstance(event, RunStarted):
+                    return event
+        return None
+
+    def follow(
+        self, deadline: float, progress: Callable[[RunView], None] | None = None
+    ) -> RunView | None:
+        """Apply events until the run's ``Finished`` or ``deadline`` (monotonic seconds)."""
+        while time.monotonic() < deadline:
+            if self.view is None:
+                started = self.fetch_started()
+                if started is not None:
+                    self._apply(started)
+            with self._changed:
+                if not self._pending:
+                    if self.executor_gone and self.view is not None:
+                        return self.view  # the executor went away without a last word
+                    self._changed.wait(min(0.5, max(deadline - time.monotonic(), 0)))
+                events, self._pending = self._pending, []
+            for event in events:
+                self._apply(event)
+                if progress is not None and isinstance(event, TickEnded) and self.view:
+                    progress(self.view)
+            if self.view is not None and self.view.finished is not None:
+                return self.view
+        return self.view
+
+    def _apply(self, event: Event) -> None:
+        if (
+            isinstance(event, RunStarted)
+            and self.view is not None
+            and event.ticks == self.view.started.ticks
+        ):
+            return  # a resumed run's new start: what we have is further along
+        if isinstance(event, RunStarted):
+            self.view = apply_event(self.view, event)
+        elif isinstance(event, TickEnded | Finished) and self.view is not None:
+            # The state comes from the schedule, tick by tick as they end: a dropped event
+            # (the stream may drop) leaves no gap, and nothing is applied twice.
+            last = event.tick if isinstance(event, TickEnded) else event.makespan
+            view = advance_to(self.view, last)
+            self.view = view if isinstance(event, TickEnded) else apply_event(view, event)
+        for observer in tuple(self.observers):
+            try:
+                observer(event)
+            except Exception as error:  # a viewer that dies must not stop the watch
+                self.observers.remove(observer)
+                print(f"tilebots: warning: watch: observer dropped: {error}", file=sys.stderr)
+
+    def close(self) -> None:
+        for entity in (self._token, self._executor, self._subscriber):
+            entity.undeclare()
