@@ -17,7 +17,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     PayloadError,
     alive_executor_key,
     alive_watcher_key,
-    decode_json,
+    decode_event,
     events_key,
     started_key,
 )
@@ -61,12 +61,9 @@ class RunFollower:
     def _on_event(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
         try:
-            event = event_from_json(decode_json(sample.payload.to_bytes(), self.run))
+            event = decode_event(sample.payload.to_bytes(), self.run)
         except PayloadError as error:
             self.garbage(key, error)
-            return
-        except EventFormatError as error:
-            self.garbage(key, PayloadError("bad event", str(error)))
             return
         with self._changed:
             self._pending.append(event)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import zenoh
+from tilebots.executor.events import Event, EventFormatError, event_from_json
 from tilebots.maps.documents import RUN_ID_PATTERN
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Action, ActionKind, RobotState
@@ -239,6 +240,15 @@ def decode_json(payload: bytes, run: str) -> dict[str, Any]:
     if "run" in data and data["run"] != run:
         raise PayloadError("foreign run", f"run {shorten(data.get('run'))}, expected {run}")
     return data
+
+
+def decode_event(payload: bytes, run: str) -> Event:
+    """The executor event of a payload on ``events`` of ``run``, or :class:`PayloadError`."""
+    data = decode_json(payload, run)
+    try:
+        return event_from_json(data)
+    except EventFormatError as error:
+        raise PayloadError("bad event", str(error)) from None
 
 
 def command_from_json(data: dict[str, Any], run: str) -> Command:

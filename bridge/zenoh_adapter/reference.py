@@ -35,6 +35,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     alive_robot_key,
     cell_of,
     command_from_json,
+    decode_event,
     decode_json,
     encode,
     events_key,
@@ -200,13 +201,9 @@ class ReferenceBridge:
     def _on_event(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
         try:
-            data = decode_json(sample.payload.to_bytes(), self.run)
-            event = event_from_json(data)
+            event = decode_event(sample.payload.to_bytes(), self.run)
         except PayloadError as error:
             self.garbage(key, error)
-            return
-        except EventFormatError as error:
-            self.garbage(key, PayloadError("bad event", str(error)))
             return
         if isinstance(event, Finished) and event.status is RunStatus.FINISHED:
             self._finished = True
