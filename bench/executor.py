@@ -1,7 +1,8 @@
 """`tilebots bench executor`: makespan for 1 to 4 robots on large maps, the ratio to one robot
-(issue 15's goals beside it), the gap to the lower bound, how many runs were slower than one
-robot, on the paper maps and small 30x30 maps too, and the time to schedule a plan of 1,000
-moves for 4 robots.
+(beside it the ratio aimed at: at most 0.60, 0.45 and 0.35 for 2, 3 and 4 robots; 0.70 for 2
+on the small maps), the gap to the lower bound, how many runs were slower than one robot, on
+the paper maps and small 30x30 maps too, and the time to schedule a plan of 1,000 moves for 4
+robots (aimed at: under 2 s).
 
 Plans come from the GLC planner (``planner.registry``). With the shared options left at their
 defaults the benchmark uses its own large instances (40x40, n = 150, 10% obstacles,

@@ -1,5 +1,5 @@
-"""`tilebots bench scale`: the command line at scale (issue 16) - wall time and peak memory of
-each command as a subprocess, on generated maps of growing size, against the targets.
+"""`tilebots bench scale`: the command line at scale - wall time and peak memory of each
+command as a subprocess, on generated maps of growing size, against the targets.
 
 Targets at 200x200, n = 1,000, 20 % obstacles: `plan --planner glc` under 10 s and 500 MB,
 `show` and `validate` under 5 s, `run --robots 4` under 60 s, seeded RRT* with
@@ -25,7 +25,7 @@ from tilebots.bench.registry import benchmark
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.maps.mapfile import write_map
 
-# (side, n): the issue's table.
+# (side, n): below, at and above the reference size.
 SIZES = ((100, 200), (200, 1_000), (400, 4_000))
 # command -> (seconds, MB) targets at the reference size (None: no target)
 TARGETS = {
@@ -80,7 +80,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--sizes",
         type=sizes_argument,
         default=SIZES,
-        help="SIDE:N[,SIDE:N...] (default: the issue's 100:200,200:1000,400:4000)",
+        help="SIDE:N[,SIDE:N...] (default: 100:200,200:1000,400:4000)",
     )
     parser.add_argument("--timeout", type=float, default=900.0, help="seconds per command")
     parser.add_argument("--rrt-seconds", type=float, default=30.0, help="RRT* --time-limit")
