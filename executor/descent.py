@@ -7,7 +7,6 @@ choices of starts and settings after a BLOCKED descent (portfolio.py).
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 
 from tilebots.executor.check.replay import accepted
@@ -31,7 +30,12 @@ def own_scheduling(
     starts it uses, how many schedules were built, and the order of the moves it used: the
     plan's, or with several robots another valid order (reorder.py) when that is faster."""
     scheduling, used, attempts = _in_order(problem, plan, starts, settings, search)
-    if settings.robots > 1 and settings.portfolio and len(plan.moves) <= settings.reorder_moves:
+    if (
+        settings.robots > 1
+        and settings.portfolio
+        and settings.uses("reorder")
+        and len(plan.moves) <= settings.reorder_moves
+    ):
         best: tuple[Scheduling, tuple[int, ...], Plan] = (scheduling, used, plan)
         tried = {tuple(range(len(plan.moves)))}
         for order in reorders(problem, plan, starts, settings):
@@ -64,6 +68,7 @@ def _in_order(
         scheduling.status is SchedulingStatus.FINISHED
         and (scheduling.relays or scheduling.fallbacks)
         and settings.portfolio
+        and settings.uses("eager-relays")
         and len(plan.moves) <= settings.eager_relay_moves
         and search.goes_on(problem, plan, settings, scheduling)
     ):
@@ -73,7 +78,8 @@ def _in_order(
         attempts += more
         if eager.status is SchedulingStatus.FINISHED and len(eager.ticks) < len(scheduling.ticks):
             scheduling = eager
-    for retry_starts, retry_settings in second_choices(problem, plan, starts, settings):
+    retries = second_choices(problem, plan, starts, settings)
+    for retry_starts, retry_settings in retries if settings.uses("second-choices") else ():
         if scheduling.status is not SchedulingStatus.BLOCKED or search.spent():
             break
         retry, more = _best_scheduling(problem, plan, retry_starts, retry_settings, search)
@@ -100,6 +106,7 @@ def _best_scheduling(
     were built.
     """
     most = min(settings.robots, settings.scheduler.max_active or settings.robots)
+    hook = rescue if settings.uses("stall-search") else None
     finished: list[Scheduling] = []
     blocked: Scheduling | None = None
     attempts = 0
@@ -116,18 +123,17 @@ def _best_scheduling(
         # The descent ends after the last resort whatever it gives, so it only matters if it
         # is shorter than every schedule found: it stops once it is as long.
         longest = min((len(f.ticks) for f in finished), default=None) if active == 1 else None
-        began = time.perf_counter()
-        attempt = Scheduler(
-            problem,
-            plan.moves,
-            starts,
-            settings.durations,
-            scheduler,
-            search.out_of_time,
-            longest,
-            on_stall=rescue,
-        ).run()
-        search.last_attempt = time.perf_counter() - began
+        with search.attempt():
+            attempt = Scheduler(
+                problem,
+                plan.moves,
+                starts,
+                settings.durations,
+                scheduler,
+                search.out_of_time,
+                longest,
+                on_stall=hook,
+            ).run()
         if attempt.status is SchedulingStatus.LONGER:
             cut = scheduler
             continue
@@ -141,7 +147,8 @@ def _best_scheduling(
         # Fewer acting robots help where the robots got in each other's way; on a long plan
         # an attempt without a stall is not worth the seconds of another.
         worth = attempt.fallbacks > 0 or len(plan.moves) <= settings.descent_moves
-        if searching and settings.portfolio and helps and goes_on and worth:
+        descends = settings.portfolio and settings.uses("descent")
+        if searching and descends and helps and goes_on and worth:
             continue  # fewer acting robots may help further
         # Checking is as dear as scheduling: check only the best, when it is time to stop.
         for candidate in sorted(finished, key=lambda f: len(f.ticks)):
@@ -161,7 +168,7 @@ def _best_scheduling(
             settings.durations,
             cut,
             search.out_of_time,
-            on_stall=rescue,
+            on_stall=hook,
         ).run()
         if again.status is not SchedulingStatus.FINISHED:
             blocked = blocked or again

@@ -9,8 +9,8 @@ is the first tick sent to the robots. A refusal therefore always comes before an
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import replace
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, replace
 
 from tilebots.executor.check.replay import accepted
 from tilebots.executor.core.bounds import makespan_bound
@@ -32,8 +32,10 @@ from tilebots.executor.starts import (
     check_starts,
     choose_starts,
 )
+from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
+from tilebots.planner.termination import Termination
 
 PARKING_TRIES = 6
 """How many start tiles a parked robot is tried on, best first, when the starts are chosen."""
@@ -50,19 +52,80 @@ DEFAULT_SETTINGS = ExecutionSettings()
 
 
 def plan_schedule(
-    problem: Problem, plan: Plan, settings: ExecutionSettings = DEFAULT_SETTINGS
+    problem: Problem,
+    plan: Plan,
+    settings: ExecutionSettings = DEFAULT_SETTINGS,
+    termination: Termination | None = None,
 ) -> ExecutionResult:
-    """Validate, check the robots, build and check the schedule; no robot is driven."""
-    return _plan_schedule(problem, plan, settings, Search.of(settings))
+    """Validate, check the robots, build and check the schedule; no robot is driven.
+
+    ``termination`` (planner/termination.py: a time limit, a cancel, any combination) ends
+    the search for shorter schedules: once one schedule has finished, no further attempt is
+    started past it, nor one its clock says would end past it; by default
+    ``settings.time_budget`` seconds. The schedule always finishes or blocks."""
+    return _plan_schedule(problem, plan, settings, Search.of(settings, termination))
 
 
 def plan_schedules(
-    problem: Problem, plan: Plan, counts: Iterable[int], settings: ExecutionSettings
+    problem: Problem,
+    plan: Plan,
+    counts: Iterable[int],
+    settings: ExecutionSettings,
+    termination: Termination | None = None,
 ) -> dict[int, ExecutionResult]:
     """:func:`plan_schedule` for each robot count of ``counts`` (``settings.starts`` must be
-    ``None``), sharing the work: the result for ``k`` robots builds on those for fewer."""
-    search = Search.of(settings)
+    ``None``), sharing the work and ``termination``: the result for ``k`` robots builds on
+    those for fewer."""
+    search = Search.of(settings, termination)
     return {k: _plan_schedule(problem, plan, replace(settings, robots=k), search) for k in counts}
+
+
+@dataclass(frozen=True)
+class Call:
+    """One robot count's call of the front door: what every stage reads."""
+
+    problem: Problem
+    plan: Plan
+    settings: ExecutionSettings
+    search: Search
+    starts: tuple[int, ...]
+    """The robots' starts (flat cells): given and checked, or chosen."""
+    chosen: bool
+    """The starts were chosen here (not given)."""
+
+    @property
+    def key(self) -> tuple[int, tuple[Cell, ...] | None]:
+        return (self.settings.robots, self.settings.starts)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """The schedule in hand, as each stage passes it on to the next."""
+
+    scheduling: Scheduling
+    starts: tuple[int, ...]
+    """The robots' starts (flat cells)."""
+    executed: Plan
+    """The plan's moves in the order the robots pick them."""
+    used: Plan
+    """The moves as the robots' own schedule indexes them in its order of picks: the plan's,
+    or another valid order of them (reorder.py)."""
+    attempts: int
+    """Schedules built so far."""
+    own: Scheduling
+    """The robots' own best schedule, every robot free to act (the schedule stage's)."""
+    own_starts: tuple[int, ...]
+    parked: tuple[int, ...] = ()
+    fewer_acting: bool = False
+    """A schedule for fewer robots with the others parked or taking over on the way."""
+    quickest: int | None = None
+    """The makespan of the fastest schedule for fewer robots (``None``: none was built)."""
+    segments: int = 1
+
+
+Stage = Callable[[Call, "Candidate | None"], Candidate]
+"""A stage of the front door: the candidate of the stages before (``None`` for the first)
+to the candidate it passes on."""
 
 
 def _plan_schedule(
@@ -75,96 +138,182 @@ def _plan_schedule(
     (by robot count and given starts), so the one-robot baseline is scheduled once."""
     key = (settings.robots, settings.starts)
     known = search.results
-    if key in known:
-        return known[key]
+    if key not in known:
+        known[key] = _planned(problem, plan, settings, search)
+    return known[key]
+
+
+def _planned(
+    problem: Problem, plan: Plan, settings: ExecutionSettings, search: Search
+) -> ExecutionResult:
     validation = search.validation(problem, plan)
     if not validation.valid:
         return ExecutionResult(
             status=ExecutionStatus.INVALID_PLAN, message=f"invalid plan: {validation.message}"
         )
-    workspace = problem.workspace
-    tasks = tasks_of(plan.moves)
     try:
-        check_count(problem, settings.robots, len(plan.moves))
-        if settings.starts is not None:
-            starts = check_starts(problem, settings.starts, settings.robots)
-        elif settings.robots == 1 and plan.robot_start is not None:
-            starts = (plan.robot_start,)
-        else:
-            starts = choose_starts(problem, settings.robots, tasks)
+        starts = _starts(problem, plan, settings)
     except StartError as error:
         return ExecutionResult(status=ExecutionStatus.REFUSED, message=str(error))
-    chosen = settings.starts is None
+    call = Call(problem, plan, settings, search, starts, settings.starts is None)
     began = time.perf_counter()
-    segmented = in_segments(problem, plan, starts, settings)
+    candidate: Candidate | None = None
+    for _, stage in STAGES:
+        candidate = stage(call, candidate)
+    assert candidate is not None
+    return _result(call, candidate, time.perf_counter() - began)
+
+
+def _starts(problem: Problem, plan: Plan, settings: ExecutionSettings) -> tuple[int, ...]:
+    """The robots' starts: checked where given, else the plan's for one robot, else chosen;
+    :class:`StartError` for a bad robot count or bad starts."""
+    check_count(problem, settings.robots, len(plan.moves))
+    if settings.starts is not None:
+        return check_starts(problem, settings.starts, settings.robots)
+    if settings.robots == 1 and plan.robot_start is not None:
+        return (plan.robot_start,)
+    return choose_starts(problem, settings.robots, tasks_of(plan.moves))
+
+
+def _schedule_stage(call: Call, _: Candidate | None) -> Candidate:
+    """The robots' own best schedule: in segments side by side where the plan is long
+    (segments.py), else the descent and its portfolio (descent.py)."""
+    problem, plan, settings, starts = call.problem, call.plan, call.settings, call.starts
+    segmented = in_segments(problem, plan, starts, settings) if settings.uses("segments") else None
     if segmented is not None:
         (scheduling, starts, attempts, used), segments = segmented
     else:
-        scheduling, starts, attempts, used = own_scheduling(problem, plan, starts, settings, search)
+        scheduling, starts, attempts, used = own_scheduling(
+            problem, plan, starts, settings, call.search
+        )
         segments = 1
-    scheduling = compacted(problem, plan, starts, settings, scheduling)
-    executed = Plan(tuple(used.moves[i] for i in scheduling.order))
-    parked: tuple[int, ...] = ()
-    fewer_acting = False  # the schedule is one for fewer robots with the others parked
+    executed = _in_picking_order(used, scheduling)
+    return Candidate(
+        scheduling, starts, executed, used, attempts, scheduling, starts, segments=segments
+    )
+
+
+def _compact_stage(call: Call, candidate: Candidate | None) -> Candidate:
+    """The schedule retimed where that shortens it (:func:`compacted`)."""
+    assert candidate is not None
+    problem, plan, settings = call.problem, call.plan, call.settings
+    scheduling = compacted(problem, plan, candidate.starts, settings, candidate.scheduling)
+    executed = _in_picking_order(candidate.used, scheduling)
+    return replace(candidate, scheduling=scheduling, own=scheduling, executed=executed)
+
+
+def _in_picking_order(used: Plan, scheduling: Scheduling) -> Plan:
+    """The moves of ``used`` in the order ``scheduling`` first picks their tiles."""
+    return Plan(tuple(used.moves[i] for i in scheduling.order))
+
+
+def _park_stage(call: Call, candidate: Candidate | None) -> Candidate:
+    """The fastest schedule for fewer robots with the others parked, where it beats the
+    robots' own (:func:`_with_fewer_acting`; docs/executor.md, "Never slower")."""
+    assert candidate is not None
+    problem, plan, settings, search = call.problem, call.plan, call.settings, call.search
+    scheduling = candidate.scheduling
     # A schedule with robots parked is at least as long as the one for fewer robots it is
     # built on, so only a shorter one is worth the parking.
     bar = None if scheduling.status is SchedulingStatus.BLOCKED else len(scheduling.ticks)
-    more, fewer, quickest = _with_fewer_acting(problem, plan, settings, starts, search, bar)
-    attempts += more
-    own, own_starts = scheduling, starts  # the robots' own best schedule
-    if fewer is not None:
-        embedded, fewer_executed = fewer
-        # The parked robots' waits are new ticks of the schedule: checked like any other.
-        if accepted(problem, embedded.starts, embedded.scheduling):
-            if own.status is SchedulingStatus.FINISHED:
-                search.own[key] = (own, own_starts, executed)
-            scheduling, starts, parked = embedded.scheduling, embedded.starts, embedded.parked
-            executed, fewer_acting, segments = fewer_executed, True, 1
+    more, fewer, quickest = _with_fewer_acting(
+        problem, plan, settings, candidate.starts, search, bar
+    )
+    candidate = replace(candidate, attempts=candidate.attempts + more, quickest=quickest)
+    if fewer is None:
+        return candidate
+    embedded, fewer_executed = fewer
+    # The parked robots' waits are new ticks of the schedule: checked like any other.
+    if not accepted(problem, embedded.starts, embedded.scheduling):
+        return candidate
+    if candidate.own.status is SchedulingStatus.FINISHED:
+        search.own[call.key] = (candidate.own, candidate.own_starts, candidate.executed)
+    return replace(
+        candidate,
+        scheduling=embedded.scheduling,
+        starts=embedded.starts,
+        parked=embedded.parked,
+        executed=fewer_executed,
+        fewer_acting=True,
+        segments=1,
+    )
+
+
+def _joint_stage(call: Call, candidate: Candidate | None) -> Candidate:
+    """A joint search over the whole plan where the scheduler blocked or needed the joint
+    search at a stall, unless a parking already matches the fastest schedule for fewer."""
+    assert candidate is not None
+    problem, plan, settings = call.problem, call.plan, call.settings
+    scheduling, own, own_starts = candidate.scheduling, candidate.own, candidate.own_starts
     # A parking as fast as the fastest schedule for fewer robots leaves nothing to gain.
-    slower = quickest is None or not fewer_acting or len(scheduling.ticks) > quickest
+    quickest = candidate.quickest
+    slower = quickest is None or not candidate.fewer_acting or len(scheduling.ticks) > quickest
     stuck = own.status is SchedulingStatus.BLOCKED or own.rescues
-    if settings.joint_budget and stuck and slower:
-        # The scheduler's verdict is no proof, and where it needed the joint search at a
-        # stall a search over the whole plan may do better (joint/search.py); where robots were
-        # parked at a cost, it may beat them too.
-        budget, durations = settings.joint_budget, settings.durations
-        # Only a schedule shorter than the one in hand is of use: the search cuts the rest.
-        in_hand = len(scheduling.ticks) if scheduling.status is SchedulingStatus.FINISHED else None
-        joint, found = jointly(
-            problem, plan.moves, own_starts, durations, budget, own, chosen, in_hand
+    if not (settings.joint_budget and settings.uses("joint") and stuck and slower):
+        return candidate
+    # The scheduler's verdict is no proof, and where it needed the joint search at a stall
+    # a search over the whole plan may do better (joint/search.py); where robots were parked
+    # at a cost, it may beat them too.
+    budget, durations = settings.joint_budget, settings.durations
+    # Only a schedule shorter than the one in hand is of use: the search cuts the rest.
+    in_hand = len(scheduling.ticks) if scheduling.status is SchedulingStatus.FINISHED else None
+    joint, found = jointly(
+        problem, plan.moves, own_starts, durations, budget, own, call.chosen, in_hand
+    )
+    candidate = replace(candidate, attempts=candidate.attempts + 1)
+    found_starts = found.starts or own_starts
+    better = joint.status is SchedulingStatus.FINISHED and (
+        scheduling.status is SchedulingStatus.BLOCKED or len(joint.ticks) < len(scheduling.ticks)
+    )
+    if (better and accepted(problem, found_starts, joint)) or (
+        joint.status is SchedulingStatus.BLOCKED and scheduling.status is joint.status
+    ):
+        return replace(
+            candidate,
+            scheduling=joint,
+            starts=found_starts,
+            parked=(),
+            executed=plan,
+            fewer_acting=False,
+            segments=1,
         )
-        attempts += 1
-        found_starts = found.starts or own_starts
-        better = joint.status is SchedulingStatus.FINISHED and (
-            scheduling.status is SchedulingStatus.BLOCKED
-            or len(joint.ticks) < len(scheduling.ticks)
-        )
-        if (better and accepted(problem, found_starts, joint)) or (
-            joint.status is SchedulingStatus.BLOCKED and scheduling.status is joint.status
-        ):
-            scheduling, starts, parked, executed = joint, found_starts, (), plan
-            fewer_acting, segments = False, 1
-    cells = tuple(workspace.cell(c) for c in starts)
+    return candidate
+
+
+STAGES: tuple[tuple[str, Stage], ...] = (
+    ("schedule", _schedule_stage),
+    ("compact", _compact_stage),
+    ("park", _park_stage),
+    ("joint", _joint_stage),
+)
+"""The stages in order, each passing the candidate on (strategies.py lists the strategies
+each may try and what gates them; docs/executor.md, "Stages")."""
+
+
+def _result(call: Call, candidate: Candidate, seconds: float) -> ExecutionResult:
+    """The result of the last stage's candidate: its metrics, its lower bound and (with
+    ``compare_single``) the one-robot baseline."""
+    problem, plan, settings = call.problem, call.plan, call.settings
+    workspace = problem.workspace
+    scheduling, parked = candidate.scheduling, candidate.parked
+    cells = tuple(workspace.cell(c) for c in candidate.starts)
     # What the result says of the scheduling, whichever way it ended.
     work = {
         "starts": cells,
-        "starts_chosen": chosen,
+        "starts_chosen": call.chosen,
         "fallbacks": scheduling.fallbacks,
-        "seconds": time.perf_counter() - began,
+        "seconds": seconds,
         "assignments": scheduling.assignments,
-        "attempts": attempts,
+        "attempts": candidate.attempts,
         "relays": scheduling.relays,
         "parked": parked,
-        "segments": segments,
+        "segments": candidate.segments,
     }
     if scheduling.status is SchedulingStatus.BLOCKED:
-        known[key] = ExecutionResult(
-            status=ExecutionStatus.BLOCKED, message=scheduling.message, **work
-        )
-        return known[key]
+        return ExecutionResult(status=ExecutionStatus.BLOCKED, message=scheduling.message, **work)
     schedule = Schedule(problem.name, cells, scheduling.ticks)
     metrics = measure(schedule, settings.durations, len(plan.moves))
-    bound = makespan_bound(workspace, executed.moves, settings.robots, settings.durations)
+    bound = makespan_bound(workspace, candidate.executed.moves, settings.robots, settings.durations)
     metrics = metrics.with_bound(bound)
     if settings.compare_single and settings.robots > 1:
         # The baseline is what `--robots 1` itself gives (its own start choice, its schedule
@@ -172,10 +321,10 @@ def _plan_schedule(
         alone = replace(
             settings,
             robots=1,
-            starts=None if chosen else (cells[0],),
+            starts=None if call.chosen else (cells[0],),
             compare_single=False,
         )
-        single = _plan_schedule(problem, plan, alone, search)
+        single = _plan_schedule(problem, plan, alone, call.search)
         if single.schedule is not None:
             metrics = metrics.with_single_robot(single.schedule.makespan)
     elif settings.compare_single:
@@ -183,18 +332,17 @@ def _plan_schedule(
     message = f"{len(plan.moves)} moves by {settings.robots} robots in {schedule.makespan} ticks"
     if parked:
         message += f" ({_robots(parked)} parked: fewer acting robots were faster)"
-    elif fewer_acting:
+    elif candidate.fewer_acting:
         # Every robot picked somewhere: the extra ones took over from acting ones on the way.
         message += " (fewer acting robots were faster, the others taking over on the way)"
-    known[key] = ExecutionResult(
+    return ExecutionResult(
         status=ExecutionStatus.FINISHED,
         message=message,
         schedule=schedule,
         metrics=metrics,
-        executed=executed,
+        executed=candidate.executed,
         **work,
     )
-    return known[key]
 
 
 def _robots(ids: Sequence[int]) -> str:
@@ -217,7 +365,7 @@ def _with_fewer_acting(
     ``shorter_than`` ticks (``None``: any length); and the makespan of the fastest schedule
     for fewer robots (``None``: none was built)."""
     robots = settings.robots
-    if robots == 1 or not settings.portfolio:
+    if robots == 1 or not settings.portfolio or not settings.uses("parking"):
         return 0, None, None
     if shorter_than is not None and shorter_than <= search.floor(problem, plan, settings):
         return 0, None, None  # nothing beats a schedule at the lower bound
@@ -310,7 +458,7 @@ def _timings(
     but each one. Where a robot waits, early or late, decides where an extra robot finds
     room to pass: on the paper and 30x30 maps each of these won somewhere."""
     yield scheduling
-    if len(plan.moves) > settings.retime_moves:
+    if len(plan.moves) > settings.retime_moves or not settings.uses("parking-timings"):
         return
     robots = range(len(starts))
     subsets = [tuple(robots)]
@@ -324,6 +472,8 @@ def _own_of(
 ) -> tuple[Scheduling, tuple[int, ...], Plan] | None:
     """Where the result for ``count`` robots has robots parked, those robots' own best
     schedule, its starts and the order of its moves (``None`` otherwise)."""
+    if not settings.uses("parking-into-own"):
+        return None
     return search.own.get((count, None if settings.starts is None else settings.starts[:count]))
 
 
@@ -341,6 +491,7 @@ def compacted(
     ``settings.retime_moves`` moves; else as it is."""
     if (
         settings.robots == 1
+        or not settings.uses("retiming")
         or scheduling.status is not SchedulingStatus.FINISHED
         or len(plan.moves) > settings.retime_moves
     ):

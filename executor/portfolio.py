@@ -1,6 +1,7 @@
 """The portfolio of the executor's front door (planning.py): the state of one call across
 its attempts (the results by robot count and starts, for the result for ``k`` robots builds
-on those for fewer; the time budget and how long the last attempt took; the plan validations
+on those for fewer; the termination (a time budget, planner/termination.py) and how long the
+last attempt took; the plan validations
 and lower bounds on the makespan, each computed once; whether another attempt may still beat
 the best schedule found), and what else is tried: the other orders of the moves
 (reorder.py), eager relays, and the second choices after a BLOCKED descent.
@@ -8,8 +9,9 @@ the best schedule found), and what else is tried: the other orders of the moves
 
 from __future__ import annotations
 
-import time
+import math
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 from tilebots.executor.core.bounds import makespan_bound, single_robot_bound
@@ -22,40 +24,57 @@ from tilebots.executor.starts import spread_starts
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
+from tilebots.planner.termination import Never, Progress, Termination, TimeLimit
 from tilebots.planner.validator import Validation, validate_plan
 from tilebots.robots.model import Durations
+
+NO_PROGRESS = Progress()
+"""What the executor tells a termination: it counts no nodes, only its clock and a cancel
+matter."""
+
+
+def budget_termination(seconds: float | None) -> Termination:
+    """A time budget as a termination (not started): ``None`` is no limit."""
+    return Never() if seconds is None else TimeLimit(seconds)
 
 
 @dataclass
 class Search:
     """What one call of the front door has found so far: the results by robot count and
-    given starts (results for fewer robots are reused), and when its time budget ends."""
+    given starts (results for fewer robots are reused), and the termination that ends the
+    search for shorter schedules (``settings.time_budget`` as a clock, or the caller's)."""
 
-    deadline: float | None
+    termination: Termination
+    """Started: its clock runs from the call's start."""
     budget: float | None = None
-    """The time budget in seconds (for messages)."""
+    """The time budget in seconds (for messages; ``None``: the caller's termination)."""
     results: dict[tuple[int, tuple[Cell, ...] | None], ExecutionResult] = field(
         default_factory=dict
     )
     last_attempt: float = 0.0
-    """Seconds the last schedule took to build: the next one takes about as long (the
-    attempts differ in how many robots act at once, not in the ticks to simulate)."""
+    """Seconds (on the termination's clock) the last schedule took to build: the next one
+    takes about as long (the attempts differ in how many robots act at once, not in the
+    ticks to simulate)."""
     validated: dict[int, tuple[Plan, Validation]] = field(default_factory=dict)
     """The validation of each plan by its identity (the plan kept, so the id stays its own)."""
     floors: dict[tuple[int, int, Durations], tuple[Plan, int]] = field(default_factory=dict)
+    """The lower bound on the makespan by plan (its identity), robot count (0: one robot
+    with its walks, :func:`single_robot_bound`) and durations."""
     own: dict[tuple[int, tuple[Cell, ...] | None], tuple[Scheduling, tuple[int, ...], Plan]] = (
         field(default_factory=dict)
     )
     """Where a result is a schedule for fewer robots with the others parked (planning.py),
     the robots' own best schedule, its starts and the order of its moves, by the result's key:
     robots parked into it may come out faster than into the result."""
-    """The lower bound on the makespan by plan (its identity), robot count (0: one robot
-    with its walks, :func:`single_robot_bound`) and durations."""
 
     @classmethod
-    def of(cls, settings: ExecutionSettings) -> Search:
+    def of(cls, settings: ExecutionSettings, termination: Termination | None = None) -> Search:
+        """The search of one call: ``termination`` (started here), or by default
+        ``settings.time_budget`` seconds from now (none: no limit)."""
+        if termination is not None:
+            return cls(termination.started())
         budget = settings.time_budget
-        return cls(None if budget is None else time.perf_counter() + budget, budget)
+        return cls(budget_termination(budget).started(), budget)
 
     def validation(self, problem: Problem, plan: Plan) -> Validation:
         """:func:`validate_plan` (whether the plan is valid, no costs), once per plan of the
@@ -66,22 +85,33 @@ class Search:
             known = self.validated[key] = (plan, validate_plan(problem, plan, costs=False))
         return known[1]
 
+    @contextmanager
+    def attempt(self) -> Iterator[None]:
+        """Times one schedule built (:attr:`last_attempt`) on the termination's clock."""
+        before = self.termination.remaining()
+        try:
+            yield
+        finally:
+            after = self.termination.remaining()
+            if math.isfinite(before):
+                self.last_attempt = before - after
+
     def late(self) -> bool:
-        """Whether the time budget is spent, or would be before another schedule is built
-        (one takes about as long as the last one)."""
-        if self.deadline is None:
-            return False
-        return time.perf_counter() + self.last_attempt > self.deadline
+        """Whether the termination has fired, or its clock would run out before another
+        schedule is built (one takes about as long as the last one)."""
+        return self.spent() or self.termination.remaining() < self.last_attempt
 
     def spent(self) -> bool:
-        """Whether the time budget is spent (no look ahead)."""
-        return self.deadline is not None and time.perf_counter() > self.deadline
+        """Whether the termination has fired (no look ahead)."""
+        return self.termination.done(NO_PROGRESS)
 
     def out_of_time(self) -> str | None:
         """For a stalled attempt: why it ends at once when the budget is spent, else
         ``None`` (the scheduler's ``out_of_time``)."""
         if not self.spent():
             return None
+        if self.budget is None:
+            return "they stalled when the scheduling was stopped"
         return f"they stalled past the scheduling budget of {self.budget:g} s"
 
     def floor(self, problem: Problem, plan: Plan, settings: ExecutionSettings) -> int:

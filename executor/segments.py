@@ -19,7 +19,6 @@ plan as one piece.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 from itertools import islice, pairwise, permutations
@@ -29,7 +28,7 @@ from tilebots.executor.check.replay import accepted
 from tilebots.executor.core.records import Scheduling, SchedulingStatus
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.descent import own_scheduling
-from tilebots.executor.portfolio import Search
+from tilebots.executor.portfolio import Search, budget_termination
 from tilebots.executor.search.paths import Reservations, Track, plan_path
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import choose_starts
@@ -127,8 +126,8 @@ def _job(
 
     def schedule() -> Segment:
         # Its own search (bounds by plan, results by robot count) and deadline.
-        deadline = None if budget is None else time.perf_counter() + budget
-        return own_scheduling(problem, plan, starts, settings, Search(deadline, budget))
+        termination = budget_termination(budget).started()
+        return own_scheduling(problem, plan, starts, settings, Search(termination, budget))
 
     return schedule
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from tilebots.executor.scheduler.loop import SchedulerSettings
+from tilebots.executor.strategies import STRATEGIES, check_strategies
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Durations
 
@@ -54,6 +55,23 @@ class ExecutionSettings:
     """States a joint search may reach when every attempt ends BLOCKED (docs/executor.md,
     "Joint search"; 0: none)."""
     time_budget: float | None = None
-    """Seconds the portfolio may spend (``None``: no limit): once a schedule has finished, no
+    """Seconds the portfolio may spend (``None``: no limit; the default termination of
+    :func:`~tilebots.executor.planning.plan_schedule`): once a schedule has finished, no
     further attempt is started past it, nor one that would likely end past it (the last
-    attempt's time ahead); the first attempt of each kind always runs."""
+    attempt's time ahead). The descent's first attempt, its last resort after a BLOCKED one
+    and the one-robot schedule always run; reorders, eager relays and the schedules for other
+    fewer robots are skipped once it is spent. A budget makes the schedule depend on the
+    machine's speed (docs/executor.md, "Invariants")."""
+    without: frozenset[str] = frozenset()
+    """Strategies not to try, by name (strategies.py; docs/executor.md, "Stages"): to
+    measure what each buys. The schedule is checked by the rules whatever built it."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "without", frozenset(self.without))  # any iterable of names
+        check_strategies(self.without)
+
+    def uses(self, strategy: str) -> bool:
+        """Whether the strategy of that name (strategies.py) may be tried."""
+        if strategy not in STRATEGIES:
+            raise KeyError(f"unknown strategy {strategy!r}")  # a typo in the caller
+        return strategy not in self.without

@@ -64,6 +64,12 @@ class Termination:
     def done(self, progress: Progress) -> bool:
         return self.reason(progress) is not None
 
+    def remaining(self) -> float:
+        """Seconds left on its clock before it stops (``inf``: no clock, or not started): a
+        caller that runs steps of a known length (the executor's scheduling attempts) asks
+        it whether the next one would end past the limit."""
+        return math.inf
+
     def time_part(self) -> Termination:
         """What a nested planner must honour: the clock and a cancel, nothing else."""
         return Never()
@@ -212,6 +218,9 @@ class AnyOf(Termination):
                 return found
         return None
 
+    def remaining(self) -> float:
+        return min((p.remaining() for p in self.parts), default=math.inf)
+
     def time_part(self) -> Termination:
         parts = _compact(tuple(p.time_part() for p in self.parts))
         return parts[0] if len(parts) == 1 else AnyOf(parts) if parts else Never()
@@ -238,6 +247,9 @@ class AllOf(Termination):
         if any(found is None for found in reasons):
             return None
         return reasons[0] if reasons else None
+
+    def remaining(self) -> float:
+        return max((p.remaining() for p in self.parts), default=math.inf)
 
     def time_part(self) -> Termination:
         # A nested planner sees only the timed parts: the others (nodes, iterations) would

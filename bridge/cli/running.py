@@ -28,6 +28,7 @@ from tilebots.bridge.cli.progress import ExecutionProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
 from tilebots.bridge.cli.runs import add_run_id_argument, new_run_id
 from tilebots.bridge.cli.zenoh_run import drive_over_zenoh
+from tilebots.executor.strategies import check_strategies, strategy_names
 from tilebots.maps.atomic import check_writable, is_stdout
 from tilebots.maps.mapfile import parse_map, read_map, render_map
 from tilebots.maps.text import one_line
@@ -96,12 +97,30 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="processes that schedule the segments (default: one per core; the schedule is "
         "the same with any number)",
     )
+    run.add_argument(
+        "--without",
+        type=strategies_argument,
+        default=frozenset(),
+        metavar="NAMES",
+        help="strategies of the scheduling not to try, comma-separated, to measure what each "
+        f"buys ({', '.join(strategy_names())}; docs/executor.md, 'Stages')",
+    )
     run.add_argument("--json", action="store_true", help="print the metrics as JSON")
     add_run_id_argument(run)
     add_quiet_argument(run)
     add_zenoh_arguments(run)
     viewing.add_viewer_arguments(run)
     run.set_defaults(run=viewing.with_view(run_run))
+
+
+def strategies_argument(text: str) -> frozenset[str]:
+    """``--without``: comma-separated names of executor/strategies.py."""
+    names = frozenset(name.strip() for name in text.split(",") if name.strip())
+    try:
+        check_strategies(names)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return names
 
 
 DEFAULT_TIME_LIMIT = 5.0
@@ -188,6 +207,7 @@ def run_run(args: argparse.Namespace) -> int:
         compare_single=True,
         time_budget=args.schedule_budget,
         workers=args.workers,
+        without=args.without,
         **({} if args.segment_moves is None else {"segment_moves": args.segment_moves}),
     )
     result = plan_schedule(problem, plan, settings)

@@ -17,6 +17,7 @@ from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
 from tilebots.planner.workspace import Workspace
 
+from tests.conftest import make_problem
 from tests.executor.checker import component_of
 
 
@@ -147,3 +148,21 @@ def paper_instance(number: int) -> tuple[Problem, Plan]:
     plan = make_planner("glc").solve(problem, Never()).plan
     assert plan is not None
     return problem, plan
+
+
+# Three robots do best with one of them parked; a fourth one parked into the three robots' own
+# schedule costs fewer ticks than into that one, and fewer again where some robots act late.
+CORRIDOR_WITH_A_BAY = """
+bbs###...
+.bs###gg.
+bbbbbbb..
+"""
+
+
+def bay_instance() -> tuple[Problem, Plan]:
+    """A corridor with a bay (:data:`CORRIDOR_WITH_A_BAY`) and a plan of six moves."""
+    problem = make_problem(CORRIDOR_WITH_A_BAY)
+    at = problem.workspace.index
+    pairs = [((2, 6), (1, 0)), ((1, 1), (2, 6)), ((2, 6), (1, 1)), ((1, 2), (2, 6))]
+    pairs += [((0, 2), (1, 6)), ((1, 0), (1, 7))]
+    return problem, Plan(tuple(Move(at(p), at(d)) for p, d in pairs))

@@ -4,12 +4,10 @@ a relay (test_relays.py)."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-from types import SimpleNamespace
+from dataclasses import dataclass, field, replace
 
 import pytest
 from tilebots.executor import descent as own_schedule
-from tilebots.executor import portfolio
 from tilebots.executor.core.metrics import measure
 from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.planning import plan_schedule
@@ -18,6 +16,7 @@ from tilebots.executor.scheduler.loop import SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
+from tilebots.planner.termination import Progress, StopReason, Termination
 from tilebots.robots.model import Action, ActionKind, Durations
 
 from tests.conftest import make_problem
@@ -175,17 +174,28 @@ def test_a_spent_time_budget_stops_the_portfolio_early_but_still_finishes():
     assert hurried.schedule.makespan >= full.schedule.makespan
 
 
+@dataclass(frozen=True)
+class FakeTimeLimit(Termination):
+    """A time limit of ``seconds`` on a clock the test moves (``now[0]``)."""
+
+    seconds: float
+    now: list[float] = field(compare=False)
+
+    def reason(self, progress: Progress) -> StopReason | None:
+        return StopReason.TIME if self.now[0] >= self.seconds else None
+
+    def remaining(self) -> float:
+        return max(0.0, self.seconds - self.now[0])
+
+
 def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
     # A fake clock: every schedule takes 400 s. The first finished four-robot schedule ends
-    # at 400 f s; with a budget of 400 f + 200 s the clock alone would let another attempt
-    # start, but it would end past the budget, so none does (the one-robot schedule, the
-    # first of its kind, still runs).
+    # at 400 f s; with a limit of 400 f + 200 s the clock alone would let another attempt
+    # start, but it would end past the limit, so none does (the one-robot schedule, the
+    # first of its kind, still runs). The termination is the caller's, on its own clock.
     problem, plan = block_instance(2)
     now = [0.0]
     runs: list[tuple[int, bool]] = []
-    clock = SimpleNamespace(perf_counter=lambda: now[0])
-    monkeypatch.setattr(own_schedule, "time", clock)  # times the attempts
-    monkeypatch.setattr(portfolio, "time", clock)  # holds the deadline
     original = own_schedule.Scheduler.run
 
     def slow(self):
@@ -200,7 +210,10 @@ def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
     assert runs.count((4, True)) + runs.count((4, False)) > first  # more attempts without
     runs.clear()
     now[0] = 0.0
-    execute_ok(problem, plan, 4, time_budget=400.0 * first + 200.0)
+    limit = FakeTimeLimit(400.0 * first + 200.0, now)
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=4), limit)
+    assert result.status is ExecutionStatus.FINISHED
+    assert problems_of(problem, result.schedule) == []
     assert [finished for robots, finished in runs if robots == 4] == [False] * (first - 1) + [True]
 
 

@@ -14,7 +14,6 @@ from collections import Counter
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.executor import planning as execution
 from tilebots.executor.planning import plan_schedule, plan_schedules
 from tilebots.executor.results import ExecutionStatus
 from tilebots.executor.settings import ExecutionSettings
@@ -25,6 +24,7 @@ from tilebots.robots.model import ActionKind
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
+from tests.executor.instances import bay_instance
 from tests.executor.test_property import FAMILIES
 
 
@@ -90,32 +90,17 @@ def test_a_blocked_attempt_gets_its_joint_search_even_where_robots_could_be_park
     assert result.parked == () and "fewer acting" not in result.message
 
 
-# Three robots do best with one of them parked; a fourth one parked into the three robots' own
-# schedule costs fewer ticks than into that one, and fewer again where some robots act late.
-CORRIDOR_WITH_A_BAY = """
-bbs###...
-.bs###gg.
-bbbbbbb..
-"""
 
-
-def test_robots_are_parked_into_the_own_schedule_too_where_the_best_has_robots_parked(
-    monkeypatch,
-):
-    problem = make_problem(CORRIDOR_WITH_A_BAY)
-    at = problem.workspace.index
-    pairs = [((2, 6), (1, 0)), ((1, 1), (2, 6)), ((2, 6), (1, 1)), ((1, 2), (2, 6))]
-    pairs += [((0, 2), (1, 6)), ((1, 0), (1, 7))]
-    plan = Plan(tuple(Move(at(p), at(d)) for p, d in pairs))
+def test_robots_are_parked_into_the_own_schedule_too_where_the_best_has_robots_parked():
+    problem, plan = bay_instance()
     results = plan_schedules(problem, plan, (1, 2, 3, 4), ExecutionSettings())
     assert results[3].parked  # the three robots' best: one parked
     assert results[4].status is ExecutionStatus.FINISHED, results[4].message
     assert problems_of(problem, results[4].schedule) == []
-    # With the schedules only as they are (no robots put off: execution._timings), the own
+    # With the schedules only as they are (no robots put off: "parking-timings"), the own
     # schedule is what saves ticks; with them, the best one serves as well (49 ticks).
-    as_is = execution._timings
-    monkeypatch.setattr(execution, "_timings", lambda *args: iter([next(as_is(*args))]))
-    own = plan_schedules(problem, plan, (1, 2, 3, 4), ExecutionSettings())
-    monkeypatch.setattr(execution, "_own_of", lambda search, settings, count: None)
-    only_best = plan_schedules(problem, plan, (1, 2, 3, 4), ExecutionSettings())
+    as_is = ExecutionSettings(without={"parking-timings"})
+    own = plan_schedules(problem, plan, (1, 2, 3, 4), as_is)
+    neither = ExecutionSettings(without={"parking-timings", "parking-into-own"})
+    only_best = plan_schedules(problem, plan, (1, 2, 3, 4), neither)
     assert results[4].schedule.makespan < own[4].schedule.makespan < only_best[4].schedule.makespan

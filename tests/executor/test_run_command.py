@@ -64,6 +64,25 @@ def test_run_with_two_robots_reports_the_speed_up_as_json(inputs, capsys):
     assert len(report["robots"]) == 2
 
 
+def test_an_unknown_strategy_is_one_line_exit_2(inputs, capsys):
+    args = ["run", str(inputs / "row.map"), "--plan", str(inputs / "plan.json")]
+    with pytest.raises(SystemExit) as stop:
+        main([*args, "--without", "joint,nope"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and err.count("\n") == 1
+    assert "argument --without: unknown strategy 'nope' (known: segments, descent" in err
+
+
+def test_run_without_strategies_still_writes_a_checked_schedule(inputs, capsys):
+    args = ["run", str(inputs / "wide.map"), "--plan", str(inputs / "wide.json"), "--robots", "2"]
+    out_file = inputs / "sched.json"
+    without = "descent,reorder,parking,retiming,joint"
+    assert main([*args, "--without", without, "--json", "--schedule-out", str(out_file)]) == 0
+    report = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert report["status"] == "finished" and report["makespan"] >= 3
+    assert problems_of(make_problem(WIDE_MAP), read_schedule(out_file)) == []
+
+
 def test_run_plans_first_with_a_planner(inputs, capsys):
     out_file = inputs / "sched.json"
     args = ["run", str(inputs / "row.map"), "--planner", "glc", "--schedule-out", str(out_file)]
