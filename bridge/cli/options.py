@@ -111,9 +111,21 @@ def option_name(dest: str) -> str:
     return "--" + dest.replace("_", "-")
 
 
+def seconds_or_none(text: str) -> float | None:
+    """An option of seconds that also takes ``none`` (no limit); a number is checked by the
+    table like any float."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds or none, found {text!r}") from None
+
+
 def checked(action: argparse.Action) -> bool:
     """Whether the table covers ``action`` (see :data:`LISTS`)."""
-    return bool(action.option_strings) and (action.type in (int, float) or action.dest in LISTS)
+    numbers = (int, float, seconds_or_none)
+    return bool(action.option_strings) and (action.type in numbers or action.dest in LISTS)
 
 
 def command_actions(parser: argparse.ArgumentParser, args: argparse.Namespace):

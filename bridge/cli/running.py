@@ -17,6 +17,7 @@ from tilebots.bridge.cli import viewing
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.inspect import warn_if_other_map
 from tilebots.bridge.cli.network import add_zenoh_arguments, wants_zenoh
+from tilebots.bridge.cli.options import seconds_or_none
 from tilebots.bridge.cli.planning import (
     add_planner_arguments,
     add_quiet_argument,
@@ -75,11 +76,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     run.add_argument(
         "--schedule-budget",
-        type=float,
+        type=seconds_or_none,
         default=SCHEDULE_BUDGET,
         metavar="SECONDS",
         help="seconds the search for a shorter schedule may take once one is found "
-        f"(default {SCHEDULE_BUDGET:g}; docs/executor.md, 'Fallbacks')",
+        f"(default {SCHEDULE_BUDGET:g}; none: no limit, the schedule then depends on the "
+        "inputs alone, not on the machine's speed; docs/executor.md, 'Invariants')",
     )
     run.add_argument(
         "--segment-moves",

@@ -73,6 +73,22 @@ def test_an_unknown_strategy_is_one_line_exit_2(inputs, capsys):
     assert "argument --without: unknown strategy 'nope' (known: segments, descent" in err
 
 
+def test_no_schedule_budget_gives_the_schedule_of_the_inputs_alone(inputs, capsys):
+    args = ["run", str(inputs / "wide.map"), "--plan", str(inputs / "wide.json"), "--robots", "2"]
+    schedules = []
+    for budget in ("none", "NONE", "86400"):
+        out_file = inputs / f"sched-{budget}.json"
+        assert main([*args, "--schedule-budget", budget, "--schedule-out", str(out_file)]) == 0
+        schedule = read_schedule(out_file)
+        schedules.append((schedule.starts, schedule.ticks))
+    assert schedules[0] == schedules[1] == schedules[2]
+    assert problems_of(make_problem(WIDE_MAP), schedule) == []
+    with pytest.raises(SystemExit) as stop:
+        main([*args, "--schedule-budget", "soon"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "expected seconds or none, found 'soon'" in err
+
+
 def test_run_without_strategies_still_writes_a_checked_schedule(inputs, capsys):
     args = ["run", str(inputs / "wide.map"), "--plan", str(inputs / "wide.json"), "--robots", "2"]
     out_file = inputs / "sched.json"
