@@ -17,9 +17,10 @@ import heapq
 from collections.abc import Iterable, Mapping, Sequence
 from itertools import pairwise
 
-from tilebots.executor.search.walks import compiled_searches, distances_to
+from tilebots.executor.search.compiled import compiled_searches
+from tilebots.executor.search.walks import distances_to
 
-# The compiled search and tables where they are built (walks.compiled_searches), else Python.
+# The compiled search and tables where they are built (compiled.py), else Python.
 _searches = compiled_searches()
 
 FOREVER = 1 << 60

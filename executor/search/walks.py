@@ -14,9 +14,9 @@ fallback.
 from __future__ import annotations
 
 import heapq
-import importlib
 from collections.abc import Collection, Iterable, Mapping, Sequence
-from types import ModuleType
+
+from tilebots.executor.search.compiled import compiled_searches
 
 
 def distances_to(
@@ -309,23 +309,6 @@ def descends(
 REFERENCE = {f.__name__: f for f in (distances_to, changed_distances, walk, spread, connects)}
 """The Python versions of the searches that executor/search/c/walks.c compiles: the reference its
 versions are tested against (the same results, dict order included)."""
-
-SEARCHES = ("distances_to", "changed_distances", "walk", "spread", "connects", "search", "reserve")
-"""What the compiled module holds: these searches and paths.py's ``search`` and ``reserve``."""
-
-
-def compiled_searches() -> ModuleType | None:
-    """The compiled searches (the extension ``tilebots.executor.search._searches``), where they are
-    built and current: a build older than these sources may lack some, and then the Python
-    versions serve, as where none is built (reinstall, ``pip install -e .``, to rebuild)."""
-    try:
-        module = importlib.import_module("tilebots.executor.search._searches")
-    except ImportError:
-        return None
-    if all(callable(getattr(module, name, None)) for name in SEARCHES):
-        return module
-    return None
-
 
 _compiled = compiled_searches()
 COMPILED = _compiled is not None
