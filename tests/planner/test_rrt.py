@@ -161,7 +161,7 @@ def test_a_time_limited_seeded_rrt_returns_at_least_its_seed():
 
 def test_seeding_gets_only_the_clock_of_the_termination():
     # GLC needs 122 moves here; the seed run used to count them against MaxIterations(50)
-    # and stop at move 64, leaving RRT* with no plan at all (issue 9.5).
+    # and stop at move 64, leaving RRT* with no plan at all.
     problem = generated(seed=0, size=40, n=150, density=0.2)
     glc = glc_planner().solve(problem)
     assert glc.status.solved and len(glc.plan.moves) > 64
