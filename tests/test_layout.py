@@ -159,3 +159,31 @@ def test_a_record_of_the_core_does_not_import_the_scheduler():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "False"
+
+
+def imported_test_modules(path: Path) -> list[str]:
+    """The ``test_*`` modules ``path`` imports (``from tests.x.test_y import ...``,
+    ``from tests.x import test_y``, ``import tests.x.test_y``, relative ones too)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = "." * node.level + (node.module or "")
+            names = [base] if is_test(base) else [f"{base}.{alias.name}" for alias in node.names]
+        else:
+            continue
+        found += [name for name in names if is_test(name)]
+    return found
+
+
+def is_test(module: str) -> bool:
+    return any(part.startswith("test_") for part in module.split("."))
+
+
+def test_no_test_file_imports_another():
+    # What several test files share lives in helper modules (tests/executor/helpers.py,
+    # instances.py, checker.py, tests/planner/helpers.py): a test file moves or goes alone.
+    for path in (ROOT / "tests").rglob("test_*.py"):
+        imported = imported_test_modules(path)
+        assert not imported, f"{path.relative_to(ROOT)} imports {imported}"

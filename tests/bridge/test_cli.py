@@ -10,13 +10,7 @@ import sys
 import pytest
 from tilebots.bridge.cli import main
 
-ROW_MAP = "; name: row\nssbgg\n"
-PLAN = {
-    "format": "tilebots-plan/1",
-    "map": "row",
-    "robot_start": None,
-    "moves": [{"pickup": [0, 0], "dropoff": [0, 3]}, {"pickup": [0, 1], "dropoff": [0, 4]}],
-}
+from tests.bridge.helpers import PLAN, ROW_MAP
 
 
 @pytest.fixture

@@ -137,6 +137,15 @@ def block_instance(seed: int, moves: int = 5):
     return instance(workspace, start, moves, seed, f"block-{seed}")
 
 
+FAMILIES = {
+    "random": random_instance,
+    "corridor": corridor_instance,
+    "rooms": rooms_instance,
+    "block": block_instance,
+}
+"""The instance families by name (test_property.py draws from them, test_never_slower.py too)."""
+
+
 PAPER = Path(__file__).resolve().parents[2] / "maps" / "paper"
 
 

@@ -24,22 +24,7 @@ from tilebots.robots.model import ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
-from tests.executor.test_multi_robot import moves
-
-# A one-tile-wide line over a wall: the carriers cross it end to end with three robots on
-# it, and the only free cells beside it are at its ends (the "corridor" family, seed 1).
-LINE = """
-sbbbbbbg
-sb####.g
-"""
-LINE_MOVES = (
-    ((0, 0), (1, 6)),
-    ((1, 6), (0, 7)),
-    ((0, 7), (0, 0)),
-    ((1, 0), (0, 7)),
-    ((0, 0), (1, 6)),
-    ((1, 6), (1, 7)),
-)
+from tests.executor.helpers import LINE, LINE_MOVES, WIDE, moves
 
 # Five tiles for three robots: the idle ones must stand exactly where no pickup or dropoff
 # needs them (the "random" family, seed 14; no relay needed).
@@ -110,7 +95,7 @@ def test_no_joint_search_without_a_stall(monkeypatch):
         raise AssertionError("the joint search ran without a stall")
 
     monkeypatch.setattr(joint, "joint_search", refuse)
-    problem = make_problem("gsbbbbbbbbsg\nbbbbbbbbbbbb")
+    problem = make_problem(WIDE)
     plan = moves(problem, ((0, 1), (0, 0)), ((0, 10), (0, 11)))
     result = plan_schedule(problem, plan, ExecutionSettings(robots=2))
     assert result.status is ExecutionStatus.FINISHED

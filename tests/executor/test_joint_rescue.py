@@ -14,11 +14,11 @@ from tilebots.planner.validator import validate_plan
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
-from tests.executor.test_joint import LINE_MOVES
-from tests.executor.test_multi_robot import moves
+from tests.executor.helpers import LINE_MOVES, moves
 
-# test_joint.py's line crossed by carriers, with a one-tile arm at its far end: the third
-# robot stands on the arm, far from the two that get in each other's way at the other end.
+# The line crossed by carriers of test_joint.py (helpers.LINE), with a one-tile arm at its
+# far end: the third robot stands on the arm, far from the two that get in each other's way
+# at the other end.
 ARM = """
 ######b#
 sbbbbbbg

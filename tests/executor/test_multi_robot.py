@@ -16,19 +16,12 @@ from tilebots.executor.planning import plan_schedule
 from tilebots.executor.results import ExecutionStatus
 from tilebots.executor.scheduler.loop import SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
-from tilebots.planner.move import Move
-from tilebots.planner.plan import Plan
 from tilebots.robots.model import Action, ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
+from tests.executor.helpers import WIDE, moves
 from tests.executor.instances import block_instance
-
-# Two separate jobs far apart on one wide structure: the robots can work at the same time.
-WIDE = """
-gsbbbbbbbbsg
-bbbbbbbbbbbb
-"""
 
 # Two rooms joined by a one-tile corridor; tiles go from the left room to the right one.
 ROOMS = """
@@ -39,11 +32,6 @@ sss####bbb
 #######ggg
 #######.gg
 """
-
-
-def moves(problem, *pairs) -> Plan:
-    ws = problem.workspace
-    return Plan(tuple(Move(ws.index(p), ws.index(d)) for p, d in pairs))
 
 
 def execute_ok(problem, plan, robots, **kwargs):

@@ -25,7 +25,7 @@ from tilebots.robots.model import ActionKind
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
-from tests.executor.test_property import FAMILIES
+from tests.executor.instances import FAMILIES
 
 
 def idle_tiles(problem, plan, schedule) -> int:

@@ -25,6 +25,7 @@ from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
+from tests.executor.helpers import moves_of, replayed
 
 # A one-tile-wide line walled in, crossed end to end, with a 2x2 pocket below it.
 LINE_WITH_POCKET = """
@@ -74,29 +75,9 @@ def test_a_robot_that_cannot_get_off_the_line_cannot_be_parked():
         assert with_parked(problem, alone, [0], 2, (at((0, 1)),), [[at((0, 3))]], slack) is None
 
 
-def replayed(problem, scheduling, starts, durations=UNIT_DURATIONS):
-    """The schedule of ``scheduling`` (robots on the flat cells ``starts``), checked by the
-    simulator's replay and the independent checker."""
-    cells = tuple(problem.workspace.cell(c) for c in starts)
-    schedule = Schedule(problem.name, cells, scheduling.ticks)
-    replay(world_of(problem, cells), schedule, goal_cells(problem))
-    assert problems_of(problem, schedule) == []
-    return schedule
-
-
 def checked(problem, parked):
     """The parked schedule, checked (:func:`replayed`)."""
     return replayed(problem, parked.scheduling, parked.starts)
-
-
-def moves_of(schedule, robot):
-    """A robot's actions other than waits, with their ticks."""
-    return [
-        (t, a.kind, a.cell)
-        for t, tick in enumerate(schedule.ticks, 1)
-        for a in tick
-        if a.robot == robot and a.kind is not ActionKind.WAIT
-    ]
 
 
 # The carrier starts beside its pickup; the robot at the far end of the line needs three

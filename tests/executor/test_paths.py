@@ -12,16 +12,7 @@ from tilebots.executor.search.paths import Reservations, Track, plan_path
 from tilebots.executor.search.walks import distances_to, walk
 from tilebots.planner.workspace import Workspace
 
-# A corridor of 5 cells with one side cell above the middle:
-#   . . S . .      row 0: only (0,2) is free
-#   . . . . .      row 1: the corridor
-WORKSPACE = Workspace(2, 5, frozenset({(0, 0), (0, 1), (0, 3), (0, 4)}))
-MASK = bytes(1 if ok else 0 for ok in WORKSPACE.free)
-NB = WORKSPACE.neighbours
-
-
-def at(r: int, c: int) -> int:
-    return WORKSPACE.index((r, c))
+from tests.executor.helpers import MASK, NB, WORKSPACE, at
 
 
 def cells(track: Track) -> list[tuple[int, int]]:

@@ -39,19 +39,7 @@ from tilebots.executor.results import ExecutionStatus
 from tilebots.executor.settings import ExecutionSettings
 
 from tests.executor.checker import problems_of
-from tests.executor.instances import (
-    block_instance,
-    corridor_instance,
-    random_instance,
-    rooms_instance,
-)
-
-FAMILIES = {
-    "random": random_instance,
-    "corridor": corridor_instance,
-    "rooms": rooms_instance,
-    "block": block_instance,
-}
+from tests.executor.instances import FAMILIES, block_instance, rooms_instance
 
 
 def bound(moves: int, n: int, robots: int) -> int:

@@ -16,9 +16,8 @@ from tilebots.planner.validator import validate_plan
 from tilebots.robots.model import Durations
 
 from tests.conftest import make_problem
+from tests.executor.helpers import WIDE, plan_of, problem_of
 from tests.executor.instances import block_instance
-from tests.executor.test_multi_robot import WIDE
-from tests.executor.test_schedule_identity import plan_of, problem_of
 
 
 def test_moves_far_apart_are_interleaved():

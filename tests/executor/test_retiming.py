@@ -15,8 +15,8 @@ from tilebots.robots.model import Action, ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
+from tests.executor.helpers import moves_of, replayed
 from tests.executor.instances import rooms_instance
-from tests.executor.test_parking import moves_of, replayed
 
 ROW = "bbbbb"
 

@@ -15,7 +15,7 @@ from tilebots.planner.problem import Problem
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
 
-from tests.bridge.test_cli import PLAN, ROW_MAP
+from tests.bridge.helpers import PLAN, ROW_MAP
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
 from tests.executor.instances import block_instance, map_text

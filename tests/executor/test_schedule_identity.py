@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -28,27 +27,15 @@ from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import choose_starts
 from tilebots.maps.generator import GeneratorSettings, generate
-from tilebots.maps.mapfile import read_map, write_map
-from tilebots.planner.move import Move
-from tilebots.planner.plan import Plan, PlanDocument, read_plan, write_plan
-from tilebots.planner.problem import Problem
+from tilebots.maps.mapfile import write_map
+from tilebots.planner.plan import PlanDocument, write_plan
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
 from tilebots.robots.model import Durations
 
-ROOT = Path(__file__).resolve().parents[2]
-GOLDEN = Path(__file__).resolve().parent / "golden"
-MANIFEST = GOLDEN / "cases.json"
+from tests.executor.helpers import GOLDEN, MAPS, plan_of, problem_of
 
-MAPS = {
-    **{f"map{i}": ROOT / "maps" / "paper" / f"map{i}.map" for i in range(1, 6)},
-    **{
-        name.split("-")[0]: ROOT / "maps" / "bench" / "optimality" / f"{name}.map"
-        for name in ("opt02-8x8-n5-p0", "opt07-7x7-n6-p10", "opt11-8x8-n6-p20", "opt19-7x7-n6-p30")
-    },
-    "gen0": GOLDEN / "gen0.map",
-    "gen1": GOLDEN / "gen1.map",
-}
+MANIFEST = GOLDEN / "cases.json"
 GENERATED = GeneratorSettings(
     height=20, width=20, n=30, obstacle_density=0.1, overlap="overlapping"
 )
@@ -112,16 +99,6 @@ CASES = (
     Case("opt19", 2, front=True),
     Case("gen1", 3, front=True),
 )
-
-
-def problem_of(name: str) -> Problem:
-    return Problem.from_map(read_map(MAPS[name]))
-
-
-def plan_of(problem: Problem, name: str) -> Plan:
-    document = read_plan(GOLDEN / f"{name}.plan.json")
-    ws = problem.workspace
-    return Plan(tuple(Move(ws.index(p), ws.index(d)) for p, d in document.moves))
 
 
 def run(case: Case) -> dict[str, Any]:

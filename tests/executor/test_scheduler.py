@@ -14,12 +14,8 @@ from tilebots.executor.starts import choose_starts
 from tilebots.planner.move import Move
 
 from tests.conftest import make_problem
+from tests.executor.helpers import WIDE
 from tests.executor.instances import random_instance, rooms_instance
-
-WIDE = """
-gsbbbbbbbbsg
-bbbbbbbbbbbb
-"""
 
 
 def test_every_tick_has_one_action_per_robot_in_robot_order():

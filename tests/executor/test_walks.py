@@ -14,7 +14,7 @@ from tilebots.executor.search import _searches, walks
 from tilebots.executor.search.walks import distances_to, walk
 from tilebots.planner.workspace import Workspace
 
-from tests.executor.test_paths import MASK, NB, at
+from tests.executor.helpers import MASK, NB, at
 
 
 def test_a_way_down_the_distances_proves_a_walk_and_a_blocked_one_proves_nothing():

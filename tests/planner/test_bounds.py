@@ -26,7 +26,7 @@ from tilebots.planner.termination import Never
 from tilebots.planner.validator import ValidationStatus, validate_document, validate_plan
 
 from tests.conftest import make_problem
-from tests.planner.test_exact import random_problem
+from tests.planner.helpers import random_problem
 
 
 def parts(problem: Problem, robot: int | None) -> tuple[int, int, int]:

@@ -6,9 +6,9 @@ from __future__ import annotations
 import heapq
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from tilebots.maps.generator import GenerationError, GeneratorSettings, generate
+from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.planner.bounds import carry_lower_bound, lower_bounds
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.cost import step_cost
@@ -21,6 +21,7 @@ from tilebots.planner.termination import MaxExpanded, MaxNodes, Never, StopReaso
 from tilebots.planner.validator import validate_plan
 
 from tests.conftest import make_problem
+from tests.planner.helpers import random_problem
 
 ROW = "ssbgg"
 GAP_ROW = "ss.gg"
@@ -154,19 +155,6 @@ instances = st.builds(
     st.integers(0, 10_000),
     st.integers(-1, 3),
 )
-
-
-def random_problem(side: int, n: int, density: float, seed: int, robot: int) -> Problem:
-    """A generated instance (rejected when it does not fit); ``robot >= 0`` picks a start
-    tile for the robot."""
-    try:
-        tile_map = generate(GeneratorSettings(side, side, n, density), seed)
-    except GenerationError:
-        assume(False)
-    problem = Problem.from_map(tile_map)
-    if robot >= 0:
-        problem = problem.with_robot_start(problem.start.cells[robot % n])
-    return problem
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -32,7 +32,7 @@ from tilebots.planner.window import WindowStatus, solve_window
 
 from tests.conftest import make_problem
 from tests.executor.instances import random_instance
-from tests.planner.test_exact import random_problem
+from tests.planner.helpers import random_problem
 
 
 def generated(seed: int, size: int = 30, n: int = 15, density: float = 0.3) -> Problem:
