@@ -5,7 +5,8 @@ their GLC plans, for 1 to 4 robots, with and without relays, eager relays, fewer
 no target swapping and longer actions, is scheduled and compared with golden
 ``tilebots-schedule/1`` files under ``tests/executor/golden/`` (a BLOCKED case pins its message
 instead). The plans and generated maps are stored there too, so a change to a planner or the
-generator does not show up here.
+generator does not show up here. A golden schedule is not only pinned: the independent checker
+replays each one to the goal, and the order its moves ran in passes the plan validator.
 
 The goldens change only with a deliberate change of the scheduler's behaviour; regenerate them
 with ``python -m tests.executor.test_schedule_identity --write`` and say so in the commit.
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,11 +30,13 @@ from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import choose_starts
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.maps.mapfile import write_map
-from tilebots.planner.plan import PlanDocument, write_plan
+from tilebots.planner.plan import Plan, PlanDocument, write_plan
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
+from tilebots.planner.validator import validate_plan
 from tilebots.robots.model import Durations
 
+from tests.executor.checker import problems_of
 from tests.executor.helpers import GOLDEN, MAPS, plan_of, problem_of
 
 MANIFEST = GOLDEN / "cases.json"
@@ -102,7 +106,8 @@ CASES = (
 
 
 def run(case: Case) -> dict[str, Any]:
-    """What the case produces: status, message, fallbacks, relays and the schedule."""
+    """What the case produces: status, message, fallbacks, relays, the schedule and the
+    order the moves were executed in (a plan; ``None`` without a schedule)."""
     problem = problem_of(case.map)
     plan = plan_of(problem, case.map)
     if case.front:
@@ -112,7 +117,7 @@ def run(case: Case) -> dict[str, Any]:
         result = plan_schedule(problem, plan, settings)
         summary = {"status": result.status.value, "message": result.message}
         summary |= {"fallbacks": result.fallbacks, "relays": result.relays}
-        return summary | {"schedule": result.schedule}
+        return summary | {"schedule": result.schedule, "executed": result.executed}
     starts = choose_starts(problem, case.robots, tasks_of(plan.moves))
     scheduling = Scheduler(
         problem, plan.moves, starts, case.durations, case.scheduler, on_stall=rescue
@@ -122,23 +127,43 @@ def run(case: Case) -> dict[str, Any]:
     summary = {"status": scheduling.status.value, "message": scheduling.message}
     summary |= {"fallbacks": scheduling.fallbacks, "relays": scheduling.relays}
     summary["assignments"] = len(scheduling.assignments)
-    return summary | {"schedule": schedule if scheduling.ticks else None}
+    if not scheduling.ticks:
+        return summary | {"schedule": None, "executed": None}
+    executed = Plan(tuple(plan.moves[i] for i in scheduling.order))
+    return summary | {"schedule": schedule, "executed": executed}
 
 
 def expected() -> dict[str, dict[str, Any]]:
     return json.loads(MANIFEST.read_text())
 
 
+PINNED = tuple(case for case in CASES if expected()[case.name].get("schedule"))
+"""The cases with a golden schedule (the others pin a BLOCKED message)."""
+
+
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
 def test_the_schedule_is_the_golden_one(case):
     want = expected()[case.name]
     got = run(case)
-    schedule = got.pop("schedule")
+    schedule, executed = got.pop("schedule"), got.pop("executed")
     assert got == {k: v for k, v in want.items() if k != "schedule"}
     if want.get("schedule") is None:
-        assert schedule is None
-    else:
-        assert schedule == read_schedule(GOLDEN / want["schedule"])
+        assert schedule is None and executed is None
+        return
+    assert schedule == read_schedule(GOLDEN / want["schedule"])
+    # The order the moves ran in is the plan's moves, each once, and a valid plan itself.
+    problem = problem_of(case.map)
+    assert Counter(executed.moves) == Counter(plan_of(problem, case.map).moves)
+    assert validate_plan(problem, executed).valid
+
+
+@pytest.mark.parametrize("case", PINNED, ids=lambda c: c.name)
+def test_every_golden_schedule_keeps_every_rule_and_reaches_the_goal(case):
+    # Not only pinned: the independent checker replays each golden file from the map's start.
+    problem = problem_of(case.map)
+    schedule = read_schedule(GOLDEN / expected()[case.name]["schedule"])
+    assert schedule.robots == case.robots and schedule.makespan > 0
+    assert problems_of(problem, schedule) == []
 
 
 def test_every_golden_file_belongs_to_a_case():
@@ -168,6 +193,7 @@ def write_goldens() -> None:
     for case in CASES:
         got = run(case)
         schedule = got.pop("schedule")
+        got.pop("executed")
         if schedule is not None:
             got["schedule"] = f"{case.name}.schedule.json"
             write_schedule(schedule, GOLDEN / got["schedule"])
