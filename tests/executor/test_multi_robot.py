@@ -117,13 +117,15 @@ def test_longer_actions_keep_every_rule(seed):
     durations = Durations(move=2, pick=3, place=1)
     for robots in (2, 3):
         result = plan_schedule(problem, plan, ExecutionSettings(robots=robots, durations=durations))
-        if result.status is ExecutionStatus.FINISHED:
-            assert problems_of(problem, result.schedule) == []
-            # Every pick waits its first two ticks, busy: not counted as waiting.
-            metrics = measure(result.schedule, durations)
-            picks = sum(r.picks for r in metrics.robots)
-            all_waits = sum(a.kind is ActionKind.WAIT for t in result.schedule.ticks for a in t)
-            assert metrics.waiting <= all_waits - 2 * picks
+        # Every one of these block instances finishes with 2 and 3 robots.
+        assert result.status is ExecutionStatus.FINISHED, result.message
+        assert problems_of(problem, result.schedule) == []
+        # Every pick waits its first two ticks, busy: not counted as waiting.
+        metrics = measure(result.schedule, durations)
+        picks = sum(r.picks for r in metrics.robots)
+        assert picks == len(plan.moves) + result.relays
+        all_waits = sum(a.kind is ActionKind.WAIT for t in result.schedule.ticks for a in t)
+        assert metrics.waiting <= all_waits - 2 * picks
 
 
 def test_a_schedule_that_breaks_a_rule_is_never_handed_out(monkeypatch):

@@ -92,6 +92,7 @@ def test_longer_actions_keep_their_waits_and_assignments_move_with_their_robot()
 
 
 def test_a_schedule_of_several_robots_keeps_its_actions_and_the_order_of_picks_and_places():
+    checked = 0
     for seed in range(6):
         problem, plan = rooms_instance(seed)
         for robots in (2, 3):
@@ -99,6 +100,7 @@ def test_a_schedule_of_several_robots_keeps_its_actions_and_the_order_of_picks_a
             scheduling = Scheduler(problem, plan.moves, starts, on_stall=rescue).run()
             if scheduling.status is not SchedulingStatus.FINISHED:
                 continue
+            checked += 1
             fast = retimed(problem, scheduling, starts, Durations())
             assert len(fast.ticks) <= len(scheduling.ticks)
             for robot in range(robots):
@@ -110,6 +112,7 @@ def test_a_schedule_of_several_robots_keeps_its_actions_and_the_order_of_picks_a
             was = [[(a.kind, a.cell) for a in tick if a.kind in tiles] for tick in scheduling.ticks]
             assert [o for o in order if o] == [w for w in was if w]
             replayed(problem, fast, starts)
+    assert checked == 12  # every one of the 6 instances with 2 and 3 robots finishes
 
 
 def test_the_front_door_retimes_several_robots_schedules():

@@ -65,13 +65,20 @@ def test_planner_conformance(name, map_name):
         assert result.plan is None and result.message
 
 
+def test_the_complete_planners_are_registered():
+    # The tests below run for every registered planner: the complete ones among them.
+    assert set(planner_names()) >= COMPLETE
+
+
 @pytest.mark.parametrize("name", planner_names())
 def test_robot_start_is_respected(name):
     problem = make_problem(SMALL_MAPS["disjoint"], robot_start=(1, 1))
     result = make_planner(name, OPTIONS).solve(problem, TimeLimit(60.0))
     if name not in COMPLETE and result.status is PlannerStatus.STUCK:
-        return  # MWPMexpand may be stuck here; conformance above checks how it says so
-    assert result.status.solved
+        # MWPMexpand may be stuck here: it says so, with a reason, and hands out no plan.
+        assert result.plan is None and result.message
+        return
+    assert result.status.solved, f"{name}: {result.message}"
     assert result.plan.robot_start == problem.workspace.index((1, 1))
     assert validate_plan(problem, result.plan).cost == result.cost
 
