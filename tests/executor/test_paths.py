@@ -7,7 +7,7 @@ import random
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from tilebots.executor.search import _searches, paths
+from tilebots.executor.search import paths
 from tilebots.executor.search.paths import Reservations, Track, plan_path
 from tilebots.executor.search.walks import distances_to, walk
 from tilebots.planner.workspace import Workspace
@@ -141,7 +141,7 @@ def space_time_search(seed: int) -> tuple:
 
 @settings(max_examples=400, deadline=None)
 @given(st.integers(0, 2**32))
-def test_the_compiled_search_finds_the_python_search_own_track(seed):
+def test_the_compiled_search_finds_the_python_search_own_track(compiled, seed):
     adjacent, mask, start, now, goals, reservations, move_ticks, budget = space_time_search(seed)
     table = distances_to(adjacent, mask, goals, move_ticks)
     assume(start in table)
@@ -155,21 +155,21 @@ def test_the_compiled_search_finds_the_python_search_own_track(seed):
     assert (track and (track.start, track.cells)) == (expected and (expected.start, expected.cells))
 
 
-def test_find_track_uses_the_compiled_search():
-    assert paths._searches is _searches
+def test_find_track_uses_the_compiled_search(compiled):
+    assert paths._searches is compiled
 
 
-def test_the_compiled_search_refuses_a_start_without_an_estimate():
+def test_the_compiled_search_refuses_a_start_without_an_estimate(compiled):
     reservations = Reservations([], 0)
     with pytest.raises(KeyError, match="no estimate"):
-        _searches.search(NB, at(1, 0), 0, {at(1, 4): 0}, {}, {}, {}, 0, 1, -1, {})
+        compiled.search(NB, at(1, 0), 0, {at(1, 4): 0}, {}, {}, {}, 0, 1, -1, {})
     with pytest.raises(ValueError, match="move_ticks"):
-        _searches.search(NB, at(1, 0), 0, {}, reservations.at, {}, {}, 0, 0, -1, {at(1, 0): 1})
+        compiled.search(NB, at(1, 0), 0, {}, reservations.at, {}, {}, 0, 0, -1, {at(1, 0): 1})
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.integers(0, 2**32))
-def test_the_compiled_reservations_are_the_python_ones(seed):
+def test_the_compiled_reservations_are_the_python_ones(compiled, seed):
     # Tracks starting before, at and after ``now``, over shared cells: the same tables in the
     # same order (the searches iterate none of them, but equal means equal).
     rng = random.Random(seed)
@@ -179,20 +179,20 @@ def test_the_compiled_reservations_are_the_python_ones(seed):
         for _ in range(rng.randint(0, 4))
     ]
     python = paths._reserve(tracks, now)
-    compiled = _searches.reserve(tracks, now)
-    assert [list(table.items()) for table in compiled[:3]] == [
+    from_c = compiled.reserve(tracks, now)
+    assert [list(table.items()) for table in from_c[:3]] == [
         list(table.items()) for table in python[:3]
     ]
-    assert compiled[3] == python[3]
+    assert from_c[3] == python[3]
     reservations = Reservations(tracks, now)
     assert (reservations.at, reservations.horizon) == (python[0], python[3])
 
 
-def test_the_compiled_reservations_refuse_a_track_without_cells():
+def test_the_compiled_reservations_refuse_a_track_without_cells(compiled):
     class Empty:
         start, end, cells = 0, -1, []
 
     with pytest.raises(ValueError, match="at least one cell"):
-        _searches.reserve([Empty()], 0)
+        compiled.reserve([Empty()], 0)
     with pytest.raises(AttributeError):
-        _searches.reserve([object()], 0)
+        compiled.reserve([object()], 0)

@@ -10,7 +10,7 @@ import types
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.executor.search import _searches, walks
+from tilebots.executor.search import walks
 from tilebots.executor.search.walks import distances_to, walk
 from tilebots.planner.workspace import Workspace
 
@@ -98,25 +98,25 @@ def searches(seed: int) -> tuple:
 
 @settings(max_examples=400, deadline=None)
 @given(st.integers(0, 2**32))
-def test_the_compiled_searches_give_what_the_python_ones_give(seed):
+def test_the_compiled_searches_give_what_the_python_ones_give(compiled, seed):
     neighbours, mask, goals, step, wanted, start, targets, blocked = searches(seed)
     python = walks.REFERENCE
     # Tables in the same order too: callers iterate them, and ties go to the first.
     for asked in ((), wanted):
         expected = python["distances_to"](neighbours, mask, goals, step, asked)
-        found = _searches.distances_to(neighbours, mask, goals, step, asked)
+        found = compiled.distances_to(neighbours, mask, goals, step, asked)
         assert list(found.items()) == list(expected.items())
-    assert _searches.walk(neighbours, mask, start, targets, blocked) == python["walk"](
+    assert compiled.walk(neighbours, mask, start, targets, blocked) == python["walk"](
         neighbours, mask, start, targets, blocked
     )
-    assert _searches.walk(neighbours, mask, start, targets) == python["walk"](
+    assert compiled.walk(neighbours, mask, start, targets) == python["walk"](
         neighbours, mask, start, targets
     )
     expected_spread = python["spread"](neighbours, mask, start, blocked)
-    assert list(_searches.spread(neighbours, mask, start, blocked).items()) == list(
+    assert list(compiled.spread(neighbours, mask, start, blocked).items()) == list(
         expected_spread.items()
     )
-    assert _searches.connects(neighbours, mask, start, targets, blocked) == python["connects"](
+    assert compiled.connects(neighbours, mask, start, targets, blocked) == python["connects"](
         neighbours, mask, start, targets, blocked
     )
     # A table after one cell (the start) stops or starts being walkable: the same table
@@ -125,39 +125,37 @@ def test_the_compiled_searches_give_what_the_python_ones_give(seed):
     changed = bytearray(mask)
     changed[start] ^= 1
     expected = python["changed_distances"](neighbours, changed, goals, step, table, start)
-    found = _searches.changed_distances(neighbours, changed, goals, step, table, start)
+    found = compiled.changed_distances(neighbours, changed, goals, step, table, start)
     assert (found is table, found is None) == (expected is table, expected is None)
     assert found is None or list(found.items()) == list(expected.items())
 
 
-def test_walks_uses_the_compiled_searches():
-    assert walks.COMPILED
-    assert walks.walk is _searches.walk and walks.distances_to is _searches.distances_to
-    assert walks.spread is _searches.spread and walks.connects is _searches.connects
-    assert walks.changed_distances is _searches.changed_distances
+def test_walks_uses_the_compiled_searches(compiled):
+    assert walks.COMPILED and walks.compiled_searches() is compiled
+    assert walks.walk is compiled.walk and walks.distances_to is compiled.distances_to
+    assert walks.spread is compiled.spread and walks.connects is compiled.connects
+    assert walks.changed_distances is compiled.changed_distances
 
 
-def test_the_compiled_searches_refuse_cells_outside_the_mask():
+def test_the_compiled_searches_refuse_cells_outside_the_mask(compiled):
     # A C search must not read past its arrays: a clear error instead.
     neighbours = [(1,), (0, 2), (1,)]
     with pytest.raises(IndexError, match="outside the mask"):
-        _searches.walk(neighbours, bytes([1, 1]), 0, [2])
+        compiled.walk(neighbours, bytes([1, 1]), 0, [2])
     with pytest.raises(IndexError, match="outside the mask"):
-        _searches.distances_to(neighbours, bytes([1, 1, 1]), {7: 0}, 1)
+        compiled.distances_to(neighbours, bytes([1, 1, 1]), {7: 0}, 1)
     with pytest.raises(IndexError, match="outside the neighbours"):
-        _searches.spread(neighbours[:2], bytes([1, 1, 1]), 0)
+        compiled.spread(neighbours[:2], bytes([1, 1, 1]), 0)
     with pytest.raises(TypeError, match="tuples"):
-        _searches.connects([[1], [0]], bytes([1, 1]), 0, [1])
+        compiled.connects([[1], [0]], bytes([1, 1]), 0, [1])
     with pytest.raises(ValueError, match="step"):
-        _searches.distances_to(neighbours, bytes([1, 1, 1]), {0: 0}, 0)
+        compiled.distances_to(neighbours, bytes([1, 1, 1]), {0: 0}, 0)
 
 
 def test_a_build_older_than_the_sources_is_not_used(monkeypatch):
     # A build that lacks a search (the sources moved on, nobody reinstalled): the Python
     # versions serve instead of failing halfway through a schedule.
     stale = types.ModuleType("tilebots.executor.search._searches")
-    stale.walk = _searches.walk
+    stale.walk = walks.REFERENCE["walk"]
     monkeypatch.setitem(sys.modules, "tilebots.executor.search._searches", stale)
     assert walks.compiled_searches() is None
-    monkeypatch.setitem(sys.modules, "tilebots.executor.search._searches", _searches)
-    assert walks.compiled_searches() is _searches
