@@ -75,6 +75,11 @@ class SchedulerSettings:
     rescued attempt goes on with the same count."""
     stall_search_moves: int = 100
     """Plans of at most this many moves get the joint search at a stall."""
+    shortcuts: bool = True
+    """Robots whose decision changed nothing sleep (sleepers.py), and a search that found for
+    certain that there is no track is not run again while nothing it reads changed
+    (traffic.py). They only save work: ``False`` (every robot decides every tick, every
+    search runs) gives the same schedules, slower; a test compares the two."""
 
 
 @dataclass
@@ -191,7 +196,12 @@ class Scheduler:
         self.runners = [Runner(robot, cell) for robot, cell in enumerate(starts)]
         count = len(self.runners)
         self.traffic = Traffic(
-            self.ground, self.runners, self.book, durations, settings.search_budget
+            self.ground,
+            self.runners,
+            self.book,
+            durations,
+            settings.search_budget,
+            remember_failed=settings.shortcuts,
         )
         self.relay_patience = settings.relay_patience or (count + 4) * durations.longest
         self.relays = Relays(
@@ -214,7 +224,12 @@ class Scheduler:
         self.waits = [Action.wait(r.robot) for r in self.runners]  # values: one per robot
         self.moves_to: dict[tuple[int, int], Action] = {}  # by robot and cell, made once
         self.sleepers = Sleepers(
-            self.ground, self.traffic, self.relays, self.runners, self.relay_patience
+            self.ground,
+            self.traffic,
+            self.relays,
+            self.runners,
+            self.relay_patience,
+            enabled=settings.shortcuts,
         )
 
     # The tick loop -------------------------------------------------------------------------

@@ -27,9 +27,16 @@ class Sleepers:
         relays: Relays,
         runners: Sequence[Runner],
         patience: int,
+        *,
+        enabled: bool = True,
     ) -> None:
+        """``enabled``: robots sleep at all (``False``: :meth:`asleep` never says so, and
+        every robot decides every tick)."""
         self.ground, self.traffic, self.relays, self.runners = ground, traffic, relays, runners
         self.patience = patience
+        self.enabled = enabled
+        self.saved = 0
+        """Counts the decisions not taken again (a robot :meth:`asleep`)."""
         # By robot: the state when it fell asleep, the tick it may come out otherwise from,
         # and the ticks blocked its decision counted.
         self._sleeping: dict[int, tuple[tuple, int, int]] = {}
@@ -90,6 +97,8 @@ class Sleepers:
         """Whether ``runner``'s last decision stands on ``tick`` (it would change nothing
         again): nothing it reads changed since, and the tick is before its wake. A decision
         that counted a tick blocked counts one more, while it stays below the patience."""
+        if not self.enabled:
+            return False
         sleeping = self._sleeping.pop(runner.robot, None)
         if sleeping is None:
             return False
@@ -100,4 +109,5 @@ class Sleepers:
             return False
         runner.blocked += counted
         self._sleeping[runner.robot] = sleeping
+        self.saved += 1
         return True

@@ -37,7 +37,11 @@ class Traffic:
         book: TaskBook,
         durations: Durations,
         search_budget: int,
+        *,
+        remember_failed: bool = True,
     ) -> None:
+        """``remember_failed``: a search that found for certain that there is no track is
+        not run again while that holds (:meth:`search`); ``False``: every search runs."""
         self.ground = ground
         self.runners = runners
         self.book = book
@@ -50,6 +54,9 @@ class Traffic:
         """Counts the changes of ``claims``, for the scheduler's check that nothing changed."""
         self.searches = 0
         """Counts the space-time searches (their tracks depend on the tick)."""
+        self.remember_failed = remember_failed
+        self.saved = 0
+        """Counts the searches of :attr:`searches` not run again (:meth:`search`)."""
         self.until = FOREVER
         """The scheduler's deadline for a decision that changed nothing: from this tick on
         the robots moving along their tracks could make it come out otherwise (lowered by
@@ -156,10 +163,11 @@ class Traffic:
         tracks = [r.track for r in others]
         cache = ground.cached_walks()
         failed = None
-        if key is not None:
+        if key is not None and self.remember_failed:
             failed = ("no track", runner.cell, key, lasting, ground.lifted, *tracks)
             until = cache.get(failed)
             if until is not None and tick - 1 < until:
+                self.saved += 1
                 return None
         reservations = Reservations(tracks, tick - 1)
         step = self.durations.move

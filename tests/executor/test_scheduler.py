@@ -6,10 +6,7 @@ from __future__ import annotations
 from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.joint.rescue import rescue
-from tilebots.executor.scheduler import traffic
 from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
-from tilebots.executor.scheduler.sleepers import Sleepers
-from tilebots.executor.search.paths import Reservations
 from tilebots.executor.starts import choose_starts
 from tilebots.planner.move import Move
 
@@ -55,35 +52,31 @@ def test_a_run_given_longest_stops_there_and_is_unchanged_below_it():
     assert Scheduler(problem, moves, starts, longest=length + 1, on_stall=rescue).run() == full
 
 
-def _schedules(cases):
-    """The ticks the scheduler gives each case (problem, plan, robots)."""
-    found = []
+def _schedules(cases, shortcuts=True):
+    """The ticks the scheduler gives each case (problem, plan, robots), with or without the
+    ``shortcuts`` of SchedulerSettings; and what they saved and cost: the decisions not
+    taken again for a robot asleep, the searches not run again, and the searches run (of the
+    first scheduler of each case, not of those a stall's rescue carries on with)."""
+    found, asleep, not_again, searched = [], 0, 0, 0
     for problem, plan, robots in cases:
         starts = choose_starts(problem, robots, tasks_of(plan.moves))
-        found.append(Scheduler(problem, plan.moves, starts, on_stall=rescue).run().ticks)
-    return found
+        settings = SchedulerSettings(shortcuts=shortcuts)
+        scheduler = Scheduler(problem, plan.moves, starts, settings=settings, on_stall=rescue)
+        found.append(scheduler.run().ticks)
+        traffic = scheduler.traffic
+        asleep += scheduler.sleepers.saved
+        not_again += traffic.saved
+        searched += traffic.searches - traffic.saved
+    return found, asleep, not_again, searched
 
 
-def test_robots_that_sleep_and_searches_not_run_again_change_no_tick(monkeypatch):
+def test_robots_that_sleep_and_searches_not_run_again_change_no_tick():
     # Rooms joined by a corridor and small random structures, where three robots wait for
     # each other, relay and back off: the same ticks with and without the shortcuts.
     cases = [(*rooms_instance(seed, moves=12), 3) for seed in (0, 1, 8)]
     cases += [(*random_instance(seed, moves=12), 3) for seed in (2, 3, 8)]
-    skipped = []
-    asleep = Sleepers.asleep
-
-    def counted(self, runner, tick):
-        skipped.append(asleep(self, runner, tick))
-        return skipped[-1]
-
-    monkeypatch.setattr(Sleepers, "asleep", counted)
-    searched = []
-    find_track = traffic.find_track
-    monkeypatch.setattr(traffic, "find_track", lambda *a: searched.append(1) or find_track(*a))
-    shortcuts = _schedules(cases)
-    assert sum(skipped) > 300
-    runs = len(searched)
-    monkeypatch.setattr(Sleepers, "asleep", lambda self, runner, tick: False)
-    monkeypatch.setattr(Reservations, "first_taken", lambda self, cell, tick: -1)
-    assert _schedules(cases) == shortcuts
-    assert len(searched) - runs > runs
+    shortcuts, asleep, not_again, searched = _schedules(cases)
+    assert asleep > 300 and not_again > 0
+    every_time, *saved, searched_every_time = _schedules(cases, shortcuts=False)
+    assert every_time == shortcuts
+    assert saved == [0, 0] and searched_every_time > searched
