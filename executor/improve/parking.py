@@ -84,8 +84,17 @@ with moves of one tick)."""
 class _Timeline:
     """The tiles, the robots' cells and the picks of a fixed schedule, tick by tick."""
 
-    def __init__(self, problem: Problem, ticks: Sequence[Sequence[Action]], starts: Sequence[int]):
+    def __init__(
+        self,
+        problem: Problem,
+        ticks: Sequence[Sequence[Action]],
+        starts: Sequence[int],
+        *,
+        snapshot_ticks: int = SNAPSHOT_TICKS,
+    ):
+        """``snapshot_ticks``: how often the tiles are kept (:meth:`tiles_after`)."""
         index = problem.workspace.index
+        self.snapshot_ticks = snapshot_ticks
         self.makespan = len(ticks)
         cells = list(starts)
         loaded = [False] * len(cells)
@@ -137,14 +146,15 @@ class _Timeline:
 
     def tiles_after(self, start: frozenset[int], t: int) -> set[int]:
         """The tiles at the end of tick ``t`` (``start`` at tick 0), from the last of the
-        snapshots kept every :data:`SNAPSHOT_TICKS` ticks (each search per number of ticks
+        snapshots kept every ``snapshot_ticks`` ticks (each search per number of ticks
         inserted starts at another tick)."""
+        every = self.snapshot_ticks
         snapshots = self._snapshots.setdefault(start, [start])
-        while len(snapshots) <= t // SNAPSHOT_TICKS:
-            base = (len(snapshots) - 1) * SNAPSHOT_TICKS
-            snapshots.append(frozenset(self._applied(set(snapshots[-1]), base, SNAPSHOT_TICKS)))
-        base = t // SNAPSHOT_TICKS * SNAPSHOT_TICKS
-        return self._applied(set(snapshots[t // SNAPSHOT_TICKS]), base, t - base)
+        while len(snapshots) <= t // every:
+            base = (len(snapshots) - 1) * every
+            snapshots.append(frozenset(self._applied(set(snapshots[-1]), base, every)))
+        base = t // every * every
+        return self._applied(set(snapshots[t // every]), base, t - base)
 
     def _applied(self, tiles: set[int], after: int, ticks: int) -> set[int]:
         """``tiles`` at the end of tick ``after``, changed by the next ``ticks`` ticks."""

@@ -200,10 +200,14 @@ def _find_track(
     move_ticks: int,
     budget: int | None,
     heuristic: Mapping[int, int],
+    *,
+    dive: bool = True,
 ) -> tuple[Track | None, bool]:
     """:func:`find_track` once ``start`` has an estimate, in Python: the reference of the
-    compiled search (executor/search/c/tracks.c), which gives the same tracks."""
-    if move_ticks == 1:
+    compiled search (executor/search/c/tracks.c), which gives the same tracks. ``dive``:
+    moves of one tick try :func:`_dive` first (``False``: the search alone, which gives the
+    same tracks; a test compares the two)."""
+    if move_ticks == 1 and dive:
         dived = _dive(neighbours, start, start_tick, goals, reservations, budget, heuristic)
         if dived is not None:
             return dived, True

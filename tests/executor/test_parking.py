@@ -287,13 +287,13 @@ def test_a_robot_finds_room_where_the_acting_robots_wait_late():
     checked(problem, parked)
 
 
-def test_the_tiles_of_any_tick_come_from_the_snapshots_as_from_a_replay(monkeypatch):
+def test_the_tiles_of_any_tick_come_from_the_snapshots_as_from_a_replay():
     problem = make_problem(FAR_FROM_THE_POCKET)
     at = problem.workspace.index
     plan = (Move(at((1, 1)), at((1, 6))),)
     alone = Scheduler(problem, plan, (at((1, 2)),), on_stall=rescue).run()
-    monkeypatch.setattr(parking, "SNAPSHOT_TICKS", 2)
-    timeline = parking._Timeline(problem, alone.ticks, (at((1, 2)),))
+    # Snapshots every 2 ticks: the tiles of most ticks come from a snapshot and the ticks after.
+    timeline = parking._Timeline(problem, alone.ticks, (at((1, 2)),), snapshot_ticks=2)
     tiles = set(problem.start.cells)
     expected = [set(tiles)]
     for t in range(1, len(alone.ticks) + 1):

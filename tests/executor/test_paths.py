@@ -65,7 +65,7 @@ def test_track_holds_its_last_cell_and_knows_what_it_uses():
     assert track.uses(at(1, 1), 5) and not track.uses(at(1, 0), 3)
 
 
-def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monkeypatch):
+def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track():
     # Random open grids with a few other robots walking about: wherever the way is free the
     # track comes from the dive along it (paths._dive), which must be the search's own.
     rng = random.Random(7)
@@ -85,11 +85,12 @@ def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monke
         costs = {g: rng.randrange(3) for g in goals}
         cases.append((start, costs, others))
 
-    def searched(start: int, costs: dict[int, int], others: list[Track]) -> Track | None:
+    def searched(start: int, costs: dict[int, int], others: list[Track], dive=True):
         # The Python search (the compiled one is held to it below).
         table = distances_to(space.neighbours, mask, costs, 1)
         reservations = Reservations(others, 0)
-        return paths._find_track(space.neighbours, start, 0, costs, reservations, 1, None, table)[0]
+        args = (space.neighbours, start, 0, costs, reservations, 1, None, table)
+        return paths._find_track(*args, dive=dive)[0]
 
     found = [searched(s, g, o) for s, g, o in cases]
     dived = 0
@@ -98,8 +99,7 @@ def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monke
         track = paths._dive(space.neighbours, start, 0, costs, Reservations(others, 0), None, table)
         dived += track is not None
     assert 10 < dived < len(cases)  # both the dive and the search give the tracks here
-    monkeypatch.setattr(paths, "_dive", lambda *args: None)
-    without_dive = [searched(s, g, o) for s, g, o in cases]
+    without_dive = [searched(s, g, o, dive=False) for s, g, o in cases]
     assert [None if t is None else (t.start, t.cells) for t in found] == [
         None if t is None else (t.start, t.cells) for t in without_dive
     ]
