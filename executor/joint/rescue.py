@@ -5,7 +5,7 @@ that turn its ticks into the executor's assignments (docs/executor.md, "Joint se
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from math import comb
 
@@ -228,7 +228,7 @@ def involved(
     return tuple(dict.fromkeys(g for g in (frozenset(group), wider) if g))
 
 
-def rescue(stall: Stall) -> Scheduling | None:
+def rescue(stall: Stall, *, search: Callable[..., JointResult] = joint_search) -> Scheduling | None:
     """The scheduler's stall hook (:data:`~tilebots.executor.scheduler.loop.StallHook`): at a
     stall, before any fallback, a joint search until the move stalled is carried out and
     every tile in flight is placed, from the last tick with progress (or, when that state is
@@ -236,7 +236,8 @@ def rescue(stall: Stall) -> Scheduling | None:
     (:func:`involved`, the others frozen) and with more only when that finds nothing; then a
     new scheduler that carries the attempt on from there. The whole schedule, or
     ``None`` when the searches find nothing within ``settings.stall_search`` states each or
-    the rest blocks. The searches count into the attempt's stall searches."""
+    the rest blocks. The searches count into the attempt's stall searches. ``search``: the
+    joint search to run (a test passes one that records what it is asked and finds)."""
     problem, moves, starts = stall.problem, stall.moves, stall.starts
     workspace = problem.workspace
     stalled = stall.stalled
@@ -253,7 +254,7 @@ def rescue(stall: Stall) -> Scheduling | None:
             attempted = (situation, until, group)
             if attempted in searches.failed:
                 continue
-            found = joint_search(
+            found = search(
                 workspace,
                 situation,
                 stall.durations,

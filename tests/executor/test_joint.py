@@ -88,17 +88,25 @@ def test_at_a_stall_the_joint_search_gets_the_robots_past_each_other_before_any_
     assert {a.task for a in rescued.assignments} == set(range(len(plan.moves)))
 
 
-def test_no_joint_search_without_a_stall(monkeypatch):
-    from tilebots.executor.joint import search as joint
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("the joint search ran without a stall")
-
-    monkeypatch.setattr(joint, "joint_search", refuse)
+def test_no_joint_search_without_a_stall():
+    # Two jobs far apart: the scheduler never stalls, so its stall hook (the joint search) is
+    # never asked, and the front door gives the schedule it gives with no joint search at all.
     problem = make_problem(WIDE)
     plan = moves(problem, ((0, 1), (0, 0)), ((0, 10), (0, 11)))
     result = plan_schedule(problem, plan, ExecutionSettings(robots=2))
     assert result.status is ExecutionStatus.FINISHED
+    without = ExecutionSettings(robots=2, joint_budget=0, scheduler=NO_STALL_SEARCH)
+    assert plan_schedule(problem, plan, without).schedule == result.schedule
+    stalls = []
+
+    def counting(stall):
+        stalls.append(stall)
+        return rescue(stall)
+
+    starts = tuple(problem.workspace.index(cell) for cell in result.starts)
+    scheduling = Scheduler(problem, plan.moves, starts, on_stall=counting).run()
+    assert scheduling.status is SchedulingStatus.FINISHED
+    assert stalls == [] and scheduling.rescues == 0
 
 
 def test_a_line_walled_in_is_proven_to_have_no_schedule_for_two_robots():

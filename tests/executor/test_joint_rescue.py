@@ -6,10 +6,9 @@ from __future__ import annotations
 
 from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.core.schedule import Schedule
-from tilebots.executor.joint import rescue as joint_rescue
-from tilebots.executor.joint.rescue import MOST_ROBOTS, involved
-from tilebots.executor.joint.search import JointStatus, start_situation
-from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
+from tilebots.executor.joint.rescue import MOST_ROBOTS, involved, rescue
+from tilebots.executor.joint.search import JointStatus, Situation, joint_search, start_situation
+from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings, StallHook
 from tilebots.planner.validator import validate_plan
 
 from tests.conftest import make_problem
@@ -35,30 +34,32 @@ def arm_instance():
     return problem, plan, starts
 
 
-def recorded_searches(monkeypatch) -> list[tuple[frozenset[int], JointStatus]]:
-    """The frozen robots and the outcome of every stall search from now on."""
-    searches: list[tuple[frozenset[int], JointStatus]] = []
-    search = joint_rescue.joint_search
+Searched = tuple[Situation, int, frozenset[int], JointStatus]
+"""A stall's joint search: the situation, the moves to start, the frozen robots, the outcome."""
 
-    def recording(*args, **kwargs):
-        found = search(*args, **kwargs)
-        searches.append((kwargs["frozen"], found.status))
+
+def recording_rescue(searches: list[Searched]) -> StallHook:
+    """The stall hook :func:`rescue`, with every joint search it runs recorded in
+    ``searches`` (those of the schedulers it carries on with too: they get the same hook)."""
+
+    def recording(workspace, situation, *args, **kwargs):
+        found = joint_search(workspace, situation, *args, **kwargs)
+        searches.append((situation, kwargs["until"], kwargs["frozen"], found.status))
         return found
 
-    monkeypatch.setattr(joint_rescue, "joint_search", recording)
-    return searches
+    return lambda stall: rescue(stall, search=recording)
 
 
-def test_a_stall_is_solved_by_the_two_robots_involved_with_the_third_frozen(monkeypatch):
+def test_a_stall_is_solved_by_the_two_robots_involved_with_the_third_frozen():
     problem, plan, starts = arm_instance()
     alone = Scheduler(problem, plan.moves, starts, settings=SchedulerSettings(stall_search=0))
     assert alone.run().status is SchedulingStatus.BLOCKED  # the scheduler by itself gives up
-    searches = recorded_searches(monkeypatch)
-    rescued = Scheduler(problem, plan.moves, starts, on_stall=joint_rescue.rescue).run()
+    searches: list[Searched] = []
+    rescued = Scheduler(problem, plan.moves, starts, on_stall=recording_rescue(searches)).run()
     assert rescued.status is SchedulingStatus.FINISHED
     assert rescued.rescues >= 1 and rescued.fallbacks == 0
     # The first search found it, with the robot on the arm frozen: no wider search ran.
-    assert searches[0] == (frozenset({2}), JointStatus.FOUND)
+    assert searches[0][2:] == (frozenset({2}), JointStatus.FOUND)
     cells = tuple(problem.workspace.cell(c) for c in starts)
     assert problems_of(problem, Schedule(problem.name, cells, rescued.ticks)) == []
     executed = type(plan)(tuple(plan.moves[i] for i in rescued.order))
@@ -67,8 +68,8 @@ def test_a_stall_is_solved_by_the_two_robots_involved_with_the_third_frozen(monk
 
 def test_the_rescued_schedule_is_the_same_every_time():
     problem, plan, starts = arm_instance()
-    first = Scheduler(problem, plan.moves, starts, on_stall=joint_rescue.rescue).run()
-    again = Scheduler(problem, plan.moves, starts, on_stall=joint_rescue.rescue).run()
+    first = Scheduler(problem, plan.moves, starts, on_stall=rescue).run()
+    again = Scheduler(problem, plan.moves, starts, on_stall=rescue).run()
     assert first.status is SchedulingStatus.FINISHED and first == again
 
 
@@ -93,26 +94,23 @@ def test_the_cap_on_a_search_applies_to_the_robots_it_acts_with():
     assert 0 in groups[0]  # the robot beside the pickup
 
 
-def test_stalls_after_a_fallback_are_searched_too_and_no_search_twice(monkeypatch):
+def test_stalls_after_a_fallback_are_searched_too_and_no_search_twice():
     # A line walled in with two robots has no schedule: every stall's search misses, the
     # second stall (after the fallback to one acting robot) is searched as well, and no
     # search runs twice with the same situation and robots.
     problem = make_problem("sbbbbg")
     plan = moves(problem, ((0, 0), (0, 5)))
-    stalls, searches = [], []
-    rescue, search = joint_rescue.rescue, joint_rescue.joint_search
+    stalls: list[int] = []
+    searches: list[Searched] = []
+    recorded = recording_rescue(searches)
 
-    def counting_rescue(scheduler):
-        stalls.append(len(scheduler.ticks))
-        return rescue(scheduler)
+    def counting(stall):
+        stalls.append(len(stall.ticks))
+        return recorded(stall)
 
-    def recording(workspace, situation, *args, **kwargs):
-        searches.append((situation, kwargs["until"], kwargs["frozen"]))
-        return search(workspace, situation, *args, **kwargs)
-
-    monkeypatch.setattr(joint_rescue, "rescue", counting_rescue)
-    monkeypatch.setattr(joint_rescue, "joint_search", recording)
-    result = Scheduler(problem, plan.moves, (1, 2), on_stall=joint_rescue.rescue).run()
+    result = Scheduler(problem, plan.moves, (1, 2), on_stall=counting).run()
     assert result.status is SchedulingStatus.BLOCKED and result.fallbacks == 1
     assert len(stalls) == SchedulerSettings().stall_search_misses == 2
-    assert searches and len(set(searches)) == len(searches)
+    asked = [(situation, until, frozen) for situation, until, frozen, _ in searches]
+    assert asked and len(set(asked)) == len(asked)
+    assert all(status is not JointStatus.FOUND for *_, status in searches)
