@@ -24,22 +24,7 @@ from tilebots.robots.model import ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
-from tests.executor.test_multi_robot import moves
-
-# A one-tile-wide line over a wall: the carriers cross it end to end with three robots on
-# it, and the only free cells beside it are at its ends (the "corridor" family, seed 1).
-LINE = """
-sbbbbbbg
-sb####.g
-"""
-LINE_MOVES = (
-    ((0, 0), (1, 6)),
-    ((1, 6), (0, 7)),
-    ((0, 7), (0, 0)),
-    ((1, 0), (0, 7)),
-    ((0, 0), (1, 6)),
-    ((1, 6), (1, 7)),
-)
+from tests.executor.helpers import LINE, LINE_MOVES, WIDE, moves
 
 # Five tiles for three robots: the idle ones must stand exactly where no pickup or dropoff
 # needs them (the "random" family, seed 14; no relay needed).
@@ -103,17 +88,25 @@ def test_at_a_stall_the_joint_search_gets_the_robots_past_each_other_before_any_
     assert {a.task for a in rescued.assignments} == set(range(len(plan.moves)))
 
 
-def test_no_joint_search_without_a_stall(monkeypatch):
-    from tilebots.executor.joint import search as joint
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("the joint search ran without a stall")
-
-    monkeypatch.setattr(joint, "joint_search", refuse)
-    problem = make_problem("gsbbbbbbbbsg\nbbbbbbbbbbbb")
+def test_no_joint_search_without_a_stall():
+    # Two jobs far apart: the scheduler never stalls, so its stall hook (the joint search) is
+    # never asked, and the front door gives the schedule it gives with no joint search at all.
+    problem = make_problem(WIDE)
     plan = moves(problem, ((0, 1), (0, 0)), ((0, 10), (0, 11)))
     result = plan_schedule(problem, plan, ExecutionSettings(robots=2))
     assert result.status is ExecutionStatus.FINISHED
+    without = ExecutionSettings(robots=2, joint_budget=0, scheduler=NO_STALL_SEARCH)
+    assert plan_schedule(problem, plan, without).schedule == result.schedule
+    stalls = []
+
+    def counting(stall):
+        stalls.append(stall)
+        return rescue(stall)
+
+    starts = tuple(problem.workspace.index(cell) for cell in result.starts)
+    scheduling = Scheduler(problem, plan.moves, starts, on_stall=counting).run()
+    assert scheduling.status is SchedulingStatus.FINISHED
+    assert stalls == [] and scheduling.rescues == 0
 
 
 def test_a_line_walled_in_is_proven_to_have_no_schedule_for_two_robots():

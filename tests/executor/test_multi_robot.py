@@ -14,20 +14,13 @@ from tilebots.executor.planning import plan_schedule
 from tilebots.executor.results import ExecutionStatus
 from tilebots.executor.scheduler.loop import SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
-from tilebots.planner.move import Move
-from tilebots.planner.plan import Plan
 from tilebots.planner.termination import Progress, StopReason, Termination
 from tilebots.robots.model import Action, ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
+from tests.executor.helpers import WIDE, moves
 from tests.executor.instances import block_instance
-
-# Two separate jobs far apart on one wide structure: the robots can work at the same time.
-WIDE = """
-gsbbbbbbbbsg
-bbbbbbbbbbbb
-"""
 
 # Two rooms joined by a one-tile corridor; tiles go from the left room to the right one.
 ROOMS = """
@@ -38,11 +31,6 @@ sss####bbb
 #######ggg
 #######.gg
 """
-
-
-def moves(problem, *pairs) -> Plan:
-    ws = problem.workspace
-    return Plan(tuple(Move(ws.index(p), ws.index(d)) for p, d in pairs))
 
 
 def execute_ok(problem, plan, robots, **kwargs):
@@ -128,13 +116,15 @@ def test_longer_actions_keep_every_rule(seed):
     durations = Durations(move=2, pick=3, place=1)
     for robots in (2, 3):
         result = plan_schedule(problem, plan, ExecutionSettings(robots=robots, durations=durations))
-        if result.status is ExecutionStatus.FINISHED:
-            assert problems_of(problem, result.schedule) == []
-            # Every pick waits its first two ticks, busy: not counted as waiting.
-            metrics = measure(result.schedule, durations)
-            picks = sum(r.picks for r in metrics.robots)
-            all_waits = sum(a.kind is ActionKind.WAIT for t in result.schedule.ticks for a in t)
-            assert metrics.waiting <= all_waits - 2 * picks
+        # Every one of these block instances finishes with 2 and 3 robots.
+        assert result.status is ExecutionStatus.FINISHED, result.message
+        assert problems_of(problem, result.schedule) == []
+        # Every pick waits its first two ticks, busy: not counted as waiting.
+        metrics = measure(result.schedule, durations)
+        picks = sum(r.picks for r in metrics.robots)
+        assert picks == len(plan.moves) + result.relays
+        all_waits = sum(a.kind is ActionKind.WAIT for t in result.schedule.ticks for a in t)
+        assert metrics.waiting <= all_waits - 2 * picks
 
 
 def test_a_schedule_that_breaks_a_rule_is_never_handed_out(monkeypatch):

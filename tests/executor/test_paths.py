@@ -7,21 +7,12 @@ import random
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from tilebots.executor.search import _searches, paths
+from tilebots.executor.search import paths
 from tilebots.executor.search.paths import Reservations, Track, plan_path
 from tilebots.executor.search.walks import distances_to, walk
 from tilebots.planner.workspace import Workspace
 
-# A corridor of 5 cells with one side cell above the middle:
-#   . . S . .      row 0: only (0,2) is free
-#   . . . . .      row 1: the corridor
-WORKSPACE = Workspace(2, 5, frozenset({(0, 0), (0, 1), (0, 3), (0, 4)}))
-MASK = bytes(1 if ok else 0 for ok in WORKSPACE.free)
-NB = WORKSPACE.neighbours
-
-
-def at(r: int, c: int) -> int:
-    return WORKSPACE.index((r, c))
+from tests.executor.helpers import MASK, NB, WORKSPACE, at
 
 
 def cells(track: Track) -> list[tuple[int, int]]:
@@ -74,7 +65,7 @@ def test_track_holds_its_last_cell_and_knows_what_it_uses():
     assert track.uses(at(1, 1), 5) and not track.uses(at(1, 0), 3)
 
 
-def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monkeypatch):
+def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track():
     # Random open grids with a few other robots walking about: wherever the way is free the
     # track comes from the dive along it (paths._dive), which must be the search's own.
     rng = random.Random(7)
@@ -94,11 +85,12 @@ def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monke
         costs = {g: rng.randrange(3) for g in goals}
         cases.append((start, costs, others))
 
-    def searched(start: int, costs: dict[int, int], others: list[Track]) -> Track | None:
+    def searched(start: int, costs: dict[int, int], others: list[Track], dive=True):
         # The Python search (the compiled one is held to it below).
         table = distances_to(space.neighbours, mask, costs, 1)
         reservations = Reservations(others, 0)
-        return paths._find_track(space.neighbours, start, 0, costs, reservations, 1, None, table)[0]
+        args = (space.neighbours, start, 0, costs, reservations, 1, None, table)
+        return paths._find_track(*args, dive=dive)[0]
 
     found = [searched(s, g, o) for s, g, o in cases]
     dived = 0
@@ -107,8 +99,7 @@ def test_the_shortcut_along_a_free_shortest_way_gives_the_search_own_track(monke
         track = paths._dive(space.neighbours, start, 0, costs, Reservations(others, 0), None, table)
         dived += track is not None
     assert 10 < dived < len(cases)  # both the dive and the search give the tracks here
-    monkeypatch.setattr(paths, "_dive", lambda *args: None)
-    without_dive = [searched(s, g, o) for s, g, o in cases]
+    without_dive = [searched(s, g, o, dive=False) for s, g, o in cases]
     assert [None if t is None else (t.start, t.cells) for t in found] == [
         None if t is None else (t.start, t.cells) for t in without_dive
     ]
@@ -150,7 +141,7 @@ def space_time_search(seed: int) -> tuple:
 
 @settings(max_examples=400, deadline=None)
 @given(st.integers(0, 2**32))
-def test_the_compiled_search_finds_the_python_search_own_track(seed):
+def test_the_compiled_search_finds_the_python_search_own_track(compiled, seed):
     adjacent, mask, start, now, goals, reservations, move_ticks, budget = space_time_search(seed)
     table = distances_to(adjacent, mask, goals, move_ticks)
     assume(start in table)
@@ -164,21 +155,21 @@ def test_the_compiled_search_finds_the_python_search_own_track(seed):
     assert (track and (track.start, track.cells)) == (expected and (expected.start, expected.cells))
 
 
-def test_find_track_uses_the_compiled_search():
-    assert paths._searches is _searches
+def test_find_track_uses_the_compiled_search(compiled):
+    assert paths._searches is compiled
 
 
-def test_the_compiled_search_refuses_a_start_without_an_estimate():
+def test_the_compiled_search_refuses_a_start_without_an_estimate(compiled):
     reservations = Reservations([], 0)
     with pytest.raises(KeyError, match="no estimate"):
-        _searches.search(NB, at(1, 0), 0, {at(1, 4): 0}, {}, {}, {}, 0, 1, -1, {})
+        compiled.search(NB, at(1, 0), 0, {at(1, 4): 0}, {}, {}, {}, 0, 1, -1, {})
     with pytest.raises(ValueError, match="move_ticks"):
-        _searches.search(NB, at(1, 0), 0, {}, reservations.at, {}, {}, 0, 0, -1, {at(1, 0): 1})
+        compiled.search(NB, at(1, 0), 0, {}, reservations.at, {}, {}, 0, 0, -1, {at(1, 0): 1})
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.integers(0, 2**32))
-def test_the_compiled_reservations_are_the_python_ones(seed):
+def test_the_compiled_reservations_are_the_python_ones(compiled, seed):
     # Tracks starting before, at and after ``now``, over shared cells: the same tables in the
     # same order (the searches iterate none of them, but equal means equal).
     rng = random.Random(seed)
@@ -188,20 +179,20 @@ def test_the_compiled_reservations_are_the_python_ones(seed):
         for _ in range(rng.randint(0, 4))
     ]
     python = paths._reserve(tracks, now)
-    compiled = _searches.reserve(tracks, now)
-    assert [list(table.items()) for table in compiled[:3]] == [
+    from_c = compiled.reserve(tracks, now)
+    assert [list(table.items()) for table in from_c[:3]] == [
         list(table.items()) for table in python[:3]
     ]
-    assert compiled[3] == python[3]
+    assert from_c[3] == python[3]
     reservations = Reservations(tracks, now)
     assert (reservations.at, reservations.horizon) == (python[0], python[3])
 
 
-def test_the_compiled_reservations_refuse_a_track_without_cells():
+def test_the_compiled_reservations_refuse_a_track_without_cells(compiled):
     class Empty:
         start, end, cells = 0, -1, []
 
     with pytest.raises(ValueError, match="at least one cell"):
-        _searches.reserve([Empty()], 0)
+        compiled.reserve([Empty()], 0)
     with pytest.raises(AttributeError):
-        _searches.reserve([object()], 0)
+        compiled.reserve([object()], 0)

@@ -5,7 +5,8 @@ their GLC plans, for 1 to 4 robots, with and without relays, eager relays, fewer
 no target swapping and longer actions, is scheduled and compared with golden
 ``tilebots-schedule/1`` files under ``tests/executor/golden/`` (a BLOCKED case pins its message
 instead). The plans and generated maps are stored there too, so a change to a planner or the
-generator does not show up here.
+generator does not show up here. A golden schedule is not only pinned: the independent checker
+replays each one to the goal, and the order its moves ran in passes the plan validator.
 
 The goldens change only with a deliberate change of the scheduler's behaviour; regenerate them
 with ``python -m tests.executor.test_schedule_identity --write`` and say so in the commit.
@@ -15,8 +16,8 @@ from __future__ import annotations
 
 import json
 import sys
+from collections import Counter
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -28,27 +29,17 @@ from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import choose_starts
 from tilebots.maps.generator import GeneratorSettings, generate
-from tilebots.maps.mapfile import read_map, write_map
-from tilebots.planner.move import Move
-from tilebots.planner.plan import Plan, PlanDocument, read_plan, write_plan
-from tilebots.planner.problem import Problem
+from tilebots.maps.mapfile import write_map
+from tilebots.planner.plan import Plan, PlanDocument, write_plan
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
+from tilebots.planner.validator import validate_plan
 from tilebots.robots.model import Durations
 
-ROOT = Path(__file__).resolve().parents[2]
-GOLDEN = Path(__file__).resolve().parent / "golden"
-MANIFEST = GOLDEN / "cases.json"
+from tests.executor.checker import problems_of
+from tests.executor.helpers import GOLDEN, MAPS, plan_of, problem_of
 
-MAPS = {
-    **{f"map{i}": ROOT / "maps" / "paper" / f"map{i}.map" for i in range(1, 6)},
-    **{
-        name.split("-")[0]: ROOT / "maps" / "bench" / "optimality" / f"{name}.map"
-        for name in ("opt02-8x8-n5-p0", "opt07-7x7-n6-p10", "opt11-8x8-n6-p20", "opt19-7x7-n6-p30")
-    },
-    "gen0": GOLDEN / "gen0.map",
-    "gen1": GOLDEN / "gen1.map",
-}
+MANIFEST = GOLDEN / "cases.json"
 GENERATED = GeneratorSettings(
     height=20, width=20, n=30, obstacle_density=0.1, overlap="overlapping"
 )
@@ -114,18 +105,9 @@ CASES = (
 )
 
 
-def problem_of(name: str) -> Problem:
-    return Problem.from_map(read_map(MAPS[name]))
-
-
-def plan_of(problem: Problem, name: str) -> Plan:
-    document = read_plan(GOLDEN / f"{name}.plan.json")
-    ws = problem.workspace
-    return Plan(tuple(Move(ws.index(p), ws.index(d)) for p, d in document.moves))
-
-
 def run(case: Case) -> dict[str, Any]:
-    """What the case produces: status, message, fallbacks, relays and the schedule."""
+    """What the case produces: status, message, fallbacks, relays, the schedule and the
+    order the moves were executed in (a plan; ``None`` without a schedule)."""
     problem = problem_of(case.map)
     plan = plan_of(problem, case.map)
     if case.front:
@@ -135,7 +117,7 @@ def run(case: Case) -> dict[str, Any]:
         result = plan_schedule(problem, plan, settings)
         summary = {"status": result.status.value, "message": result.message}
         summary |= {"fallbacks": result.fallbacks, "relays": result.relays}
-        return summary | {"schedule": result.schedule}
+        return summary | {"schedule": result.schedule, "executed": result.executed}
     starts = choose_starts(problem, case.robots, tasks_of(plan.moves))
     scheduling = Scheduler(
         problem, plan.moves, starts, case.durations, case.scheduler, on_stall=rescue
@@ -145,23 +127,43 @@ def run(case: Case) -> dict[str, Any]:
     summary = {"status": scheduling.status.value, "message": scheduling.message}
     summary |= {"fallbacks": scheduling.fallbacks, "relays": scheduling.relays}
     summary["assignments"] = len(scheduling.assignments)
-    return summary | {"schedule": schedule if scheduling.ticks else None}
+    if not scheduling.ticks:
+        return summary | {"schedule": None, "executed": None}
+    executed = Plan(tuple(plan.moves[i] for i in scheduling.order))
+    return summary | {"schedule": schedule, "executed": executed}
 
 
 def expected() -> dict[str, dict[str, Any]]:
     return json.loads(MANIFEST.read_text())
 
 
+PINNED = tuple(case for case in CASES if expected()[case.name].get("schedule"))
+"""The cases with a golden schedule (the others pin a BLOCKED message)."""
+
+
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
 def test_the_schedule_is_the_golden_one(case):
     want = expected()[case.name]
     got = run(case)
-    schedule = got.pop("schedule")
+    schedule, executed = got.pop("schedule"), got.pop("executed")
     assert got == {k: v for k, v in want.items() if k != "schedule"}
     if want.get("schedule") is None:
-        assert schedule is None
-    else:
-        assert schedule == read_schedule(GOLDEN / want["schedule"])
+        assert schedule is None and executed is None
+        return
+    assert schedule == read_schedule(GOLDEN / want["schedule"])
+    # The order the moves ran in is the plan's moves, each once, and a valid plan itself.
+    problem = problem_of(case.map)
+    assert Counter(executed.moves) == Counter(plan_of(problem, case.map).moves)
+    assert validate_plan(problem, executed).valid
+
+
+@pytest.mark.parametrize("case", PINNED, ids=lambda c: c.name)
+def test_every_golden_schedule_keeps_every_rule_and_reaches_the_goal(case):
+    # Not only pinned: the independent checker replays each golden file from the map's start.
+    problem = problem_of(case.map)
+    schedule = read_schedule(GOLDEN / expected()[case.name]["schedule"])
+    assert schedule.robots == case.robots and schedule.makespan > 0
+    assert problems_of(problem, schedule) == []
 
 
 def test_every_golden_file_belongs_to_a_case():
@@ -191,6 +193,7 @@ def write_goldens() -> None:
     for case in CASES:
         got = run(case)
         schedule = got.pop("schedule")
+        got.pop("executed")
         if schedule is not None:
             got["schedule"] = f"{case.name}.schedule.json"
             write_schedule(schedule, GOLDEN / got["schedule"])
