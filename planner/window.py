@@ -10,8 +10,8 @@ import enum
 import heapq
 from dataclasses import dataclass
 
+from tilebots.planner.astar import MoveTable, move_table
 from tilebots.planner.configuration import Configuration, cells_of, tile_distances
-from tilebots.planner.exact import MoveTable, move_table
 from tilebots.planner.move import Move
 from tilebots.planner.termination import Progress, Termination
 from tilebots.planner.workspace import Workspace
