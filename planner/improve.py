@@ -1,15 +1,16 @@
-"""Anytime plan improvement: large-neighbourhood search with exact windows (issue 14).
+"""Anytime plan improvement: large-neighbourhood search with exact windows.
 
 Given any valid plan, cut it at moves ``i`` and ``j``, and solve the *window* exactly: the
 cheapest move sequence from configuration ``S_i`` (robot where the plan has it before move
 ``i``) to ``S_j``, its cost counting the walk to the next pickup ``P_j`` from wherever the
 new window leaves the robot (the rest of the plan is untouched, so that walk is the only
 cost outside the window that depends on it). The window is searched by A* over
-``(configuration, robot cell)`` states (:func:`solve_window`) restricted to a neighbourhood
-of cells: the cells the window touches (re-ordering, re-matching which tile goes where,
-dropping detours) and, in a wider pass, the free cells around them (other drop cells and
-walks). With no restriction a window over a whole plan is the exact solver's problem, and it
-finds the same optimum (the tests check that on tiny maps).
+``(configuration, robot cell)`` states (:func:`solve_window`, the exact solver's search of
+:mod:`planner.astar`) restricted to a neighbourhood of cells: the cells the window touches
+(re-ordering, re-matching which tile goes where, dropping detours) and, in a wider pass, the
+free cells around them (other drop cells and walks). With no restriction a window over a
+whole plan is the exact solver's problem, and it finds the same optimum (the tests check
+that on tiny maps).
 
 A window's new sequence replaces the old one only when strictly cheaper, and it ends in the
 very configuration the old one did, so every intermediate plan is valid and the cost never
@@ -27,6 +28,7 @@ import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from tilebots.planner.astar import SearchResult, SearchStatus
 from tilebots.planner.bounds import total_lower_bound
 from tilebots.planner.cost import sequence_cost, step_cost
 from tilebots.planner.interface import (
@@ -40,13 +42,14 @@ from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
 from tilebots.planner.termination import (
+    AsOf,
     Cancel,
     Progress,
     StopReason,
     Termination,
     TimeLimit,
 )
-from tilebots.planner.window import Window, WindowStatus, solve_window
+from tilebots.planner.window import solve_window
 from tilebots.planner.workspace import Workspace
 
 
@@ -180,14 +183,13 @@ class Improver:
             if trace.total <= bound:
                 stop = StopReason.BOUND_MET
                 break
-            reason = termination.reason(
-                Progress(
-                    iterations=windows,
-                    best_cost=trace.total,
-                    elapsed=time.perf_counter() - began,
-                    expanded=expanded,
-                )
+            seen = Progress(
+                iterations=windows,
+                best_cost=trace.total,
+                elapsed=time.perf_counter() - began,
+                expanded=expanded,
             )
+            reason = termination.reason(seen)
             if reason is not None:
                 stop = reason
                 break
@@ -215,9 +217,10 @@ class Improver:
                 continue
             windows += 1
             old = trace.window_cost(i, j)
-            found, complete = self._window(trace, i, j, termination, old, cap)
+            # inside the window, the condition is asked as of the progress just looked at
+            found, complete = self._window(trace, i, j, AsOf(termination, seen), old, cap)
             expanded += found.expanded
-            if found.status is not WindowStatus.FOUND:
+            if found.status is not SearchStatus.FOUND:
                 tried[signature] = math.inf if complete else cap
                 gave_up |= not complete
             else:
@@ -253,7 +256,7 @@ class Improver:
 
     def _window(
         self, trace: _Trace, i: int, j: int, termination: Termination, upper: int, cap: int
-    ) -> tuple[Window, bool]:
+    ) -> tuple[SearchResult, bool]:
         """Moves ``i .. j-1`` solved exactly over the touched cells and the ring around them
         (when that search expands ``cap`` states, over the touched cells alone); only a window
         cheaper than ``upper`` is returned. The flag: the widest search ran to its end."""
@@ -272,14 +275,14 @@ class Improver:
                 trace.configs[i],
                 trace.robots[i],
                 trace.configs[j],
-                after,
-                grow(workspace, touched, rings),
-                cap,
-                termination,
-                upper,
+                next_pickup=after,
+                allowed=grow(workspace, touched, rings),
+                max_expanded=cap,
+                termination=termination,
+                upper=upper,
             )
             expanded += found.expanded
-            if found.status is not WindowStatus.GAVE_UP:
+            if found.status.finished:
                 break  # found, or proven: nothing cheaper in the wider neighbourhood either
             complete = False
         return dataclasses.replace(found, expanded=expanded), complete

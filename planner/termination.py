@@ -9,7 +9,9 @@ A planner that runs another planner inside it (RRT* seeding with GLC) hands it
 :meth:`Termination.time_part` only: the nested planner counts its own iterations and nodes,
 which mean something else than the outer planner's, but it must honour the outer clock and a
 cancel. A nested planner that must finish for the outer one to have any plan at all (RRT*'s
-first seed) gets :meth:`Termination.cancel_part`: a cancel only, no clock.
+first seed) gets :meth:`Termination.cancel_part`: a cancel only, no clock. A search that a
+planner runs as a step of its own (the improver's windows) gets the planner's whole condition
+:class:`AsOf` the planner's progress: it stops when the planner would.
 """
 
 from __future__ import annotations
@@ -192,6 +194,33 @@ class Cancel(Termination):
 
     def describe(self) -> dict:
         return {"cancel": self.token.cancelled}
+
+
+@dataclass(frozen=True)
+class AsOf(Termination):
+    """``condition`` asked with the fixed ``progress``, whatever the caller counts: what a
+    planner hands a search it runs as a step of its own (the improver's windows). The search
+    stops when the planner would, for the clock or a cancel, and its own counts (expansions,
+    which mean something else than the planner's iterations) never fire the planner's
+    conditions."""
+
+    condition: Termination
+    progress: Progress
+
+    def started(self) -> AsOf:
+        return AsOf(self.condition.started(), self.progress)
+
+    def reason(self, progress: Progress) -> StopReason | None:
+        return self.condition.reason(self.progress)
+
+    def time_part(self) -> Termination:
+        return self.condition.time_part()
+
+    def cancel_part(self) -> Termination:
+        return self.condition.cancel_part()
+
+    def describe(self) -> dict:
+        return {"as_of": self.condition.describe()}
 
 
 def _compact(parts: tuple[Termination, ...]) -> tuple[Termination, ...]:

@@ -11,6 +11,7 @@ from tilebots.planner.configuration import tile_distances
 from tilebots.planner.move import Move
 from tilebots.planner.problem import Problem
 from tilebots.planner.termination import (
+    AsOf,
     MaxExpanded,
     MaxIterations,
     Never,
@@ -99,3 +100,10 @@ def test_the_state_cap_and_the_termination_stop_the_search():
     bound = RemainingCostBound(problem.workspace, problem.start, problem.goal)
     rare = search(task(problem, heuristic=bound.total), SearchBudget(1_000, 3), MaxExpanded(1))
     assert rare.status is SearchStatus.FOUND and rare.status.finished and rare.expanded == 2
+
+
+def test_an_owners_condition_ignores_the_searchs_counts():
+    # the improver's MaxIterations counts windows: an expansion must not count as one
+    owner = AsOf(MaxIterations(1), Progress(iterations=0))
+    found = search(task(make_problem(ROW)), PLENTY, owner)
+    assert found.status is SearchStatus.FOUND and found.cost == 8

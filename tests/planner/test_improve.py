@@ -10,6 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from tilebots.maps.generator import GeneratorSettings, generate
+from tilebots.planner.astar import SearchStatus
 from tilebots.planner.best import BestPlanner, BestSettings, deadline
 from tilebots.planner.exact import ExactSettings, OptimalPlanner
 from tilebots.planner.improve import Improver, ImproverSettings, grow
@@ -28,7 +29,7 @@ from tilebots.planner.termination import (
     TimeLimit,
 )
 from tilebots.planner.validator import validate_plan
-from tilebots.planner.window import WindowStatus, solve_window
+from tilebots.planner.window import solve_window
 
 from tests.conftest import make_problem
 from tests.executor.instances import random_instance
@@ -66,15 +67,15 @@ def test_the_row_window_is_hand_computed():
     # ssbgg: (0,0)->(0,3) costs 0 + 3 with no robot; then (0,1)->(0,4) costs 2 + 3
     problem = make_problem("ssbgg")
     found = solve_window(problem.workspace, problem.start, None, problem.goal)
-    assert found.status is WindowStatus.FOUND and found.cost == 8
+    assert found.status is SearchStatus.FOUND and found.cost == 8
     assert found.moves == (Move(0, 3), Move(1, 4))
     # the walk to a next pickup counts: with one at (0,3), the robot ends on (0,4) whichever
     # order (the last drop is always (0,4): (0,3) first leaves (0,1) the only leaf), one step
     after = solve_window(problem.workspace, problem.start, None, problem.goal, next_pickup=3)
-    assert after.status is WindowStatus.FOUND and after.cost == 8 + 1
+    assert after.status is SearchStatus.FOUND and after.cost == 8 + 1
     # asking for less than the optimum proves that there is nothing cheaper
     none = solve_window(problem.workspace, problem.start, None, problem.goal, upper=8)
-    assert none.status is WindowStatus.NONE_CHEAPER
+    assert none.status is SearchStatus.EXHAUSTED
 
 
 @settings(
@@ -101,7 +102,7 @@ def test_a_window_over_the_whole_plan_is_the_exact_solvers_problem(instance):
     found = solve_window(
         problem.workspace, problem.start, problem.robot_start, problem.goal, max_expanded=10**6
     )
-    assert found.status is WindowStatus.FOUND and found.cost == optimum.cost.total
+    assert found.status is SearchStatus.FOUND and found.cost == optimum.cost.total
     plan = Plan(found.moves, problem.robot_start)
     assert validate_plan(problem, plan).cost.total == found.cost
 
@@ -129,7 +130,7 @@ def test_every_window_splices_exactly(seed):
             found = solve_window(
                 problem.workspace, configs[i], robots[i], configs[j], after, max_expanded=10**6
             )
-            assert found.status is WindowStatus.FOUND and found.cost <= old
+            assert found.status is SearchStatus.FOUND and found.cost <= old
             spliced = Plan(moves[:i] + found.moves + moves[j:], problem.robot_start)
             check = validate_plan(problem, spliced)
             assert check.valid and check.cost.total == total - old + found.cost

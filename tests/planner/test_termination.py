@@ -1,5 +1,6 @@
 """Termination conditions: the reason each gives, composition, what a nested planner gets
-(:meth:`Termination.time_part`), and a cancel from another thread."""
+(:meth:`Termination.time_part`), what a search run as a planner's step gets (:class:`AsOf`),
+and a cancel from another thread."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import threading
 from tilebots.planner.termination import (
     AllOf,
     AnyOf,
+    AsOf,
     Cancel,
     CancelToken,
     MaxExpanded,
@@ -72,3 +74,19 @@ def test_the_cancel_part_keeps_only_cancels():
     assert (MaxIterations(50) | clock | cancel).cancel_part() is cancel
     assert (clock | MaxNodes(10)).cancel_part() == Never()
     assert (clock & cancel).cancel_part() is cancel
+
+
+def test_a_planners_step_is_asked_with_the_planners_progress():
+    planner = Progress(iterations=3, best_cost=30.0)
+    busy = Progress(iterations=10**6, nodes=10**6, expanded=10**6)
+    # the step's own counts never fire the planner's conditions; the planner's do
+    assert AsOf(MaxIterations(4) | MaxNodes(1), planner).reason(busy) is None
+    assert AsOf(MaxIterations(3), planner).reason(busy) is StopReason.MAX_ITERATIONS
+    assert AsOf(TargetCost(30.0) & MaxIterations(4), planner).reason(busy) is None
+    token = CancelToken()
+    step = AsOf(MaxIterations(4) | Cancel(token), planner)
+    token.cancel()
+    assert step.reason(busy) is StopReason.CANCELLED and step.cancel_part() == Cancel(token)
+    clock = TimeLimit(0.0)
+    assert AsOf(clock, planner).started().reason(busy) is StopReason.TIME
+    assert AsOf(clock, planner).time_part() is clock
