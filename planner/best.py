@@ -1,5 +1,5 @@
 """``--planner best``: the global planners, the exact solver where it can finish, seeded RRT*
-and the improver, chained within one budget (issue 14).
+and the improver, chained within one budget.
 
 The stages, each handed only the clock and the cancel of the caller's termination (plus its
 own share of the time that is left) and each starting from the cheapest plan so far:

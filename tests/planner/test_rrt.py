@@ -160,8 +160,8 @@ def test_a_time_limited_seeded_rrt_returns_at_least_its_seed():
 
 
 def test_seeding_gets_only_the_clock_of_the_termination():
-    # GLC needs 122 moves here; the seed run used to count them against MaxIterations(50)
-    # and stop at move 64, leaving RRT* with no plan at all (issue 9.5).
+    # GLC needs 122 moves here; a seed run that counted them against MaxIterations(50) would
+    # stop at move 64 and leave RRT* with no plan at all.
     problem = generated(seed=0, size=40, n=150, density=0.2)
     glc = glc_planner().solve(problem)
     assert glc.status.solved and len(glc.plan.moves) > 64
