@@ -154,19 +154,13 @@ def search(
 
     Every ``budget.check_every`` expansions the search makes one :class:`Progress` snapshot of
     its own counts (``iterations`` and ``expanded``: expanded states, ``nodes``: states
-    stored), hands it to ``progress`` and asks ``termination.reason`` of it. Of the two ways
-    the exact solver and the windows once polled, this is the sounder: counting conditions
-    (``MaxExpanded``, ``MaxNodes``) see what this search did and the caller learns why it
-    stopped, where asking ``done`` of an empty snapshot let no counting condition fire and
-    lost the reason. It is cheap enough for both: a clock read and a snapshot per
-    ``check_every`` expansions, against a move table and a heuristic per expansion. A caller
-    that runs the search as a step of its own (the improver) hands it its condition as of
-    its own progress (:class:`planner.termination.AsOf`), so that the search's counts,
-    which mean something else, never fire it.
+    stored), hands it to ``progress`` and asks ``termination.reason`` of it; a caller that
+    runs the search as a step of its own (the improver's windows) hands it its condition
+    :class:`planner.termination.AsOf` its own progress.
     """
     workspace, goal, heuristic, finish = task.workspace, task.goal, task.heuristic, task.finish
     allowed = task.allowed
-    limit = task.upper if task.upper is not None else 1 << 62
+    limit = task.upper if task.upper is not None else 1 << 62  # no bound: never reached
     shift = (workspace.size + 1).bit_length()
     robot_mask = (1 << shift) - 1
     # a state's key: bits << shift | robot + 1 (0: no robot yet)
@@ -176,35 +170,33 @@ def search(
     tables: dict[int, MoveTable] = {}
     began = time.perf_counter()
 
-    def result(status: SearchStatus, expanded: int, stop: StopReason) -> SearchResult:
-        return SearchResult(
-            status,
-            expanded=expanded,
-            generated=queued,
-            states=len(best),
-            configurations=len(tables),
-            stop=stop,
-        )
-
-    def found(key: int, cost: int, expanded: int) -> SearchResult:
-        moves = []
+    def result(
+        status: SearchStatus,
+        expanded: int,
+        stop: StopReason = StopReason.COMPLETED,
+        key: int | None = None,
+        cost: int = 0,
+    ) -> SearchResult:
+        """The outcome; with ``key`` (a goal state), the moves that reach it."""
+        steps = []
         while key in parent:
             key, pickup, dropoff = parent[key]
-            moves.append(Move(pickup, dropoff))
+            steps.append(Move(pickup, dropoff))
         return SearchResult(
-            SearchStatus.FOUND,
-            tuple(reversed(moves)),
+            status,
+            tuple(reversed(steps)),
             cost,
             expanded,
             queued,
             len(best),
             len(tables),
+            stop,
         )
 
     h = heuristic(task.start, task.robot)
     queued = 1
     if h >= limit:
-        return result(SearchStatus.EXHAUSTED, 0, StopReason.COMPLETED)
+        return result(SearchStatus.EXHAUSTED, 0)
     # (f, kind, h, insertion counter, key); a final entry's h is its finish
     queue: list[tuple[int, int, int, int, int]] = [(h, _REGULAR, h, 0, start_key)]
     expanded = 0
@@ -212,14 +204,14 @@ def search(
     while queue:
         f, kind, h, _, key = heapq.heappop(queue)
         if kind == _FINAL:
-            return found(key, f, expanded)
+            return result(SearchStatus.FOUND, expanded, key=key, cost=f)
         g = f - h
         if g > best[key]:
             continue
         bits, robot = key >> shift, (key & robot_mask) - 1
         if bits == goal:
             if finish is None:
-                return found(key, g, expanded)
+                return result(SearchStatus.FOUND, expanded, key=key, cost=g)
             end = finish(None if robot < 0 else robot)
             if g + end < limit:
                 heapq.heappush(queue, (g + end, _FINAL, end, queued, key))
@@ -227,6 +219,10 @@ def search(
         if expanded >= cap:
             return result(SearchStatus.CAPPED, expanded, StopReason.MAX_EXPANDED)
         expanded += 1
+        # The search's own counts, not an empty snapshot: counting conditions (MaxExpanded,
+        # MaxNodes) then see what it did, and the caller learns why it stopped. A clock read
+        # and a snapshot per check_every expansions cost nothing beside an expansion's move
+        # table and heuristics, so the exact solver and the windows poll alike.
         if expanded % every == 0:
             snapshot = Progress(
                 iterations=expanded,
@@ -259,4 +255,4 @@ def search(
                     continue
                 heapq.heappush(queue, (cost + h, _REGULAR, h, queued, next_key))
                 queued += 1
-    return result(SearchStatus.EXHAUSTED, expanded, StopReason.COMPLETED)
+    return result(SearchStatus.EXHAUSTED, expanded)
