@@ -10,12 +10,15 @@ solver uses it as its heuristic and every plan reports it (docs/optimal.md has t
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 from tilebots.planner.configuration import Configuration, cells_of
-from tilebots.planner.problem import Problem
 from tilebots.planner.workspace import Workspace
+
+if TYPE_CHECKING:  # a Problem holds its StartBound: bounds.py is imported by problem.py
+    from tilebots.planner.problem import Problem
 
 
 def carry_lower_bound(start: Configuration, goal: Configuration) -> int:

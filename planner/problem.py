@@ -4,14 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 from tilebots.maps.tilemap import Cell, TileMap
+from tilebots.planner.bounds import StartBound
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.workspace import Workspace
-
-if TYPE_CHECKING:
-    from tilebots.planner.bounds import StartBound
 
 
 class ProblemError(ValueError):
@@ -52,8 +49,6 @@ class Problem:
         """The lower bounds from ``S0`` (planner/bounds.py), computed once per problem: the
         planner's optimality check, the self-check of its plan and the plan file all read
         them, and on a 200x200 map with n = 1,000 they take seconds."""
-        from tilebots.planner.bounds import StartBound
-
         return StartBound(self)
 
     def with_robot_start(self, robot_start: int | None) -> Problem:
