@@ -9,21 +9,19 @@
 - :func:`order_allows`: the precedences of a task that has its turn: its tile got there and its
   dropoff is not a resting relay tile.
 
-Cells are the workspace's flat indices; sets of cells are ``int`` bit masks.
+Cells are the workspace's flat indices; sets of cells are ``int`` bit masks. Whether the
+walkable tiles stay one piece and whether a cell touches them are the tick rules' questions,
+asked in the same words (connectivity.py: :func:`picks_keep_connected` of a
+:class:`MaskGround`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Collection, Iterable, Sequence
 
+from tilebots.executor.check.connectivity import MaskGround, picks_keep_connected
 from tilebots.executor.core.tasks import Task
-from tilebots.planner.configuration import (
-    RING,
-    RING_JOINED,
-    Configuration,
-    cells_of,
-    is_connected_bits,
-)
+from tilebots.planner.configuration import Configuration
 from tilebots.planner.move import Move, check_move
 from tilebots.planner.workspace import Workspace
 
@@ -50,25 +48,23 @@ def safe_to_pick(
     rest = walkable & ~(1 << pickup)
     if not rest:
         return False
-    if not (connected and _round_keeps_connected(workspace, rest, pickup)):
-        cells = cells_of(rest)
-        if not is_connected_bits(workspace, rest, cells):
-            return False
-    neighbours = workspace.neighbours
-    # The tiles being picked must stay attached.
-    if not all(any(rest >> nb & 1 for nb in neighbours[cell]) for cell in (*attached, pickup)):
+    ground = MaskGround(workspace)
+    if not picks_keep_connected(ground, rest, (pickup,), connected):
         return False
-    return anchored(neighbours, rest, (*dropoffs, dropoff))
+    # The tiles being picked must stay attached.
+    if not all(ground.touches(rest, cell) for cell in (*attached, pickup)):
+        return False
+    return anchored(ground, rest, (*dropoffs, dropoff))
 
 
-def anchored(neighbours: Sequence[tuple[int, ...]], tiles: int, dropoffs: Sequence[int]) -> bool:
+def anchored(ground: MaskGround, tiles: int, dropoffs: Sequence[int]) -> bool:
     """Whether every dropoff of ``dropoffs`` can be placed on ``tiles`` in some order: it
     touches them, or the dropoff of another tile in flight that can (placed first).
 
     A crawling structure's next tile lands next to the last one: its pick need not wait for
     that tile to be down, only its place does (a bucket brigade carries both at once).
     """
-    waiting = [d for d in dropoffs if not any(tiles >> nb & 1 for nb in neighbours[d])]
+    waiting = [d for d in dropoffs if not ground.touches(tiles, d)]
     if not waiting:
         return True
     placed = tiles
@@ -76,25 +72,13 @@ def anchored(neighbours: Sequence[tuple[int, ...]], tiles: int, dropoffs: Sequen
         if cell not in waiting:
             placed |= 1 << cell
     while waiting:
-        ready = [d for d in waiting if any(placed >> nb & 1 for nb in neighbours[d])]
+        ready = [d for d in waiting if ground.touches(placed, d)]
         if not ready:
             return False
         for cell in ready:
             placed |= 1 << cell
             waiting.remove(cell)
     return True
-
-def _round_keeps_connected(workspace: Workspace, rest: int, cell: int) -> bool:
-    """Whether the tiles round ``cell`` join its tile neighbours in ``rest`` (a sufficient
-    test that taking ``cell`` from connected tiles leaves ``rest`` connected)."""
-    row, col = divmod(cell, workspace.width)
-    height, width = workspace.height, workspace.width
-    pattern = 0
-    for k, (dr, dc) in enumerate(RING):
-        inside = 0 <= row + dr < height and 0 <= col + dc < width
-        if inside and rest >> (cell + dr * width + dc) & 1:
-            pattern |= 1 << k
-    return RING_JOINED[pattern]
 
 
 def valid_in_order(config: Configuration, moves: Sequence[Move]) -> bool:

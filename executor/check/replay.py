@@ -6,13 +6,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from tilebots.executor.check.rules import (
-    ScheduleViolation,
-    TickRules,
-    World,
-    start_world,
-    tiles_connected,
-)
+from tilebots.executor.check.connectivity import CellGround
+from tilebots.executor.check.rules import ScheduleViolation, TickRules, World, start_world
 from tilebots.executor.core.records import Scheduling
 from tilebots.executor.core.schedule import Schedule
 from tilebots.maps.tilemap import Cell
@@ -36,7 +31,7 @@ def replay(world: World, schedule: Schedule, goal: frozenset[Cell]) -> World:
     when the last tick does not leave exactly ``goal`` with no robot carrying."""
     # The tiles stay one piece from tick to tick once they are (every tick checks it).
     rules = TickRules(world)
-    joined = tiles_connected(world.tiles)
+    joined = CellGround.connected(world.tiles)
     for index in range(schedule.makespan):
         rules.apply(index + 1, schedule.ticks[index], joined)
     world = rules.world()
@@ -52,8 +47,6 @@ def check_goal(world: World, schedule: Schedule, goal: frozenset[Cell]) -> None:
             f"after tick {schedule.makespan}: {missing} goal cells are empty"
             + (", a robot still carries a tile" if any(r.carrying for r in world.robots) else "")
         )
-
-
 
 
 def accepted(problem: Problem, starts: tuple[int, ...], scheduling: Scheduling) -> bool:

@@ -3,9 +3,11 @@ tiles, the obstacles, every robot's state), the world before the first tick, and
 actions applied with every rule checked (:class:`TickRules`, :func:`step`), or
 :class:`ScheduleViolation` naming the tick, the robot and the rule.
 
-This is the one statement of the rules in the executor: the replay of whole schedules
-(replay.py), the robots' driving (driving.py) and the joint search build on it; the tests
-check its verdicts again with their own, independent checker.
+This is the one statement of the rules in the executor, but for the rule that the tiles stay
+one piece after the picks and at the end of the tick: connectivity.py states that one, for the
+pick rules and the joint search too. The replay of whole schedules (replay.py), the robots'
+driving (driving.py) and the joint search build on it; the tests check its verdicts again
+with their own, independent checker.
 """
 
 from __future__ import annotations
@@ -13,9 +15,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from tilebots.maps.tilemap import Cell, neighbours
-from tilebots.planner.configuration import RING, RING_JOINED
+from tilebots.executor.check.connectivity import (
+    CellGround,
+    picks_keep_connected,
+    places_keep_connected,
+)
+from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Action, ActionKind, RobotState
+
+_CELLS = CellGround()
+"""The world's tiles, a set of ``(row, col)`` cells, for the connectivity rule."""
 
 
 class ScheduleViolation(ValueError):
@@ -54,7 +63,7 @@ def start_world(
 def step(world: World, tick: int, actions: Sequence[Action], connected: bool = False) -> World:
     """The world after one tick, or :class:`ScheduleViolation` naming the broken rule;
     ``connected``: the tiles of ``world`` are known to be one piece (a pick then needs only
-    a look around the picked tile, see :func:`_pick_keeps_connected`)."""
+    a look around the picked tile, see :func:`connectivity.picks_keep_connected`)."""
     rules = TickRules(world)
     rules.apply(tick, actions, connected)
     return rules.world()
@@ -155,15 +164,12 @@ class TickRules:
         after_picks = tiles - picked if picked else tiles
         after = after_picks | placed if placed else after_picks
         # Moves alone cannot change the tiles, so only ticks that pick or place need the check.
-        if (
-            picked
-            and not (connected and _pick_keeps_connected(after_picks, picked))
-            and not tiles_connected(after_picks)
-        ):
+        if picked and not picks_keep_connected(_CELLS, after_picks, picked, connected):
             raise ScheduleViolation(f"tick {tick}: the tiles come apart after the picks")
-        # A connected ground stays connected when every placed tile touches it.
-        attached = all(any(nb in after_picks for nb in neighbours(cell)) for cell in placed)
-        if placed and not attached and not tiles_connected(after):
+        # The tiles after the picks are taken as one piece: the check above found them so, or
+        # nothing was picked and a robot carries a tile, which it picked on a tick whose check
+        # found them so, every tick since keeping them so.
+        if placed and not places_keep_connected(_CELLS, after_picks, after, placed, True):
             raise ScheduleViolation(f"tick {tick}: the tiles come apart at the end of the tick")
         self.tiles = after
 
@@ -176,31 +182,3 @@ class TickRules:
         tick: int, robot: int, kind: ActionKind, cell: Cell, rule: str
     ) -> ScheduleViolation:
         return ScheduleViolation(f"tick {tick}: robot {robot}: {kind.value} {list(cell)}: {rule}")
-
-
-def tiles_connected(cells: frozenset[Cell]) -> bool:
-    """Whether ``cells`` are one 4-connected piece (a search from one cell reaches all)."""
-    if not cells:
-        return True
-    start = next(iter(cells))
-    seen = {start}
-    stack = [start]
-    while stack:
-        r, c = stack.pop()
-        for nb in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
-            if nb in cells and nb not in seen:
-                seen.add(nb)
-                stack.append(nb)
-    return len(seen) == len(cells)
-
-
-def _pick_keeps_connected(after: frozenset[Cell], picked: set[Cell]) -> bool:
-    """A sufficient local test that taking one tile from a connected set of tiles leaves
-    ``after`` connected: its remaining edge neighbours are joined by tiles around it
-    (:data:`RING_JOINED`). ``False`` means "do not know": the caller searches the whole
-    set."""
-    if len(picked) != 1:
-        return False
-    r, c = next(iter(picked))
-    pattern = sum(1 << k for k, (dr, dc) in enumerate(RING) if (r + dr, c + dc) in after)
-    return RING_JOINED[pattern]
