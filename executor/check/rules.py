@@ -3,11 +3,14 @@ tiles, the obstacles, every robot's state), the world before the first tick, and
 actions applied with every rule checked (:class:`TickRules`, :func:`step`), or
 :class:`ScheduleViolation` naming the tick, the robot and the rule.
 
-This is the one statement of the rules in the executor, but for the rule that the tiles stay
-one piece after the picks and at the end of the tick: connectivity.py states that one, for the
-pick rules and the joint search too. The replay of whole schedules (replay.py), the robots'
-driving (driving.py) and the joint search build on it; the tests check its verdicts again
-with their own, independent checker.
+The rules are stated once in the executor, in three pieces: what one robot may do
+(actions.py: a move onto a tile, a pick of a free tile, a place on a free cell), what the
+robots of one tick may not do together (here, :meth:`TickRules.apply`: no two pick one tile or
+place on one cell, no two end on one cell, none swap, none ends on a tile being picked), and
+that the tiles stay one piece after the picks and at the end of the tick (connectivity.py,
+which the pick rules share). The replay of whole schedules (replay.py), the robots' driving
+(driving.py) and the joint search build on :class:`TickRules`; the tests check its verdicts
+again with their own, independent checker.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from tilebots.executor.check.actions import PERMITTED, Target, broken_rule
 from tilebots.executor.check.connectivity import (
     CellGround,
     picks_keep_connected,
@@ -25,6 +29,9 @@ from tilebots.robots.model import Action, ActionKind, RobotState
 
 _CELLS = CellGround()
 """The world's tiles, a set of ``(row, col)`` cells, for the connectivity rule."""
+
+# Bound once: an enum's members are slow to look up for every action of every tick.
+_TILE, _TAKEN, _FREE, _BLOCKED = Target
 
 
 class ScheduleViolation(ValueError):
@@ -108,6 +115,7 @@ class TickRules:
         standing: set[Cell] | None = None
         moved: list[int] = []
         move, pick, wait = ActionKind.MOVE, ActionKind.PICK, ActionKind.WAIT
+        carrying, permitted = self.carrying, PERMITTED
         for index, action in enumerate(actions):
             kind = action.kind
             if kind is wait:
@@ -119,35 +127,36 @@ class TickRules:
             if abs(here[0] - cell[0]) + abs(here[1] - cell[1]) != 1:
                 raise self._broken(tick, action.robot, kind, cell, "not edge-adjacent to its cell")
             self.states[index] = None
+            carries = carrying[index]
+            if cell in tiles:
+                if standing is None:
+                    standing = set(before)
+                target = _TAKEN if cell in standing or cell in picked else _TILE
+            elif self._inside(cell) and cell not in self.obstacles and cell not in placed:
+                target = _FREE
+            else:
+                target = _BLOCKED
+            if kind not in permitted[carries][target]:
+                rule = broken_rule(kind, carries, target)
+                assert rule is not None
+                raise self._broken(tick, action.robot, kind, cell, rule)
             if kind is move:
-                if cell not in tiles:
-                    raise self._broken(tick, action.robot, kind, cell, "no tile there")
                 cells[index] = cell
                 moved.append(index)
             elif kind is pick:
-                if self.carrying[index]:
-                    raise self._broken(tick, action.robot, kind, cell, "already carries a tile")
-                if standing is None:
-                    standing = set(before)
-                if cell not in tiles or cell in standing or cell in picked:
-                    raise self._broken(tick, action.robot, kind, cell, "no free tile to pick")
                 picked.add(cell)
-                self.carrying[index] = True
+                carrying[index] = True
             else:
-                if not self.carrying[index]:
-                    raise self._broken(tick, action.robot, kind, cell, "carries no tile")
-                if not self._free(cell) or cell in placed:
-                    raise self._broken(tick, action.robot, kind, cell, "the cell is not free")
                 placed.add(cell)
-                self.carrying[index] = False
+                carrying[index] = False
         if moved:
             if len(set(cells)) != len(cells):
                 raise ScheduleViolation(f"tick {tick}: two robots share a cell")
             if len(moved) > 1:  # a swap moves two robots
                 for index in moved:
-                    target = cells[index]
+                    target_cell = cells[index]
                     # The robots are few: a look along the cells beats building an index.
-                    other = before.index(target) if target in before else index
+                    other = before.index(target_cell) if target_cell in before else index
                     if other != index and cells[other] == before[index]:
                         # The first robot of a swap in robot order comes first.
                         raise ScheduleViolation(
@@ -173,9 +182,8 @@ class TickRules:
             raise ScheduleViolation(f"tick {tick}: the tiles come apart at the end of the tick")
         self.tiles = after
 
-    def _free(self, cell: Cell) -> bool:
-        inside = 0 <= cell[0] < self.height and 0 <= cell[1] < self.width
-        return inside and cell not in self.obstacles and cell not in self.tiles
+    def _inside(self, cell: Cell) -> bool:
+        return 0 <= cell[0] < self.height and 0 <= cell[1] < self.width
 
     @staticmethod
     def _broken(
