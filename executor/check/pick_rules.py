@@ -49,7 +49,7 @@ def safe_to_pick(
     if not rest:
         return False
     ground = MaskGround(workspace)
-    if not picks_keep_connected(ground, rest, (pickup,), connected):
+    if not picks_keep_connected(ground, rest, 1 << pickup, connected):
         return False
     # The tiles being picked must stay attached.
     if not all(ground.touches(rest, cell) for cell in (*attached, pickup)):
