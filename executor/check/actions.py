@@ -3,10 +3,11 @@ a free tile while carrying nothing, a place on a free cell while carrying a tile
 
 :func:`broken_rule` is the one statement of these rules, over what the action's cell holds
 (:class:`Target`) and whether the robot carries a tile; :data:`PERMITTED` is the same rules
-tabulated, for the hot paths that ask them for every action (the tick rules of rules.py ask
-the table and word a refusal with :func:`broken_rule`). That the cell is edge-adjacent to the
-robot's is the robot model's rule (``robots.model.adjacent``); the rules between the robots
-of one tick and the tiles' connectivity are rules.py's and connectivity.py's.
+tabulated, for the hot paths that ask them for every action: the tick rules of rules.py ask
+the table and word a refusal with :func:`broken_rule`; the joint search (joint/search.py)
+lists a robot's options from it. That the cell is edge-adjacent to the robot's is the robot
+model's rule (``robots.model.adjacent``); the rules between the robots of one tick and the
+tiles' connectivity are rules.py's and connectivity.py's.
 """
 
 from __future__ import annotations

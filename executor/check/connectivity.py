@@ -3,14 +3,16 @@ tick's picks and at its end" (docs/formats.md, "Schedule"), and the local tests 
 without a search of all the tiles.
 
 :func:`picks_keep_connected` and :func:`places_keep_connected` are the one statement of the
-rule; the tick rules (rules.py) and the pick rules (pick_rules.py) call them. They ask a
-:class:`Ground`, which holds a set of tiles in one form. The look round one cell is
-:data:`RING_JOINED` of planner/configuration.py, read off a mask in a few shifts
-(:data:`WINDOW_JOINED`):
+rule; the tick rules (rules.py), the pick rules (pick_rules.py) and the joint search
+(joint/search.py) call them. They ask a :class:`Ground`, which holds a set of tiles in one
+form. The look round one cell is :data:`RING_JOINED` of planner/configuration.py, read off
+a mask in a few shifts (:data:`WINDOW_JOINED`):
 
 - :class:`CellGround`: a set of ``(row, col)`` cells (the tick rules);
 - :class:`MaskGround`: a bit mask over a workspace's flat cells, searched tile by tile (the
-  pick rules, on workspaces of any size).
+  pick rules, on workspaces of any size);
+- :class:`FloodGround`: the same masks, searched by shifting the whole mask at once (the joint
+  search, whose tiles are few).
 """
 
 from __future__ import annotations
@@ -180,3 +182,27 @@ class MaskGround:
         cell, asked of its neighbours alone)."""
         # The workspace's neighbours leave obstacles out, and no tile lies on one.
         return any(tiles >> nb & 1 for nb in self.neighbours[cell])
+
+
+class FloodGround(MaskGround):
+    """Sets of cells as bit masks, as :class:`MaskGround`, searched by growing a mask from one
+    tile a step in every direction at once: a few operations on the whole mask per step,
+    quicker than a search tile by tile where the tiles are few."""
+
+    def connected(self, tiles: int) -> bool:
+        if not tiles:
+            return True
+        grown = tiles & -tiles
+        width, not_first, not_last = self.width, self.not_first, self.not_last
+        while True:
+            # The step of touching(), inline: the flood is the joint search's hottest test.
+            wider = (
+                grown
+                | ((grown << 1) & not_first)
+                | ((grown >> 1) & not_last)
+                | (grown << width)
+                | (grown >> width)
+            ) & tiles
+            if wider == grown:
+                return grown == tiles
+            grown = wider

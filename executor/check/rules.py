@@ -7,9 +7,12 @@ The rules are stated once in the executor, in three pieces: what one robot may d
 (actions.py: a move onto a tile, a pick of a free tile, a place on a free cell), what the
 robots of one tick may not do together (here, :meth:`TickRules.apply`: no two pick one tile or
 place on one cell, no two end on one cell, none swap, none ends on a tile being picked), and
-that the tiles stay one piece after the picks and at the end of the tick (connectivity.py,
-which the pick rules share). The replay of whole schedules (replay.py), the robots' driving
-(driving.py) and the joint search build on :class:`TickRules`; the tests check its verdicts
+that the tiles stay one piece after the picks and at the end of the tick (connectivity.py).
+The replay of whole schedules (replay.py) and the robots' driving (driving.py) build on
+:class:`TickRules`; the pick rules (pick_rules.py) ask connectivity.py; the joint search
+(joint/search.py) lists its options from actions.py and keeps its tiles connected with
+connectivity.py, and checks the rules between its robots on bit masks, a fast form of those
+here (every schedule it finds is replayed here all the same). The tests check the verdicts
 again with their own, independent checker.
 """
 

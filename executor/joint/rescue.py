@@ -14,14 +14,13 @@ from tilebots.executor.joint.search import (
     JointResult,
     JointStatus,
     Situation,
-    cells_of,
     joint_search,
     situation_after,
     start_situation,
 )
 from tilebots.executor.scheduler.loop import ONE_ACTING, Stall, blocked_message
 from tilebots.executor.search.walks import walk
-from tilebots.planner.configuration import Configuration
+from tilebots.planner.configuration import Configuration, cells_of
 from tilebots.planner.move import Move
 from tilebots.planner.problem import Problem
 from tilebots.planner.workspace import Workspace

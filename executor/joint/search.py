@@ -17,6 +17,13 @@ picks or places, under the rules the simulator checks (docs/formats.md, "Schedul
 - after the picks the tiles are connected, at the end of the tick too, robots stand on tiles,
   no two share a cell and none swap.
 
+The rules are the tick rules' own (executor/check/): a robot's options are those that
+check/actions.py permits (:data:`PERMITTED`), and the tiles stay one piece as
+check/connectivity.py says (a :class:`FloodGround` of masks). Only the rules between the
+robots of a tick (no two pick one tile or place on one cell, none ends where another ends or
+picks, none swap) are checked here, on bit masks as the joint choices are built: a fast form
+of those of check/rules.py, whose :class:`TickRules` replays every schedule found.
+
 The search is A* on the ticks (the heuristic: the work left shared among the robots), with
 states that differ only in which robot is where counted once. It either finds a schedule, or
 explores every state reachable under these rules (then no schedule exists that starts the
@@ -33,6 +40,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations, count
 
+from tilebots.executor.check.actions import PERMITTED, Target
+from tilebots.executor.check.connectivity import (
+    FloodGround,
+    picks_keep_connected,
+    places_keep_connected,
+)
+from tilebots.planner.configuration import cells_of
 from tilebots.planner.move import Move
 from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
@@ -156,35 +170,6 @@ def situation_after(
     return situation, tuple(started)
 
 
-class _Grid:
-    """Bit-parallel connectivity over the workspace's flat cells."""
-
-    def __init__(self, workspace: Workspace) -> None:
-        self.width = workspace.width
-        size = workspace.size
-        left = sum(1 << i for i in range(0, size, self.width))
-        right = sum(1 << i for i in range(self.width - 1, size, self.width))
-        self.not_left = ((1 << size) - 1) & ~left
-        self.not_right = ((1 << size) - 1) & ~right
-
-    def connected(self, bits: int) -> bool:
-        if not bits:
-            return True
-        grown = bits & -bits
-        width, not_left, not_right = self.width, self.not_left, self.not_right
-        while True:
-            wider = (
-                grown
-                | ((grown << 1) & not_left)
-                | ((grown >> 1) & not_right)
-                | (grown << width)
-                | (grown >> width)
-            ) & bits
-            if wider == grown:
-                return grown == bits
-            grown = wider
-
-
 WEIGHT = 4
 """How much the estimate of the ticks left counts against the ticks so far: above 1 the
 search finds a schedule sooner, not always the shortest (it is compared with the scheduler's
@@ -194,6 +179,11 @@ anyway, and where the scheduler found none any schedule is a gain)."""
 # Options of one robot in one tick: (kind, target cell, offset of the new move it starts or
 # -1); kinds as small ints for speed.
 _WAIT, _MOVE, _PICK_NEW, _PICK_RELAY, _PLACE, _RELAY = range(6)
+
+# The rules' actions and targets (check/actions.py), bound once: an enum's members are slow to
+# look up for every option.
+_MOVE_KIND, _PICK_KIND = ActionKind.MOVE, ActionKind.PICK
+_TILE, _TAKEN, _FREE = Target.TILE, Target.TAKEN, Target.FREE
 
 
 def joint_search(
@@ -219,8 +209,9 @@ def joint_search(
     goal_started = len(moves) if until is None else until
     robots = len(situation.cells)
     neighbours = workspace.neighbours
-    free = workspace.free
-    grid = _Grid(workspace)
+    ground = FloodGround(workspace)
+    # Every tick the search takes keeps the tiles one piece: if the start's are, every state's are.
+    joined = ground.connected(situation.tiles)
     wait_cap = durations.longest - 1
     need_move, need_pick, need_place = durations.move - 1, durations.pick - 1, durations.place - 1
     # Dropoffs of the moves from the i-th on: no relay tile may rest there.
@@ -263,28 +254,34 @@ def joint_search(
         own: list[tuple] = [(_WAIT, here, here_bit, 0, 0, 0, 0, 0, 0, carries)]
         if r in frozen:
             return own
+        permitted = PERMITTED[carries]
         for nb in neighbours[here]:
             bit = 1 << nb
-            if tiles & bit:
-                if ready >= need_move:
-                    own.append((_MOVE, nb, bit, 0, 0, 0, 0, 0, 0, carries))
-                if carries or standing & bit or ready < need_pick:
-                    continue
-                if resting & bit:
-                    own.append((_PICK_RELAY, nb, here_bit, bit, 0, 0, bit, 0, 0, True))
-                    continue
-                for offset in range(min(robots, goal_started - started)):
-                    move = moves[started + offset]
-                    if move.pickup == nb:
-                        new = 1 << move.dropoff
-                        option = (_PICK_NEW, nb, here_bit, bit, 0, 0, 0, 1 << offset, new)
-                        own.append((*option, True))
-                        break
-            elif carries and free[nb] and ready >= need_place:
-                if dropoffs & bit:
-                    own.append((_PLACE, nb, here_bit, 0, bit, bit, 0, 0, 0, False))
-                elif not later_dropoffs[started] & bit:
-                    own.append((_RELAY, nb, here_bit, 0, bit, 0, 0, 0, 0, False))
+            # What the cell holds at the tick's start (the workspace's neighbours are free
+            # cells); the robots' picks and places among themselves are the joint choice's.
+            target = (_TAKEN if standing & bit else _TILE) if tiles & bit else _FREE
+            for kind in permitted[target]:
+                if kind is _MOVE_KIND:
+                    if ready >= need_move:
+                        own.append((_MOVE, nb, bit, 0, 0, 0, 0, 0, 0, carries))
+                elif kind is _PICK_KIND:
+                    if ready < need_pick:
+                        continue
+                    if resting & bit:
+                        own.append((_PICK_RELAY, nb, here_bit, bit, 0, 0, bit, 0, 0, True))
+                        continue
+                    for offset in range(min(robots, goal_started - started)):
+                        move = moves[started + offset]
+                        if move.pickup == nb:
+                            new = 1 << move.dropoff
+                            option = (_PICK_NEW, nb, here_bit, bit, 0, 0, 0, 1 << offset, new)
+                            own.append((*option, True))
+                            break
+                elif ready >= need_place:
+                    if dropoffs & bit:
+                        own.append((_PLACE, nb, here_bit, 0, bit, bit, 0, 0, 0, False))
+                    elif not later_dropoffs[started] & bit:
+                        own.append((_RELAY, nb, here_bit, 0, bit, 0, 0, 0, 0, False))
         return own
 
     start = (
@@ -434,9 +431,15 @@ def joint_search(
                 )
                 if identity in seen:
                     continue
-                if picks and not grid.connected(after_picks):
+                # No look round a single pick: most picks tried here part the tiles, which only
+                # a search tells, and the flood of a few tiles is quick.
+                if picks and not picks_keep_connected(ground, after_picks, picks, False):
                     continue
-                if places and not grid.connected(after_places):
+                # The tiles after the picks are one piece: the check above found them so, or
+                # there were none, and every state's are when the start's are.
+                if places and not places_keep_connected(
+                    ground, after_picks, after_places, places, bool(picks) or joined
+                ):
                     continue
                 if len(seen) >= budget:
                     return JointResult(JointStatus.BUDGET, (), len(seen))
@@ -465,16 +468,6 @@ def _cells_after(cells: tuple[int, ...], choice: tuple) -> tuple[int, ...]:
 def _summary(state: tuple) -> tuple:
     cells, carrying, _, _, started, dropoffs, resting = state
     return cells, carrying, started, dropoffs, resting
-
-
-def cells_of(bits: int) -> list[int]:
-    """The cells of the mask ``bits``, ascending."""
-    found = []
-    while bits:
-        low = bits & -bits
-        found.append(low.bit_length() - 1)
-        bits ^= low
-    return found
 
 
 def _ticks(workspace: Workspace, node: int, parents: list[int], actions: list) -> tuple:
