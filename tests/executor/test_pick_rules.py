@@ -3,11 +3,17 @@ reachable, moves valid in a new order, and a task's precedences."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from tilebots.executor.check.pick_rules import order_allows, safe_to_pick, valid_in_order
 from tilebots.executor.core.tasks import Task
+from tilebots.maps.mapfile import read_map
 from tilebots.planner.move import Move
+from tilebots.planner.problem import Problem
 
 from tests.conftest import make_problem
+
+PAPER = Path(__file__).resolve().parents[2] / "maps" / "paper"
 
 # A line of four tiles with free cells below.
 LINE = """
@@ -55,6 +61,22 @@ def test_a_dropoff_may_hang_on_the_dropoff_of_a_tile_in_flight():
     assert not safe_to_pick(ws, bits, at((0, 0)), at((1, 0)), (), ())
     # A tile in flight to (1, 0) hangs on the new dropoff (1, 1) in turn.
     assert safe_to_pick(ws, bits, at((0, 0)), at((1, 1)), (), (at((1, 0)),))
+
+
+def test_knowing_the_walkable_tiles_are_one_piece_changes_no_verdict():
+    # With ``connected`` a look round the pickup may settle a pick without a search: on the
+    # start of every paper map, each tile's verdict is the same either way.
+    verdicts = []
+    for number in range(1, 6):
+        problem = Problem.from_map(read_map(PAPER / f"map{number}.map"))
+        ws, config = problem.workspace, problem.start
+        boundary = config.boundary()
+        for i, cell in enumerate(config.cells):
+            dropoff = boundary[i % len(boundary)]
+            searched = safe_to_pick(ws, config.bits, cell, dropoff, (), ())
+            assert safe_to_pick(ws, config.bits, cell, dropoff, (), (), connected=True) == searched
+            verdicts.append(searched)
+    assert any(verdicts) and not all(verdicts)
 
 
 def test_moves_valid_in_order():
