@@ -3,9 +3,17 @@ tiles, the obstacles, every robot's state), the world before the first tick, and
 actions applied with every rule checked (:class:`TickRules`, :func:`step`), or
 :class:`ScheduleViolation` naming the tick, the robot and the rule.
 
-This is the one statement of the rules in the executor: the replay of whole schedules
-(replay.py), the robots' driving (driving.py) and the joint search build on it; the tests
-check its verdicts again with their own, independent checker.
+The rules are stated once in the executor, in three pieces: what one robot may do
+(actions.py: a move onto a tile, a pick of a free tile, a place on a free cell), what the
+robots of one tick may not do together (here, :meth:`TickRules.apply`: no two pick one tile or
+place on one cell, no two end on one cell, none swap, none ends on a tile being picked), and
+that the tiles stay one piece after the picks and at the end of the tick (connectivity.py).
+The replay of whole schedules (replay.py) and the robots' driving (driving.py) build on
+:class:`TickRules`; the pick rules (pick_rules.py) ask connectivity.py; the joint search
+(joint/search.py) lists its options from actions.py and keeps its tiles connected with
+connectivity.py, and checks the rules between its robots on bit masks, a fast form of those
+here (every schedule it finds is replayed here all the same). The tests check the verdicts
+again with their own, independent checker.
 """
 
 from __future__ import annotations
@@ -13,9 +21,20 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from tilebots.maps.tilemap import Cell, neighbours
-from tilebots.planner.configuration import RING, RING_JOINED
+from tilebots.executor.check.actions import PERMITTED, Target, broken_rule
+from tilebots.executor.check.connectivity import (
+    CellGround,
+    picks_keep_connected,
+    places_keep_connected,
+)
+from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Action, ActionKind, RobotState
+
+_CELLS = CellGround()
+"""The world's tiles, a set of ``(row, col)`` cells, for the connectivity rule."""
+
+# Bound once: an enum's members are slow to look up for every action of every tick.
+_TILE, _TAKEN, _FREE, _BLOCKED = Target
 
 
 class ScheduleViolation(ValueError):
@@ -54,7 +73,7 @@ def start_world(
 def step(world: World, tick: int, actions: Sequence[Action], connected: bool = False) -> World:
     """The world after one tick, or :class:`ScheduleViolation` naming the broken rule;
     ``connected``: the tiles of ``world`` are known to be one piece (a pick then needs only
-    a look around the picked tile, see :func:`_pick_keeps_connected`)."""
+    a look around the picked tile, see :func:`connectivity.picks_keep_connected`)."""
     rules = TickRules(world)
     rules.apply(tick, actions, connected)
     return rules.world()
@@ -99,6 +118,7 @@ class TickRules:
         standing: set[Cell] | None = None
         moved: list[int] = []
         move, pick, wait = ActionKind.MOVE, ActionKind.PICK, ActionKind.WAIT
+        carrying, permitted = self.carrying, PERMITTED
         for index, action in enumerate(actions):
             kind = action.kind
             if kind is wait:
@@ -110,35 +130,36 @@ class TickRules:
             if abs(here[0] - cell[0]) + abs(here[1] - cell[1]) != 1:
                 raise self._broken(tick, action.robot, kind, cell, "not edge-adjacent to its cell")
             self.states[index] = None
+            carries = carrying[index]
+            if cell in tiles:
+                if standing is None:
+                    standing = set(before)
+                target = _TAKEN if cell in standing or cell in picked else _TILE
+            elif self._inside(cell) and cell not in self.obstacles and cell not in placed:
+                target = _FREE
+            else:
+                target = _BLOCKED
+            if kind not in permitted[carries][target]:
+                rule = broken_rule(kind, carries, target)
+                assert rule is not None
+                raise self._broken(tick, action.robot, kind, cell, rule)
             if kind is move:
-                if cell not in tiles:
-                    raise self._broken(tick, action.robot, kind, cell, "no tile there")
                 cells[index] = cell
                 moved.append(index)
             elif kind is pick:
-                if self.carrying[index]:
-                    raise self._broken(tick, action.robot, kind, cell, "already carries a tile")
-                if standing is None:
-                    standing = set(before)
-                if cell not in tiles or cell in standing or cell in picked:
-                    raise self._broken(tick, action.robot, kind, cell, "no free tile to pick")
                 picked.add(cell)
-                self.carrying[index] = True
+                carrying[index] = True
             else:
-                if not self.carrying[index]:
-                    raise self._broken(tick, action.robot, kind, cell, "carries no tile")
-                if not self._free(cell) or cell in placed:
-                    raise self._broken(tick, action.robot, kind, cell, "the cell is not free")
                 placed.add(cell)
-                self.carrying[index] = False
+                carrying[index] = False
         if moved:
             if len(set(cells)) != len(cells):
                 raise ScheduleViolation(f"tick {tick}: two robots share a cell")
             if len(moved) > 1:  # a swap moves two robots
                 for index in moved:
-                    target = cells[index]
+                    target_cell = cells[index]
                     # The robots are few: a look along the cells beats building an index.
-                    other = before.index(target) if target in before else index
+                    other = before.index(target_cell) if target_cell in before else index
                     if other != index and cells[other] == before[index]:
                         # The first robot of a swap in robot order comes first.
                         raise ScheduleViolation(
@@ -155,52 +176,20 @@ class TickRules:
         after_picks = tiles - picked if picked else tiles
         after = after_picks | placed if placed else after_picks
         # Moves alone cannot change the tiles, so only ticks that pick or place need the check.
-        if (
-            picked
-            and not (connected and _pick_keeps_connected(after_picks, picked))
-            and not tiles_connected(after_picks)
-        ):
+        if picked and not picks_keep_connected(_CELLS, after_picks, picked, connected):
             raise ScheduleViolation(f"tick {tick}: the tiles come apart after the picks")
-        # A connected ground stays connected when every placed tile touches it.
-        attached = all(any(nb in after_picks for nb in neighbours(cell)) for cell in placed)
-        if placed and not attached and not tiles_connected(after):
+        # The tiles after the picks are taken as one piece: the check above found them so, or
+        # nothing was picked and a robot carries a tile, which it picked on a tick whose check
+        # found them so, every tick since keeping them so.
+        if placed and not places_keep_connected(_CELLS, after_picks, after, placed, True):
             raise ScheduleViolation(f"tick {tick}: the tiles come apart at the end of the tick")
         self.tiles = after
 
-    def _free(self, cell: Cell) -> bool:
-        inside = 0 <= cell[0] < self.height and 0 <= cell[1] < self.width
-        return inside and cell not in self.obstacles and cell not in self.tiles
+    def _inside(self, cell: Cell) -> bool:
+        return 0 <= cell[0] < self.height and 0 <= cell[1] < self.width
 
     @staticmethod
     def _broken(
         tick: int, robot: int, kind: ActionKind, cell: Cell, rule: str
     ) -> ScheduleViolation:
         return ScheduleViolation(f"tick {tick}: robot {robot}: {kind.value} {list(cell)}: {rule}")
-
-
-def tiles_connected(cells: frozenset[Cell]) -> bool:
-    """Whether ``cells`` are one 4-connected piece (a search from one cell reaches all)."""
-    if not cells:
-        return True
-    start = next(iter(cells))
-    seen = {start}
-    stack = [start]
-    while stack:
-        r, c = stack.pop()
-        for nb in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
-            if nb in cells and nb not in seen:
-                seen.add(nb)
-                stack.append(nb)
-    return len(seen) == len(cells)
-
-
-def _pick_keeps_connected(after: frozenset[Cell], picked: set[Cell]) -> bool:
-    """A sufficient local test that taking one tile from a connected set of tiles leaves
-    ``after`` connected: its remaining edge neighbours are joined by tiles around it
-    (:data:`RING_JOINED`). ``False`` means "do not know": the caller searches the whole
-    set."""
-    if len(picked) != 1:
-        return False
-    r, c = next(iter(picked))
-    pattern = sum(1 << k for k, (dr, dc) in enumerate(RING) if (r + dr, c + dc) in after)
-    return RING_JOINED[pattern]
