@@ -105,6 +105,23 @@ def replayed(problem, scheduling, starts, durations=UNIT_DURATIONS):
     return schedule
 
 
+# Five tiles for three robots: the idle ones must stand exactly where no pickup or dropoff
+# needs them (the "random" family, seed 14; no relay needed).
+CRAMPED = """
+ssb.....
+bgg#....
+b.#....#
+"""
+CRAMPED_MOVES = (
+    ((0, 2), (1, 1)),
+    ((2, 0), (2, 1)),
+    ((2, 1), (2, 0)),
+    ((2, 0), (1, 2)),
+    ((0, 1), (0, 2)),
+    ((0, 0), (2, 0)),
+)
+
+
 def moves_of(schedule, robot):
     """A robot's actions other than waits, with their ticks."""
     return [

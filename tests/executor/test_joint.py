@@ -24,23 +24,7 @@ from tilebots.robots.model import ActionKind, Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
-from tests.executor.helpers import LINE, LINE_MOVES, WIDE, moves
-
-# Five tiles for three robots: the idle ones must stand exactly where no pickup or dropoff
-# needs them (the "random" family, seed 14; no relay needed).
-CRAMPED = """
-ssb.....
-bgg#....
-b.#....#
-"""
-CRAMPED_MOVES = (
-    ((0, 2), (1, 1)),
-    ((2, 0), (2, 1)),
-    ((2, 1), (2, 0)),
-    ((2, 0), (1, 2)),
-    ((0, 1), (0, 2)),
-    ((0, 0), (2, 0)),
-)
+from tests.executor.helpers import CRAMPED, CRAMPED_MOVES, LINE, LINE_MOVES, WIDE, moves
 
 NO_STALL_SEARCH = SchedulerSettings(stall_search=0)
 # The scheduler by itself: no joint search, and no portfolio (whose parking, with pauses and

@@ -26,8 +26,7 @@ from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import Action, ActionKind, RobotState
 
 from tests.conftest import make_problem
-from tests.executor.test_joint import CRAMPED, CRAMPED_MOVES, LINE, LINE_MOVES
-from tests.executor.test_multi_robot import moves
+from tests.executor.helpers import CRAMPED, CRAMPED_MOVES, LINE, LINE_MOVES, moves
 
 
 @st.composite
