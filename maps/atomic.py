@@ -9,6 +9,13 @@
 - Refused, before anything is written: an empty name, a directory, a block device or socket, a
   read-only file, a missing directory, and a target that is one of the command's inputs.
 
+A command names all its outputs at once, before any work, in :func:`check_outputs`: each
+:class:`Output` with the option that names it, so that one refusal says which option and path.
+Besides the rules above it refuses two outputs that are one file (``./a``, ``a`` and a link to
+``a`` are one file; two discarding devices such as ``/dev/null`` are allowed), and, for an
+output that must be a regular file (a recording, a journal, a bridge's log: ``stream`` off),
+standard output, a device and a FIFO.
+
 Every failure is an :class:`OutputError` naming the target as the user gave it, never the
 temporary file. A temporary file is removed on any exception, including the ones the CLI
 raises from its signal handlers; :func:`remove_pending` removes any left when the stack could
@@ -23,6 +30,7 @@ import secrets
 import stat
 import sys
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 STDOUT = "-"
 
@@ -107,13 +115,13 @@ def check_writable(
     if status is None:
         directory = os.path.dirname(real) or "."
         if not os.path.isdir(directory):
-            raise OutputError(f"{name}: its directory does not exist")
+            raise OutputError(f"{name}: its folder does not exist")
         if not os.access(directory, os.W_OK):
-            raise OutputError(f"{name}: its directory is not writable")
+            raise OutputError(f"{name}: its folder is not writable")
         return
     mode = status.st_mode
     if stat.S_ISDIR(mode):
-        raise OutputError(f"{name}: is a directory, not a file")
+        raise OutputError(f"{name}: is a folder, not a file")
     if stat.S_ISBLK(mode) or stat.S_ISSOCK(mode):
         raise OutputError(f"{name}: is a block device or socket, not a file")
     if _same_file(status, inputs):
@@ -124,7 +132,7 @@ def check_writable(
     if not os.access(real, os.W_OK) or not mode & 0o222:
         raise OutputError(f"{name}: is read-only")
     if not os.access(os.path.dirname(real) or ".", os.W_OK):
-        raise OutputError(f"{name}: its directory is not writable")
+        raise OutputError(f"{name}: its folder is not writable")
 
 
 def write_text_atomically(
@@ -219,3 +227,82 @@ def remove_pending() -> None:
         with contextlib.suppress(OSError):
             os.unlink(temporary)
         _pending.discard(temporary)
+
+
+@dataclass(frozen=True)
+class Output:
+    """One output of a command: the option that names it (``-o``, ``--save``), the path as
+    given, whether it may be a stream (standard output, a device or FIFO written into) and the
+    files written beside it under other names (a recording's ``NAME.partial.rrd``)."""
+
+    option: str
+    path: str
+    stream: bool = True
+    beside: tuple[str, ...] = ()
+
+    def named(self, path: str | None = None) -> str:
+        """``option path`` for a message; a file beside the output says whose it is."""
+        shown = self.path if path is None or path == self.path else f"{self.path} (its {path})"
+        return f"{self.option} {shown}"
+
+
+def _identity(path: str) -> tuple[object, ...]:
+    """What makes two names one file: device and inode of an existing file, else the real
+    path (``./a``, ``a`` and a link to ``a`` agree)."""
+    try:
+        status = os.stat(path)
+    except OSError:
+        return ("path", os.path.realpath(path))
+    return ("file", status.st_dev, status.st_ino)
+
+
+def _discards(path: str) -> bool:
+    """Whether writing to ``path`` twice loses nothing: a character device that is not
+    standard output (``/dev/null``)."""
+    try:
+        return stat.S_ISCHR(os.stat(path).st_mode) and not is_stdout(path)
+    except OSError:
+        return False
+
+
+def _check_regular(output: Output, path: str) -> None:
+    """An output that must be a regular file: no stream, device, FIFO or socket."""
+    if path == STDOUT or is_stdout(path):
+        raise OutputError(f"{output.named(path)}: must be a file, not standard output")
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return  # absent (its folder is checked by check_writable) or unreadable: said there
+    if not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
+        raise OutputError(f"{output.named(path)}: is a device, FIFO or socket, not a file")
+
+
+def check_outputs(
+    outputs: Iterable[Output | None], inputs: Iterable[str | os.PathLike[str] | None] = ()
+) -> None:
+    """Refuse, with one :class:`OutputError` naming the option and the path, any of
+    ``outputs`` (``None``: an option not given) that cannot or must not be written: the rules
+    of :func:`check_writable`, an output that is one of ``inputs`` or another output, and a
+    stream where a regular file is needed. Call it before any work starts."""
+    sources = [os.fspath(source) for source in inputs if source is not None]
+    taken: dict[tuple[object, ...], str] = {}
+    for output in outputs:
+        if output is None:
+            continue
+        if output.path == "":
+            hint = " (use - for standard output)" if output.stream else ""
+            raise OutputError(f"{output.option}: the file name is empty{hint}")
+        for path in (output.path, *output.beside):
+            if not output.stream:
+                _check_regular(output, path)
+            try:
+                check_writable(path, sources)
+            except OutputError as error:
+                reason = str(error).removeprefix(f"{path}: ")
+                raise OutputError(f"{output.named(path)}: {reason}") from None
+            identity = ("stdout",) if is_stdout(path) else _identity(path)
+            if identity in taken and not _discards(path):
+                raise OutputError(
+                    f"{output.named(path)}: is also {taken[identity]}; one file cannot hold both"
+                )
+            taken.setdefault(identity, output.named(path))

@@ -19,7 +19,13 @@ import pytest
 from tilebots.bridge.cli import main
 from tilebots.bridge.cli.stopping import Stopped
 from tilebots.maps import atomic
-from tilebots.maps.atomic import OutputError, check_writable, write_text_atomically
+from tilebots.maps.atomic import (
+    Output,
+    OutputError,
+    check_outputs,
+    check_writable,
+    write_text_atomically,
+)
 
 MAP = "; name: row\nssbgg\n"
 
@@ -183,3 +189,65 @@ def test_dev_stdout_is_standard_output(tmp_path, into):
         out = (tmp_path / "out.json").read_text()
     assert done.returncode == 0 and json.loads(out)["format"] == "tilebots-plan/1"
     assert done.stderr.startswith("glc: total ")
+
+
+def test_outputs_named_differently_are_one_file(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a.json").write_text("kept\n")
+    (tmp_path / "link.json").symlink_to(tmp_path / "a.json")
+    for other in ("./a.json", str(tmp_path / "a.json"), "link.json", "sub/../a.json"):
+        (tmp_path / "sub").mkdir(exist_ok=True)
+        with pytest.raises(OutputError) as caught:
+            check_outputs([Output("-o", "a.json"), Output("--plan-out", other)])
+        assert (
+            str(caught.value) == f"--plan-out {other}: is also -o a.json; one file cannot hold both"
+        )
+    # Not there yet: the same real path is the same file all the same.
+    with pytest.raises(OutputError, match=r"is also -o new\.json"):
+        check_outputs([Output("-o", "new.json"), Output("--save", "./new.json", stream=False)])
+    assert (tmp_path / "a.json").read_text() == "kept\n"
+
+
+def test_standard_output_twice_is_refused_and_a_discarding_device_is_not(tmp_path):
+    with pytest.raises(OutputError, match=r"^--plan-out -: is also -o -"):
+        check_outputs([Output("-o", "-"), Output("--plan-out", "-")])
+    null = device(tmp_path, "null", 3)
+    check_outputs([Output("-o", null), Output("--plan-out", null)])
+
+
+def test_a_file_output_refuses_streams_that_a_text_output_takes(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    null = device(tmp_path, "null", 3)
+    for target in (str(fifo), null):
+        check_outputs([Output("-o", target)])
+        with pytest.raises(OutputError, match="is a device, FIFO or socket, not a file"):
+            check_outputs([Output("--journal", target, stream=False)])
+    with pytest.raises(OutputError, match=r"^--journal -: must be a file, not standard output$"):
+        check_outputs([Output("--journal", "-", stream=False)])
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode) and stat.S_ISCHR(os.stat(null).st_mode)
+
+
+def test_a_file_beside_an_output_is_checked_too(tmp_path):
+    source = tmp_path / "in.partial.rrd"
+    source.write_text("input\n")
+    save = Output("--save", str(tmp_path / "in.rrd"), stream=False, beside=(str(source),))
+    with pytest.raises(OutputError) as caught:
+        check_outputs([save], [source])
+    assert str(caught.value) == (
+        f"--save {tmp_path}/in.rrd (its {source}): is an input of this command; refusing to "
+        "overwrite it"
+    )
+
+
+def test_every_refusal_names_the_option(tmp_path):
+    cases = {
+        Output("-o", ""): "-o: the file name is empty (use - for standard output)",
+        Output("--journal", "", stream=False): "--journal: the file name is empty",
+        Output("--journal", str(tmp_path)): f"--journal {tmp_path}: is a folder, not a file",
+        Output("-o", f"{tmp_path}/no/x"): f"-o {tmp_path}/no/x: its folder does not exist",
+    }
+    for output, message in cases.items():
+        with pytest.raises(OutputError) as caught:
+            check_outputs([None, output])
+        assert str(caught.value) == message
