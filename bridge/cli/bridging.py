@@ -14,6 +14,7 @@ import signal
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.network import add_client_arguments, open_client_session
 from tilebots.bridge.cli.runs import run_id_argument
+from tilebots.maps.atomic import Output, check_outputs
 
 
 def robots_argument(text: str) -> tuple[int, ...]:
@@ -63,6 +64,9 @@ def run_bridge(args: argparse.Namespace) -> int:
     # The adapter imports zenoh: only when the command runs (fast --help).
     from tilebots.bridge.zenoh_adapter.reference import BridgeSettings, ReferenceBridge
 
+    # Its memory is read and appended to: a regular file, never one of its own inputs.
+    log = None if args.log is None else Output("--log", args.log, stream=False)
+    check_outputs([log], [args.zenoh_config])
     try:
         settings = BridgeSettings(
             args.latency, args.jitter, args.drop_rate, args.seed, args.idle_timeout, args.log

@@ -11,7 +11,7 @@ import time
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.inspect import warn_if_other_map
 from tilebots.bridge.cli.planning import summary
-from tilebots.maps.atomic import check_writable
+from tilebots.maps.atomic import Output, check_outputs
 from tilebots.maps.mapfile import read_map
 from tilebots.planner.termination import TimeLimit
 
@@ -35,9 +35,9 @@ def run_improve(args: argparse.Namespace) -> int:
 
     if not args.time_limit >= 0:
         raise CommandError(f"improve: --time-limit must be >= 0, got {args.time_limit}")
+    check_outputs([Output("-o", args.output)], [args.map, args.plan])
     tile_map = read_map(args.map)
     document = read_plan(args.plan)
-    check_writable(args.output, [args.map, args.plan])
     problem = Problem.from_map(tile_map)
     warn_if_other_map(document, problem, args.plan)
     validation = validate_document(problem, document)

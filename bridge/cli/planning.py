@@ -17,7 +17,7 @@ from tilebots.bridge.cli.progress import PlanningProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
 from tilebots.bridge.cli.runs import add_run_id_argument, new_run_id
 from tilebots.bridge.cli.stopping import Stopped, requested_signal, soft_stop
-from tilebots.maps.atomic import check_writable, is_stdout
+from tilebots.maps.atomic import Output, check_outputs, is_stdout
 from tilebots.maps.mapfile import read_map
 from tilebots.maps.text import one_line, shorten
 from tilebots.maps.tilemap import Cell
@@ -236,13 +236,18 @@ def add_quiet_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def plan_output(args: argparse.Namespace) -> Output | None:
+    """``-o``, as an output to check (``-`` is standard output)."""
+    return None if args.output is None else Output("-o", args.output)
+
+
 def run_plan(args: argparse.Namespace) -> int:
     from tilebots.planner.plan import write_plan
     from tilebots.planner.problem import Problem
 
     args.run_id = args.run_id or new_run_id()
-    if args.output is not None:
-        check_writable(args.output, [args.map])  # refuse now rather than after a long search
+    # Refused now rather than after a long search.
+    check_outputs([plan_output(args), viewing.saved_recording(args)], [args.map])
     problem = Problem.from_map(read_map(args.map), args.robot_start)
     progress = ProgressLines(args.planner) if args.progress else None
     if args.planner in ANYTIME:

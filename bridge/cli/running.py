@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from dataclasses import replace
 from typing import TYPE_CHECKING
@@ -28,9 +29,9 @@ from tilebots.bridge.cli.planning import (
 from tilebots.bridge.cli.progress import ExecutionProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
 from tilebots.bridge.cli.runs import add_run_id_argument, new_run_id
-from tilebots.bridge.cli.zenoh_run import drive_over_zenoh
+from tilebots.bridge.cli.zenoh_run import default_journal, drive_over_zenoh
 from tilebots.executor.strategies import check_strategies, strategy_names
-from tilebots.maps.atomic import check_writable, is_stdout
+from tilebots.maps.atomic import Output, check_outputs, is_stdout
 from tilebots.maps.mapfile import parse_map, read_map, render_map
 from tilebots.maps.text import one_line
 from tilebots.planner.registry import planner_names
@@ -168,7 +169,46 @@ def plan_to_execute(args: argparse.Namespace, problem: Problem) -> tuple[Plan, P
     return result.plan, document
 
 
+def check_run_outputs(args: argparse.Namespace) -> None:
+    """Refuse every output of `run` that cannot or must not be written, before any work (a
+    plan, a schedule, a tick): the files, the recording, the journal and the bridges' logs,
+    none of them an input or another of them (maps/atomic.py, ``check_outputs``)."""
+    recording = viewing.saved_recording(args)
+    if args.resume:
+        # The journal is both: read, then appended to.
+        check_outputs([recording], [args.resume, args.zenoh_config])
+        return
+    inputs = [args.map, args.plan, args.zenoh_config]
+    outputs = [
+        None if path is None else Output(option, path)
+        for option, path in (
+            ("--schedule-out", args.schedule_out),
+            ("--plan-out", args.plan_out),
+            ("--executed-plan-out", args.executed_plan_out),
+        )
+    ]
+    journal = None
+    if wants_zenoh(args) or args.journal is not None:
+        journal = args.journal if args.journal is not None else default_journal(args)
+        option = "--journal" if args.journal is not None else "the journal"
+        outputs.append(Output(option, journal, stream=False))
+    if args.bridge_log is not None:
+        outputs += [
+            Output("--bridge-log", f"{args.bridge_log}{robot}.jsonl", stream=False)
+            for robot in range(args.robots)
+        ]
+    check_outputs([*outputs, recording], inputs)
+    if journal and os.path.lexists(journal):
+        raise CommandError(
+            f"{journal}: a journal is already there (resume it with --resume, or name "
+            f"another with --journal)"
+        )
+
+
 def run_run(args: argparse.Namespace) -> int:
+    if not args.resume:
+        args.run_id = args.run_id or new_run_id()  # the default journal is named for it
+    check_run_outputs(args)
     if args.resume:
         return resume_run(args)
     if args.map is None:
@@ -182,12 +222,7 @@ def run_run(args: argparse.Namespace) -> int:
     from tilebots.planner.problem import Problem
     from tilebots.robots.model import Durations
 
-    args.run_id = args.run_id or new_run_id()
     inputs = [args.map] + ([args.plan] if args.plan is not None else [])
-    # Refuse what can be refused now rather than after a long planning run.
-    for output in (args.schedule_out, args.plan_out, args.executed_plan_out):
-        if output is not None:
-            check_writable(output, inputs)
     tile_map = read_map(args.map)
     problem = Problem.from_map(tile_map, args.robot_start)
     try:

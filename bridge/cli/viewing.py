@@ -21,8 +21,9 @@ from typing import TYPE_CHECKING, Any
 
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.runs import new_run_id
+from tilebots.bridge.rerun_adapter.files import is_recording, save_output
 from tilebots.executor.core.events import Observer
-from tilebots.maps.atomic import check_writable
+from tilebots.maps.atomic import Output
 from tilebots.planner.termination import Progress
 
 if TYPE_CHECKING:  # the planner (numpy, scipy) is not imported to build the parser
@@ -68,7 +69,9 @@ def add_viewer_arguments(parser: argparse.ArgumentParser, connect: str = "--conn
 
 
 def with_view(command: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-    """``command`` inside the run's recording session, when a Rerun flag asks for one."""
+    """``command`` inside the run's recording session, when a Rerun flag asks for one. The
+    session opens its sinks with the first logger, so ``command`` checks ``--save`` with its
+    other outputs (:func:`saved_recording`) before any file is made."""
 
     @functools.wraps(command)
     def run(args: argparse.Namespace) -> int:
@@ -76,8 +79,6 @@ def with_view(command: Callable[[argparse.Namespace], int]) -> Callable[[argpars
         args.rerun_session = None
         if from_args is None:
             return command(args)
-        if from_args.save is not None:
-            check_writable(from_args.save)  # refuse now rather than after a long run
         from tilebots.bridge.rerun_adapter.session import RecordingSession, ViewerError
 
         try:
@@ -90,6 +91,12 @@ def with_view(command: Callable[[argparse.Namespace], int]) -> Callable[[argpars
             raise CommandError(str(error)) from None
 
     return run
+
+
+def saved_recording(args: argparse.Namespace) -> Output | None:
+    """``--save``, as an output for the command's checks (maps/atomic.py, ``check_outputs``)."""
+    save = getattr(args, "rerun_save", None)
+    return None if save is None else save_output(save)
 
 
 def _options(args: argparse.Namespace) -> Any:
@@ -143,8 +150,12 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run_view(args: argparse.Namespace) -> int:
     path = Path(args.recording)
-    if not path.is_file():
+    if not path.exists():
         raise FileNotFoundError(2, "no such recording", str(path))
+    if not path.is_file():  # a folder, a FIFO (reading one would hang), a device
+        raise CommandError(f"view: {path}: not a file")
+    if not is_recording(path):
+        raise CommandError(f"view: {path}: not a Rerun recording (.rrd from --save)")
     from tilebots.bridge.rerun_adapter.session import ViewerError, ViewerProcess
 
     try:

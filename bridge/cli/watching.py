@@ -19,6 +19,7 @@ from tilebots.bridge.cli.network import add_client_arguments, open_client_sessio
 from tilebots.bridge.cli.runs import run_id_argument
 from tilebots.bridge.cli.stopping import terminating_on_sigterm
 from tilebots.executor.core.events import Observer, RunStatus, RunView
+from tilebots.maps.atomic import check_outputs
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -51,6 +52,7 @@ def view_json(view: RunView) -> dict:
 
 def run_watch(args: argparse.Namespace) -> int:
     """Follow the run; with Rerun flags, log it as `run` itself would (the same entities)."""
+    check_outputs([viewing.saved_recording(args)], [args.zenoh_config])
     return follow_run(args, viewing.execution_observers(args))
 
 

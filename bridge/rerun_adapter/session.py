@@ -26,6 +26,7 @@ import importlib.util
 import os
 import signal
 import socket
+import stat
 import subprocess
 import sys
 import tempfile
@@ -39,6 +40,7 @@ from typing import Any
 import rerun as rr
 from tilebots.bridge.rerun_adapter import scene
 from tilebots.bridge.rerun_adapter.execution import ExecutionLogger, ExecutionLogSettings
+from tilebots.bridge.rerun_adapter.files import partial_path, saved_path
 from tilebots.bridge.rerun_adapter.planning import PlanningLogger
 from tilebots.executor.core.events import Event, Observer
 from tilebots.executor.workers import die_with_parent
@@ -184,13 +186,6 @@ class SinkOptions:
         return self.spawn or self.serve or self.connect is not None or self.save is not None
 
 
-def partial_path(path: str | os.PathLike[str]) -> Path:
-    """Where ``--save PATH`` writes until the run ends: ``run.rrd`` -> ``run.partial.rrd``."""
-    path = Path(path)
-    stem = path.name[: -len(".rrd")] if path.name.endswith(".rrd") else path.name
-    return path.with_name(f"{stem}.partial.rrd")
-
-
 def _warn(message: str) -> None:
     print(f"tilebots: warning: {message}", file=sys.stderr, flush=True)
 
@@ -240,7 +235,7 @@ class RecordingSession:
             raise
         sinks: list[Any] = []
         if options.save is not None:
-            sinks.append(rr.FileSink(partial_path(options.save)))
+            sinks.append(rr.FileSink(partial_path(saved_path(options.save))))
         for viewer in self.viewers:
             sinks.append(rr.GrpcSink(viewer.url))
             self._live.append((viewer.url, viewer.alive))
@@ -368,11 +363,15 @@ class RecordingSession:
         save = self.options.save
         if save is None:
             return
-        partial = partial_path(save)
+        target = saved_path(save)
+        partial = partial_path(target)
         if not partial.exists():
             return
         if complete:
-            os.replace(partial, save)
+            with contextlib.suppress(FileNotFoundError):
+                # A replaced recording keeps its mode, as every output does (maps/atomic.py).
+                os.chmod(partial, stat.S_IMODE(os.stat(target).st_mode))
+            os.replace(partial, target)
         else:
             self.warn(f"the run did not end normally; what was recorded is in {partial}")
 

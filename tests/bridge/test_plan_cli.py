@@ -100,7 +100,8 @@ def test_unwritable_output_is_refused_before_planning(maps, capsys, target, monk
     assert plan(maps, maps / "wall.map", "--planner", "glc", "-o", target) == 2
     captured = capsys.readouterr()
     assert captured.out == ""  # refused before the planner ran
-    assert captured.err.startswith(f"tilebots: error: {target}: ") and captured.err.count("\n") == 1
+    assert captured.err.startswith(f"tilebots: error: -o {target}: ")
+    assert captured.err.count("\n") == 1
     assert sorted(p.name for p in maps.iterdir()) == ["stuck.map", "wall.map"]
 
 

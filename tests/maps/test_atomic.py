@@ -121,7 +121,7 @@ def test_an_input_is_never_overwritten(tmp_path, capsys):
         assert main(["plan", str(source), "--planner", "glc", "-o", str(target)]) == 2
         err = capsys.readouterr().err
         assert err == (
-            f"tilebots: error: {target}: is an input of this command; refusing to overwrite it\n"
+            f"tilebots: error: -o {target}: is an input of this command; refusing to overwrite it\n"
         )
     assert source.read_text() == MAP
 
@@ -139,7 +139,7 @@ def test_empty_name_is_refused(tmp_path, capsys):
     (tmp_path / "row.map").write_text(MAP)
     assert main(["plan", str(tmp_path / "row.map"), "--planner", "glc", "-o", ""]) == 2
     err = capsys.readouterr().err
-    assert err == "tilebots: error: output file name is empty (use - for standard output)\n"
+    assert err == "tilebots: error: -o: the file name is empty (use - for standard output)\n"
 
 
 @pytest.mark.parametrize("kind", ["directory", "missing directory"])
