@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import os
 import stat
+import subprocess
+import sys
 
 import pytest
 from tilebots.bridge.cli import main, planning, running
 from tilebots.bridge.rerun_adapter.files import is_recording, save_output
-from tilebots.bridge.rerun_adapter.session import ViewerProcess
+from tilebots.bridge.rerun_adapter.session import ViewerError, ViewerProcess
 from tilebots.maps.atomic import Output, OutputError, check_outputs
 
 MAP = "; name: row\nssbgg\n"
@@ -241,3 +243,25 @@ def test_saved_through_a_link_keeps_the_link_and_the_mode(folder, monkeypatch):
     assert (folder / "link.rrd").is_symlink() and is_recording(real)
     assert real.read_bytes() != b"RRF2 old" and stat.S_IMODE(os.stat(real).st_mode) == 0o640
     assert entries(folder) == ["link.rrd", "real.rrd", "row.map"]
+
+
+def test_view_hands_a_recording_to_the_viewer(folder, capsys, monkeypatch):
+    (folder / "run.rrd").write_bytes(b"RRF2\x00recorded")
+
+    def started(files):
+        raise ViewerError(f"viewer asked for {files[0]}")
+
+    monkeypatch.setattr(ViewerProcess, "native", started)
+    refused(capsys, ["view", "run.rrd"], "viewer asked for run.rrd")
+
+
+def test_standard_output_under_two_names_is_one_output(folder):
+    # Only a real process has a descriptor 1 that /dev/stdout names (not pytest's capture).
+    argv = [sys.executable, "-m", "tilebots.bridge.cli", *RUN]
+    argv += ["--schedule-out", "-", "--plan-out", "/dev/stdout"]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr == (
+        "tilebots: error: --plan-out /dev/stdout: is also --schedule-out -; one file cannot "
+        "hold both\n"
+    )
