@@ -175,8 +175,10 @@ def check_run_outputs(args: argparse.Namespace) -> None:
     none of them an input or another of them (maps/atomic.py, ``check_outputs``)."""
     recording = viewing.saved_recording(args)
     if args.resume:
-        # The journal is both: read, then appended to.
-        check_outputs([recording], [args.resume, args.zenoh_config])
+        # The journal is both: read, then appended to. How many robots it has is known once
+        # it is read; every run has robot 0, whose log shares the others' folder.
+        logs = _bridge_logs(args, 1)
+        check_outputs([*logs, recording], [args.resume, args.zenoh_config])
         return
     inputs = [args.map, args.plan, args.zenoh_config]
     outputs = [
@@ -192,17 +194,22 @@ def check_run_outputs(args: argparse.Namespace) -> None:
         journal = args.journal if args.journal is not None else default_journal(args)
         option = "--journal" if args.journal is not None else "the journal"
         outputs.append(Output(option, journal, stream=False))
-    if args.bridge_log is not None:
-        outputs += [
-            Output("--bridge-log", f"{args.bridge_log}{robot}.jsonl", stream=False)
-            for robot in range(args.robots)
-        ]
-    check_outputs([*outputs, recording], inputs)
+    check_outputs([*outputs, *_bridge_logs(args, args.robots), recording], inputs)
     if journal and os.path.lexists(journal):
         raise CommandError(
             f"{journal}: a journal is already there (resume it with --resume, or name "
             f"another with --journal)"
         )
+
+
+def _bridge_logs(args: argparse.Namespace, robots: int) -> list[Output]:
+    """The logs of the bridges `run` starts (``--bridge-log PREFIX``: ``PREFIX<robot>.jsonl``)."""
+    if args.bridge_log is None:
+        return []
+    return [
+        Output("--bridge-log", f"{args.bridge_log}{robot}.jsonl", stream=False)
+        for robot in range(robots)
+    ]
 
 
 def run_run(args: argparse.Namespace) -> int:

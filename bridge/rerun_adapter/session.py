@@ -371,6 +371,12 @@ class RecordingSession:
             with contextlib.suppress(FileNotFoundError):
                 # A replaced recording keeps its mode, as every output does (maps/atomic.py).
                 os.chmod(partial, stat.S_IMODE(os.stat(target).st_mode))
+            # On disk before it takes the name: the name then always holds a whole recording.
+            descriptor = os.open(partial, os.O_RDONLY)
+            try:
+                os.fsync(descriptor)
+            finally:
+                os.close(descriptor)
             os.replace(partial, target)
         else:
             self.warn(f"the run did not end normally; what was recorded is in {partial}")

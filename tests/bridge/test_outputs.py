@@ -115,6 +115,13 @@ def test_a_link_to_another_output_is_the_same_file(folder, capsys):
     assert (folder / "s.json").read_text() == "old\n"
 
 
+def test_run_resume_never_logs_over_its_journal(folder, capsys):
+    (folder / "log0.jsonl").write_text('{"format": "tilebots-journal/1"}\n')
+    argv = ["run", "--resume", "log0.jsonl", "--bridge-log", "log"]
+    message = "--bridge-log log0.jsonl: is an input of this command; refusing to overwrite it"
+    refused(capsys, argv, message)
+
+
 def test_run_resume_never_saves_over_its_journal(folder, capsys):
     (folder / "run.journal").write_text('{"format": "tilebots-journal/1"}\n')
     argv = ["run", "--resume", "run.journal", "--save", "run.journal"]
