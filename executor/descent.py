@@ -101,7 +101,7 @@ def _best_scheduling(
     Concurrency can lead robots into corners (a BLOCKED attempt) that fewer acting robots
     avoid, and one acting robot is the last resort. With ``settings.portfolio`` the descent
     goes on while it shortens the schedule (and the time budget lasts); without, it stops at
-    the first schedule that finishes. The shortest schedule the simulator accepts wins
+    the first schedule that finishes. The shortest schedule the rules accept wins
     (should one ever break a rule, the descent goes on). Also returns how many schedules
     were built.
     """
@@ -123,7 +123,7 @@ def _best_scheduling(
         # The descent ends after the last resort whatever it gives, so it only matters if it
         # is shorter than every schedule found: it stops once it is as long.
         longest = min((len(f.ticks) for f in finished), default=None) if active == 1 else None
-        with search.attempt():
+        with search.timed():
             attempt = Scheduler(
                 problem,
                 plan.moves,

@@ -1,9 +1,10 @@
-"""The executor's front door: from a plan, a map and k robots to a checked schedule, its
-metrics, and its execution through robot ports with events to observers.
+"""The executor's front door: from a plan, a map and k robots to a checked schedule and its
+metrics (driving.py then carries it out through robot ports).
 
 Order of work: the plan is validated, the robots' count and starts are checked (or starts are
-chosen), the whole schedule is built and checked rule by rule by the simulator, and only then
-is the first tick sent to the robots. A refusal therefore always comes before any tick.
+chosen), and the stages (:data:`STAGES`) build the whole schedule, each checking what it adds
+by the tick rules (check/replay.py, ``accepted``). A refusal therefore always comes before
+any tick is driven.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ so far, in the hope that retiming wins them back (it delays only the robots that
 
 
 DEFAULT_SETTINGS = ExecutionSettings()
+"""The settings of a call that gives none."""
 
 
 def plan_schedule(
@@ -113,7 +115,8 @@ class Candidate:
     attempts: int
     """Schedules built so far."""
     own: Scheduling
-    """The robots' own best schedule, every robot free to act (the schedule stage's)."""
+    """The robots' own best schedule, every robot free to act (the schedule stage's, as the
+    compact stage retimed it)."""
     own_starts: tuple[int, ...]
     parked: tuple[int, ...] = ()
     fewer_acting: bool = False
@@ -146,6 +149,7 @@ def _plan_schedule(
 def _planned(
     problem: Problem, plan: Plan, settings: ExecutionSettings, search: Search
 ) -> ExecutionResult:
+    """The inputs checked, then the stages in order, then the result."""
     validation = search.validation(problem, plan)
     if not validation.valid:
         return ExecutionResult(
@@ -179,7 +183,11 @@ def _schedule_stage(call: Call, _: Candidate | None) -> Candidate:
     """The robots' own best schedule: in segments side by side where the plan is long
     (segments.py), else the descent and its portfolio (descent.py)."""
     problem, plan, settings, starts = call.problem, call.plan, call.settings, call.starts
-    segmented = in_segments(problem, plan, starts, settings) if settings.uses("segments") else None
+    segmented = (
+        in_segments(problem, plan, starts, settings, call.search)
+        if settings.uses("segments")
+        else None
+    )
     if segmented is not None:
         (scheduling, starts, attempts, used), segments = segmented
     else:
@@ -486,7 +494,7 @@ def compacted(
     check: bool = True,
 ) -> Scheduling:
     """``scheduling`` retimed (retiming.py: every action as early as the actions it depends
-    on allow) where that shortens it and the simulator accepts it (unless ``check`` is
+    on allow) where that shortens it and the rules accept it (unless ``check`` is
     false: the caller checks), for several robots and a plan of at most
     ``settings.retime_moves`` moves; else as it is."""
     if (

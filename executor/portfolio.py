@@ -86,7 +86,7 @@ class Search:
         return known[1]
 
     @contextmanager
-    def attempt(self) -> Iterator[None]:
+    def timed(self) -> Iterator[None]:
         """Times one schedule built (:attr:`last_attempt`) on the termination's clock."""
         before = self.termination.remaining()
         try:

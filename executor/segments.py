@@ -10,7 +10,7 @@ space-time, paths.py; the next segment's robots renamed to match). The result do
 depend on how many workers ran: the same segments, the same schedules (under a time budget
 each segment has its share of it from its own start).
 
-Each segment's schedule was checked by the simulator from its first configuration as it
+Each segment's schedule was checked by the tick rules from its first configuration as it
 was built; each walk between them is checked here from where the robots stand (no robot
 carries a tile or is busy between two segments, so these checks add up to a check of the
 whole). Where a walk cannot be found, or a segment did not finish, the caller schedules the
@@ -19,6 +19,7 @@ plan as one piece.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 from itertools import islice, pairwise, permutations
@@ -70,11 +71,12 @@ def in_segments(
     plan: Plan,
     starts: tuple[int, ...],
     settings: ExecutionSettings,
+    search: Search | None = None,
 ) -> tuple[Segment, int] | None:
     """The robots' own schedule of ``plan`` built in segments, as own_scheduling's result,
     and how many segments; ``None`` where the plan is not cut (one robot, a plan of at most
     ``segment_moves`` moves) or the segments do not join up (the caller schedules it as one
-    piece)."""
+    piece). ``search`` is the call's (its termination; ``None``: ``settings.time_budget``)."""
     moves = plan.moves
     size = settings.segment_moves
     if settings.robots == 1 or size <= 0 or len(moves) <= size:
@@ -94,9 +96,7 @@ def in_segments(
         segment_moves=0,
         **{name: -1 for name in LONG_PLAN_FIELDS if len(moves) > getattr(settings, name)},
     )
-    # Under a time budget each segment has its share of it from its own start, so that
-    # the later segments do not get less where fewer workers start them later.
-    share = None if settings.time_budget is None else settings.time_budget / count
+    share = _share(settings, search, count)
     jobs = []
     for index in range(count):
         part = Problem(problem.name, problem.workspace, *configurations[index : index + 2])
@@ -112,6 +112,19 @@ def in_segments(
         return None
     whole_plan = joined(problem, configurations, segments, settings)  # type: ignore[arg-type]
     return None if whole_plan is None else (whole_plan, count)
+
+
+def _share(settings: ExecutionSettings, search: Search | None, count: int) -> float | None:
+    """Each segment's seconds, from its own start, so that the later segments do not get less
+    where fewer workers start them later: its share of the time budget, or of what is left
+    on the caller's termination (``None``: no limit). The segments run in other processes,
+    where a cancel set later does not reach them: one set already gives them no time."""
+    if search is None or search.budget is not None:
+        return None if settings.time_budget is None else settings.time_budget / count
+    if search.spent():
+        return 0.0
+    left = search.termination.remaining()
+    return left / count if math.isfinite(left) else None
 
 
 def _job(
@@ -239,7 +252,7 @@ def walk_between(
 ) -> tuple[list[tuple[Action, ...]], list[int]] | None:
     """The ticks in which the robots walk over ``config`` from ``ends`` to ``starts``
     without meeting, and which robot goes to each start (``robot_of``); ``None`` when no
-    way is found for each robot in turn in the tries allowed, or the simulator refuses it."""
+    way is found for each robot in turn in the tries allowed, or the rules refuse it."""
     workspace = problem.workspace
     robots = range(len(ends))
     distance = [tile_distances(workspace, config.bits, end) for end in ends]

@@ -67,6 +67,8 @@ class ExecutionSettings:
     measure what each buys. The schedule is checked by the rules whatever built it."""
 
     def __post_init__(self) -> None:
+        if isinstance(self.without, str):  # one name would be read letter by letter
+            raise TypeError("without: a collection of strategy names, not one string")
         object.__setattr__(self, "without", frozenset(self.without))  # any iterable of names
         check_strategies(self.without)
 

@@ -26,7 +26,7 @@ class Strategy:
     summary: str
 
 
-STAGES = ("schedule", "compact", "park", "joint")
+STAGE_NAMES = ("schedule", "compact", "park", "joint")
 """The stages of the front door in the order they pass the candidate schedule on."""
 
 STRATEGIES: dict[str, Strategy] = {
@@ -59,7 +59,8 @@ STRATEGIES: dict[str, Strategy] = {
         "schedule",
         "tilebots.executor.portfolio:second_choices",
         ("scheduler.relays",),
-        "after a BLOCKED descent: eager relays, then (chosen starts) spread-out starts",
+        "after a BLOCKED descent: eager relays (with relays on), then spread-out starts (where "
+        "the starts were chosen)",
     ),
     "stall-search": Strategy(
         "schedule",
@@ -71,7 +72,8 @@ STRATEGIES: dict[str, Strategy] = {
         "compact",
         "tilebots.executor.improve.retiming:retimed",
         ("retime_moves",),
-        "every action as early as the actions it depends on allow, kept where shorter",
+        "every action as early as the actions it depends on allow, kept where shorter (also "
+        "the parked schedules' retiming)",
     ),
     "parking": Strategy(
         "park",
@@ -107,6 +109,7 @@ STRATEGIES: dict[str, Strategy] = {
 
 
 def strategy_names() -> tuple[str, ...]:
+    """The strategies' names, in the order of the table."""
     return tuple(STRATEGIES)
 
 

@@ -219,6 +219,9 @@ class AsOf(Termination):
     def reason(self, progress: Progress) -> StopReason | None:
         return self.condition.reason(self.progress)
 
+    def remaining(self) -> float:
+        return self.condition.remaining()
+
     def time_part(self) -> Termination:
         return self.condition.time_part()
 

@@ -4,7 +4,7 @@ without a search of all the tiles.
 
 :func:`picks_keep_connected` and :func:`places_keep_connected` are the one statement of the
 rule; the tick rules (rules.py), the pick rules (pick_rules.py) and the joint search
-(joint/search.py) call them. They ask a :class:`Ground`, which holds a set of tiles in one
+(joint/search.py) call them. They ask a :class:`GroundForm`, which holds a set of tiles in one
 form. The look round one cell is :data:`RING_JOINED` of planner/configuration.py, read off
 a mask in a few shifts (:data:`WINDOW_JOINED`):
 
@@ -31,7 +31,7 @@ Place = TypeVar("Place")
 """One cell in the same ground's form."""
 
 
-class Ground(Protocol[Tiles, Place]):
+class GroundForm(Protocol[Tiles, Place]):
     """The questions the rule asks of sets of cells."""
 
     def connected(self, tiles: Tiles) -> bool:
@@ -54,11 +54,11 @@ class Ground(Protocol[Tiles, Place]):
 
 
 def picks_keep_connected(
-    ground: Ground[Tiles, Place], after: Tiles, picked: Tiles, connected: bool
+    ground: GroundForm[Tiles, Place], after: Tiles, picked: Tiles, connected: bool
 ) -> bool:
     """Whether the tiles ``after`` a tick's picks (of the tiles ``picked``) are one piece.
     ``connected``: the tiles before the picks are known to be; then one pick is often settled
-    by a look round it (:meth:`Ground.ring_joined`), and otherwise the tiles are searched."""
+    by a look round it (:meth:`GroundForm.ring_joined`), and otherwise the tiles are searched."""
     if connected:
         cell = ground.single(picked)
         if cell is not None and ground.ring_joined(after, cell):
@@ -67,7 +67,11 @@ def picks_keep_connected(
 
 
 def places_keep_connected(
-    ground: Ground[Tiles, Place], after_picks: Tiles, after: Tiles, placed: Tiles, connected: bool
+    ground: GroundForm[Tiles, Place],
+    after_picks: Tiles,
+    after: Tiles,
+    placed: Tiles,
+    connected: bool,
 ) -> bool:
     """Whether the tiles ``after`` a tick (those ``after_picks`` and the tiles ``placed``) are
     one piece. ``connected``: the tiles after the picks are known to be; then tiles placed

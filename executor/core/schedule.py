@@ -2,7 +2,7 @@
 
 A :class:`Schedule` lists, for every tick, every robot's action (a robot missing from a tick
 of a file waits). Reading checks the file's shape, never its validity against a map: that is
-the simulator's job.
+the job of the tick rules (check/).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ waited in a row (an action of ``d`` ticks needs ``d - 1`` waits before it, the s
 format's convention), the tiles on the ground, how many of the remaining moves have been
 started, the dropoffs of the tiles in flight, and the tiles in flight resting on the ground
 (relay tiles). Each tick every robot that is not frozen waits, moves to a neighbouring tile,
-picks or places, under the rules the simulator checks (docs/formats.md, "Schedule"):
+picks or places, under the tick rules (docs/formats.md, "Schedule"):
 
 - the moves start in the given order: a pick of a new tile is one at the pickup of the next
   moves not yet started (several in one tick in order);
@@ -28,7 +28,7 @@ The search is A* on the ticks (the heuristic: the work left shared among the rob
 states that differ only in which robot is where counted once. It either finds a schedule, or
 explores every state reachable under these rules (then no schedule exists that starts the
 moves in this order), or stops at its budget of states. Every schedule it finds goes through
-the simulator's rule check like any other (planning.py). Where the scheduler and the front
+the tick rules' check like any other (planning.py). Where the scheduler and the front
 door call it: rescue.py.
 """
 

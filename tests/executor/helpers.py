@@ -97,11 +97,21 @@ def at(r: int, c: int) -> int:
 
 def replayed(problem, scheduling, starts, durations=UNIT_DURATIONS):
     """The schedule of ``scheduling`` (robots on the flat cells ``starts``), checked by the
-    simulator's replay and the independent checker."""
+    tick rules' replay and the independent checker, and every action given its duration:
+    an action of ``d`` ticks follows ``d - 1`` waits of its robot after its previous action
+    (the file's rules do not say so; the scheduler, retiming and parking must)."""
     cells = tuple(problem.workspace.cell(c) for c in starts)
     schedule = Schedule(problem.name, cells, scheduling.ticks)
     replay(world_of(problem, cells), schedule, goal_cells(problem))
     assert problems_of(problem, schedule) == []
+    for robot in range(len(cells)):
+        done = 0  # the last tick of the robot's previous action
+        for tick, actions in enumerate(schedule.ticks, start=1):
+            action = actions[robot]
+            if action.kind is not ActionKind.WAIT:
+                began = tick - durations.of(action.kind) + 1
+                assert began > done, f"robot {robot} at tick {tick}: {action.kind.value} too soon"
+                done = tick
     return schedule
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import pytest
-from tilebots.executor import descent as own_schedule
+from tilebots.executor import descent
 from tilebots.executor.core.metrics import measure
 from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.planning import plan_schedule
@@ -128,12 +128,12 @@ def test_longer_actions_keep_every_rule(seed):
 
 
 def test_a_schedule_that_breaks_a_rule_is_never_handed_out(monkeypatch):
-    # Simulate a scheduler bug in concurrent attempts: the simulator's check catches it and
+    # Simulate a scheduler bug in concurrent attempts: the rules' check catches it and
     # the executor falls back to one robot acting at a time.
     problem = make_problem(WIDE)
     plan = moves(problem, ((0, 1), (0, 0)), ((0, 10), (0, 11)))
 
-    class Faulty(own_schedule.Scheduler):
+    class Faulty(descent.Scheduler):
         def run(self):
             scheduling = super().run()
             if self.most_active == 1:
@@ -141,7 +141,7 @@ def test_a_schedule_that_breaks_a_rule_is_never_handed_out(monkeypatch):
             broken = (tuple(Action(a.robot, ActionKind.MOVE, (5, 5)) for a in scheduling.ticks[0]),)
             return replace(scheduling, ticks=broken + scheduling.ticks[1:])
 
-    monkeypatch.setattr(own_schedule, "Scheduler", Faulty)
+    monkeypatch.setattr(descent, "Scheduler", Faulty)
     result = execute_ok(problem, plan, 2)
     assert max(carrying_ticks(result)) == 1
 
@@ -186,7 +186,7 @@ def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
     problem, plan = block_instance(2)
     now = [0.0]
     runs: list[tuple[int, bool]] = []
-    original = own_schedule.Scheduler.run
+    original = descent.Scheduler.run
 
     def slow(self):
         now[0] += 400.0
@@ -194,7 +194,7 @@ def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
         runs.append((len(self.runners), result.status is SchedulingStatus.FINISHED))
         return result
 
-    monkeypatch.setattr(own_schedule.Scheduler, "run", slow)
+    monkeypatch.setattr(descent.Scheduler, "run", slow)
     execute_ok(problem, plan, 4)
     first = runs.index((4, True)) + 1
     assert runs.count((4, True)) + runs.count((4, False)) > first  # more attempts without
@@ -210,7 +210,7 @@ def test_the_budget_starts_no_attempt_that_would_end_past_it(monkeypatch):
 def test_a_long_plan_stops_the_descent_at_a_schedule_without_a_stall(monkeypatch):
     # descent_moves=0 makes every plan long: the first schedule that finishes without a
     # fallback ends the descent, where the full descent goes on to fewer acting robots.
-    original = own_schedule.Scheduler.run
+    original = descent.Scheduler.run
     runs: list[tuple[int, SchedulingStatus, int]] = []
 
     def logged(self):
@@ -219,7 +219,7 @@ def test_a_long_plan_stops_the_descent_at_a_schedule_without_a_stall(monkeypatch
             runs.append((self.most_active, result.status, result.fallbacks))
         return result
 
-    monkeypatch.setattr(own_schedule.Scheduler, "run", logged)
+    monkeypatch.setattr(descent.Scheduler, "run", logged)
     alone = dict(reorder_moves=0, eager_relay_moves=0, fewer_robots_moves=0, joint_budget=0)
     problem, plan = block_instance(2)
     full = execute_ok(problem, plan, 4, **alone)

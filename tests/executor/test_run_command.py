@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
-from tilebots.bridge.cli import main
+from tilebots.bridge.cli import build_parser, main
 from tilebots.executor.core.schedule import read_schedule
 from tilebots.maps.mapfile import read_map
 from tilebots.planner.plan import PlanDocument, write_plan
@@ -83,6 +83,9 @@ def test_no_schedule_budget_gives_the_schedule_of_the_inputs_alone(inputs, capsy
         schedules.append((schedule.starts, schedule.ticks))
     assert schedules[0] == schedules[1] == schedules[2]
     assert problems_of(make_problem(WIDE_MAP), schedule) == []
+    parsed = build_parser().parse_args([*args, "--schedule-budget", "none"])
+    assert parsed.schedule_budget is None  # no limit, not the default's 5 s
+    assert build_parser().parse_args(args).schedule_budget == 5.0
     with pytest.raises(SystemExit) as stop:
         main([*args, "--schedule-budget", "soon"])
     err = capsys.readouterr().err

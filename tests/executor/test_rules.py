@@ -1,6 +1,6 @@
-"""The simulator's rule check: every broken rule is named with its tick and robot, the same
-by one step and by a whole replay (which checks without building a world per tick), and the
-independent checker rejects each one at the same tick for the same rule."""
+"""The tick rules (executor/check/rules.py): every broken rule is named with its tick and
+robot, the same by one step and by a whole replay (which checks without building a world per
+tick), and the independent checker rejects each one at the same tick for the same rule."""
 
 from __future__ import annotations
 
