@@ -12,7 +12,7 @@ import os
 import re
 from typing import Any
 
-from tilebots.maps.limits import MAX_DOCUMENT_BYTES, decode_utf8, read_input
+from tilebots.maps.limits import MAX_DOCUMENT_BYTES, MAX_NESTING, decode_utf8, read_input
 from tilebots.maps.tilemap import Cell
 
 
@@ -46,9 +46,34 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return result
 
 
+_STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"')
+_NOT_BRACKET = re.compile(r"[^\[\]{}]+")
+_OPENERS = re.compile(rf"[\[{{]{{{MAX_NESTING + 1}}}")
+
+
+def nesting_exceeds(text: str) -> bool:
+    """Whether ``text`` (JSON) nests arrays and objects deeper than :data:`MAX_NESTING`,
+    found without parsing it (so without recursion): the strings dropped, then the innermost
+    empty pairs removed once per level, each pass at the regular-expression engine's speed."""
+    brackets = _NOT_BRACKET.sub("", _STRING.sub("", text))
+    for _ in range(MAX_NESTING):
+        if not brackets:
+            return False
+        inner = brackets.replace("[]", "").replace("{}", "")
+        if inner == brackets:
+            # Unbalanced, so the parser fails anyway: unless a long run of openers would make
+            # it recurse first, it says where.
+            return _OPENERS.search(brackets) is not None
+        brackets = inner
+    return bool(brackets)
+
+
 def parse_document(text: str, source: str, error: type[ValueError]) -> Any:
     """The JSON value of ``text``; NaN and Infinity are refused, as JSON has neither, and so
-    is an object with a repeated key."""
+    is an object with a repeated key, and nesting deeper than :data:`MAX_NESTING` (checked
+    before parsing)."""
+    if nesting_exceeds(text):
+        raise error(f"{source}: not valid JSON (nested deeper than {MAX_NESTING} levels)")
     try:
         return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as failure:
@@ -91,16 +116,23 @@ def cell_field(value: Any, where: str, error: type[ValueError]) -> Cell:
 
 RUN_ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 """A run id: it names a Rerun recording and is a Zenoh key chunk, so no ``/``, ``*``, ``$``."""
+RUN_ID_RULE = "1-64 letters, digits, '_', '.' or '-', starting with a letter or digit"
+
+
+def is_run_id(value: Any) -> bool:
+    """The run-id rule (docs/formats.md), the one check of every run id that enters: options,
+    plan and schedule files, journals."""
+    return isinstance(value, str) and RUN_ID_PATTERN.fullmatch(value) is not None
+
+
+def check_run_id(value: Any, where: str, error: type[ValueError]) -> str:
+    """``value`` if it is a run id, else ``error`` saying ``where`` and what was found."""
+    if not is_run_id(value):
+        raise error(f"{where}: expected {RUN_ID_RULE}, found {shown(value)}")
+    return value
 
 
 def run_id_field(data: dict, source: str, error: type[ValueError]) -> str | None:
     """The optional ``run_id`` of a plan or schedule document."""
     value = data.get("run_id")
-    if value is None:
-        return None
-    if not isinstance(value, str) or not RUN_ID_PATTERN.fullmatch(value):
-        raise error(
-            f"{source}: run_id: expected 1-64 letters, digits, '_', '.' or '-', "
-            f"found {shown(value)}"
-        )
-    return value
+    return None if value is None else check_run_id(value, f"{source}: run_id", error)

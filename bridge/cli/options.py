@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from tilebots.bridge.cli.errors import CommandError
-from tilebots.maps.limits import MAX_CELLS, MAX_SIDE
+from tilebots.maps.limits import MAX_ACTION_TICKS, MAX_CELLS, MAX_SIDE
 from tilebots.maps.text import shorten
 
 
@@ -55,7 +55,7 @@ def _number(value: float) -> str:
     return f"{value:g}"
 
 
-TICKS = Range(1, 100)
+TICKS = Range(1, MAX_ACTION_TICKS)
 RANGES: dict[str, Range] = {
     # planning (plan, run)
     "nodes": Range(1, 10_000_000),

@@ -7,7 +7,7 @@ import argparse
 import secrets
 import time
 
-from tilebots.maps.documents import RUN_ID_PATTERN
+from tilebots.maps.documents import RUN_ID_RULE, is_run_id
 
 
 def new_run_id() -> str:
@@ -17,10 +17,8 @@ def new_run_id() -> str:
 
 
 def run_id_argument(text: str) -> str:
-    if not RUN_ID_PATTERN.fullmatch(text):
-        raise argparse.ArgumentTypeError(
-            "a run id is 1-64 letters, digits, '_', '.' or '-', starting with a letter or digit"
-        )
+    if not is_run_id(text):
+        raise argparse.ArgumentTypeError(f"a run id is {RUN_ID_RULE}")
     return text
 
 

@@ -111,7 +111,7 @@ def test_validator_flags_moves_outside_and_wrong_costs():
 
 
 def test_deep_nesting_is_a_one_line_error():
-    with pytest.raises(PlanFormatError, match=r"x.json:1:1: not valid JSON \(nested too deeply\)"):
+    with pytest.raises(PlanFormatError, match=r"x.json: not valid JSON \(nested deeper than 64"):
         parse_plan("[" * 100_000, source="x.json")
 
 
