@@ -1,26 +1,46 @@
-"""The run journal: an append-only file, flushed tick by tick, from which an interrupted run
-goes on exactly where it stopped (``tilebots run --resume JOURNAL``).
+"""The run journal: an append-only, checked record, flushed tick by tick, from which an
+interrupted run goes on exactly where it stopped (``tilebots run --resume JOURNAL``).
 
-Format ``tilebots-journal/1``, JSON lines: the first holds everything a resume needs (the
-run id, the map's text, the plan and the schedule as their own documents, the durations, the
-network endpoint the executor listened on); then one ``{"tick": t}`` line per tick every
-robot acknowledged, written and flushed when the tick ends (so it survives the process being
-killed; with ``sync`` it is also synced to disk, to survive a power cut, at a few ms a tick);
-then maybe
-``{"finished": status, "tick": t, "message": ...}``. A line cut short by a crash is ignored.
+Format ``tilebots-journal/2``, JSON lines (docs/formats.md, "Journal"): the first holds
+everything a resume needs (the run id, the map's text, the plan and the schedule as their own
+documents, the durations, the network endpoint the executor listened on); then one
+``{"tick": t}`` line per tick every robot acknowledged, written and flushed when the tick ends
+(so it survives the process being killed; with ``sync`` it is also synced to disk, to survive
+a power cut, at a few ms a tick); then maybe ``{"finished": status, "tick": t, "message": ...}``.
+
+Every line ends in ``"sum"``: a SHA-256 prefix over the previous line's sum and the line's own
+text, so an edited, dropped or reordered line is found. A last line without its newline (a
+crash mid-write) is reported in :attr:`JournalRecord.cut` and truncated away when the journal
+is appended to again; it is never appended to.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import IO, Any
 
-from tilebots.executor.core.events import Event, Finished, TickEnded
+from tilebots.executor.core.events import Event, Finished, RunStatus, TickEnded
 from tilebots.executor.core.schedule import Schedule, schedule_from_json
+from tilebots.maps.documents import check_run_id, is_int, parse_document, shown
+from tilebots.maps.limits import (
+    MAX_ACTION_TICKS,
+    MAX_JOURNAL_BYTES,
+    MAX_JOURNAL_LINE_BYTES,
+    MAX_MAP_BYTES,
+    read_input,
+)
 
-JOURNAL_FORMAT = "tilebots-journal/1"
+JOURNAL_FORMAT = "tilebots-journal/2"
+OLD_JOURNAL_FORMATS = ("tilebots-journal/1",)
+"""Formats of earlier versions: without checksums, so refused rather than trusted."""
+
+_SUM = re.compile(rb',"sum":"([0-9a-f]{16})"\}\Z')
+_STATUSES = frozenset(status.value for status in RunStatus)
 
 
 class JournalError(ValueError):
@@ -41,6 +61,20 @@ class JournalRecord:
     last_tick: int
     finished: str | None
     """The status of the run's end when the journal recorded one."""
+    header: Mapping[str, Any]
+    """The whole header, further keys included."""
+    last_sum: str
+    """The sum of the last whole line: the next line's is chained to it."""
+    length: int
+    """Bytes of whole, checked lines: what is kept when the journal is appended to."""
+    cut: str | None = None
+    """What a crash left after the last whole line (a line without its newline), when any."""
+
+
+def seal(body: str, previous: str) -> tuple[str, str]:
+    """The line of the JSON object ``body`` with its ``sum`` chained to ``previous``; its sum."""
+    digest = hashlib.sha256((previous + body).encode("utf-8")).hexdigest()[:16]
+    return f'{body[:-1]},"sum":"{digest}"}}', digest
 
 
 class Journal:
@@ -49,17 +83,30 @@ class Journal:
     name = "journal"
 
     def __init__(
-        self, path: str | os.PathLike[str], header: dict[str, Any] | None = None, sync: bool = False
+        self,
+        path: str | os.PathLike[str],
+        header: dict[str, Any] | None = None,
+        sync: bool = False,
+        record: JournalRecord | None = None,
     ) -> None:
-        """A new journal with ``header`` (``None``: go on appending to an existing one)."""
+        """A new journal with ``header``, or (``None``) the existing one appended to, after
+        ``record`` (read from it when not given): a cut last line is truncated away first."""
         self.path = os.fspath(path)
         self.sync = sync
-        self._file: IO[str] = open(self.path, "x" if header is not None else "a")  # noqa: SIM115
+        self._sum = ""
         if header is not None:
+            self._file: IO[str] = open(self.path, "x", encoding="utf-8")  # noqa: SIM115
             self._write({"format": JOURNAL_FORMAT} | header)
+            return
+        record = record or read_journal(self.path)
+        self._sum = record.last_sum
+        self._file = open(self.path, "r+", encoding="utf-8")  # noqa: SIM115
+        self._file.truncate(record.length)  # a cut last line is never appended to
+        self._file.seek(record.length)
 
     def _write(self, line: dict[str, Any]) -> None:
-        self._file.write(json.dumps(line, separators=(",", ":")) + "\n")
+        text, self._sum = seal(json.dumps(line, separators=(",", ":")), self._sum)
+        self._file.write(text + "\n")
         self._file.flush()
         if self.sync:
             os.fsync(self._file.fileno())
@@ -96,56 +143,151 @@ def journal_header(
     }
 
 
-def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
-    source = os.fspath(path)
+def _checked_body(raw: bytes, previous: str, where: str) -> tuple[str, str]:
+    """The text of a line without its sum, and the sum, checked against ``previous``."""
+    found = _SUM.search(raw, max(0, len(raw) - 64))
+    if found is None:
+        raise JournalError(f'{where}: a line without its checksum ("sum" last)')
     try:
-        with open(source, encoding="utf-8") as file:
-            lines = file.read().split("\n")
+        body = raw[: found.start()].decode("utf-8") + "}"
     except UnicodeDecodeError:
-        raise JournalError(f"{source}: not a journal (not UTF-8 text)") from None
-    try:
-        header = json.loads(lines[0])
-    except ValueError:
-        raise JournalError(f"{source}:1: not a journal (the first line is not JSON)") from None
-    if not isinstance(header, dict) or header.get("format") != JOURNAL_FORMAT:
-        raise JournalError(f"{source}:1: not a {JOURNAL_FORMAT} file")
-    try:
-        schedule = schedule_from_json(header["schedule"], f"{source}:1: schedule")
-        durations = tuple(header["durations"])
-        fields = (header["run_id"], header["map_text"], header["map_name"], header["plan"])
-        if not (all(isinstance(f, str) for f in fields[:3]) and isinstance(fields[3], dict)):
-            raise TypeError
-        if len(durations) != 3 or not all(isinstance(d, int) and d >= 1 for d in durations):
-            raise TypeError
-    except (KeyError, TypeError, ValueError) as error:
-        raise JournalError(f"{source}:1: a journal header with a bad field ({error})") from None
+        raise JournalError(f"{where}: not UTF-8 text") from None
+    _, digest = seal(body, previous)
+    if digest != found.group(1).decode():
+        raise JournalError(
+            f"{where}: checksum mismatch (the line was edited, or a line before it was "
+            f"changed, dropped or reordered)"
+        )
+    return body, digest
+
+
+def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
+    """The record of the journal at ``path``, every line checked (see the module's doc)."""
+    source = os.fspath(path)
+    raw = read_input(source, "journal", MAX_JOURNAL_BYTES, JournalError, regular=True)
+    lines = raw.split(b"\n")
+    tail = lines.pop()  # after the last newline: empty unless a crash cut the last line
+    if not lines:
+        raise JournalError(f"{source}:1: not a journal (no whole first line)")
+    header, last_sum = _header(lines[0], source)
+    schedule = header["schedule"]
+    length = len(lines[0]) + 1
     last_tick, finished = 0, None
     for number, text in enumerate(lines[1:], start=2):
-        if not text.strip():
-            continue
-        try:
-            line = json.loads(text)
-        except ValueError:
-            if number == len(lines) or (number == len(lines) - 1 and not lines[-1]):
-                break  # the last line, cut short by a crash
-            raise JournalError(f"{source}:{number}: not JSON") from None
+        where = f"{source}:{number}"
+        if len(text) > MAX_JOURNAL_LINE_BYTES:
+            raise JournalError(f"{where}: a line of more than {MAX_JOURNAL_LINE_BYTES:,} bytes")
+        if finished == RunStatus.FINISHED.value:
+            raise JournalError(f"{where}: a line after the run finished")
+        body, last_sum = _checked_body(text, last_sum, where)
+        line = parse_document(body, where, JournalError)
         tick = line.get("tick") if isinstance(line, dict) else None
-        if not isinstance(tick, int) or not 0 <= tick <= schedule.makespan:
-            raise JournalError(f"{source}:{number}: expected {{'tick': t}} with t a tick")
+        if not is_int(tick) or not 0 <= tick <= schedule.makespan:
+            raise JournalError(f"{where}: expected {{'tick': t}} with t a tick")
         if "finished" in line:
-            finished = str(line["finished"])
-            continue
-        if tick != last_tick + 1:
-            raise JournalError(f"{source}:{number}: tick {tick} after tick {last_tick}")
-        last_tick, finished = tick, None  # a resumed run went on after an earlier end
+            finished = _end(line, tick, last_tick, schedule.makespan, where)
+        elif tick != last_tick + 1:
+            raise JournalError(f"{where}: tick {tick} after tick {last_tick}")
+        else:
+            last_tick, finished = tick, None  # a resumed run went on after an earlier end
+        length += len(text) + 1
+    cut = None
+    if tail:
+        text = shown(tail.decode("utf-8", "replace"), 40)
+        cut = f"{source}:{len(lines) + 1}: a line cut short, {len(tail):,} bytes: {text}"
     return JournalRecord(
         run_id=header["run_id"],
         map_text=header["map_text"],
         map_name=header["map_name"],
         plan=header["plan"],
         schedule=schedule,
-        durations=(durations[0], durations[1], durations[2]),
-        endpoint=header.get("endpoint") if isinstance(header.get("endpoint"), str) else None,
+        durations=header["durations"],
+        endpoint=header["endpoint"],
         last_tick=last_tick,
         finished=finished,
+        header=header["whole"],
+        last_sum=last_sum,
+        length=length,
+        cut=cut,
     )
+
+
+def _end(line: dict[str, Any], tick: int, last_tick: int, makespan: int, where: str) -> str:
+    """The status of a ``finished`` line, which must agree with the ticks before it."""
+    status, message = line.get("finished"), line.get("message")
+    if status not in _STATUSES:
+        raise JournalError(
+            f"{where}: finished: expected one of {', '.join(sorted(_STATUSES))}, "
+            f"found {shown(status)}"
+        )
+    if not isinstance(message, str):
+        raise JournalError(f"{where}: message: expected a string, found {shown(message)}")
+    if tick != last_tick:
+        raise JournalError(f"{where}: a run's end at tick {tick} after tick {last_tick}")
+    if status == RunStatus.FINISHED.value and tick != makespan:
+        raise JournalError(f"{where}: finished at tick {tick} of a schedule of {makespan} ticks")
+    return status
+
+
+def _header(raw: bytes, source: str) -> tuple[dict[str, Any], str]:
+    """The header line's checked fields (and ``whole``, the object) and its sum."""
+    where = f"{source}:1"
+    if _SUM.search(raw, max(0, len(raw) - 64)) is None:
+        # An older journal, or no journal at all: say which.
+        for old in OLD_JOURNAL_FORMATS:
+            if raw.startswith(b'{"format":"%s"' % old.encode()):
+                raise JournalError(
+                    f"{where}: a {old} journal, written without checksums: it cannot be "
+                    f"checked, so it is not resumed (start the run again)"
+                )
+        raise JournalError(f"{where}: not a {JOURNAL_FORMAT} file")
+    body, digest = _checked_body(raw, "", where)
+    data = parse_document(body, where, JournalError)
+    if not isinstance(data, dict) or data.get("format") != JOURNAL_FORMAT:
+        raise JournalError(f"{where}: not a {JOURNAL_FORMAT} file")
+    for key in ("run_id", "map_name", "map_text", "plan", "schedule", "durations", "endpoint"):
+        if key not in data:
+            raise JournalError(f"{where}: the header has no {key}")
+    run_id = check_run_id(data["run_id"], f"{where}: run_id", JournalError)
+    for key in ("map_name", "map_text"):
+        if not isinstance(data[key], str):
+            raise JournalError(f"{where}: {key}: expected a string, found {shown(data[key])}")
+    if len(data["map_text"].encode("utf-8")) > MAX_MAP_BYTES:
+        raise JournalError(f"{where}: map_text: larger than the map limit of 8 MiB")
+    if not isinstance(data["plan"], dict):
+        raise JournalError(f"{where}: plan: expected an object, found {shown(data['plan'])}")
+    try:
+        schedule = schedule_from_json(data["schedule"], f"{where}: schedule")
+    except ValueError as error:
+        raise JournalError(str(error)) from None
+    durations = data["durations"]
+    if not (
+        isinstance(durations, list)
+        and len(durations) == 3
+        and all(is_int(d) and 1 <= d <= MAX_ACTION_TICKS for d in durations)
+    ):
+        raise JournalError(
+            f"{where}: durations: expected [move, pick, place] ticks, integers from 1 to "
+            f"{MAX_ACTION_TICKS}, found {shown(durations)}"
+        )
+    endpoint = data["endpoint"]
+    if endpoint is not None and (not isinstance(endpoint, str) or not endpoint):
+        raise JournalError(
+            f"{where}: endpoint: expected null or an endpoint string, found {shown(endpoint)}"
+        )
+    for key, document in (("schedule", schedule.run_id), ("plan", data["plan"].get("run_id"))):
+        if document is not None and document != run_id:
+            raise JournalError(
+                f"{where}: {key}: run_id {shown(document)} is not the journal's {shown(run_id)}"
+            )
+    checked = {
+        "run_id": run_id,
+        "map_name": data["map_name"],
+        "map_text": data["map_text"],
+        "plan": data["plan"],
+        "schedule": schedule,
+        "durations": (durations[0], durations[1], durations[2]),
+        "endpoint": endpoint,
+        "whole": data,
+    }
+    return checked, digest

@@ -35,7 +35,7 @@ def test_a_resume_of_something_that_is_no_journal(tmp_path, capsys):
     bogus.write_text('{"format": "tilebots-plan/1"}\n')
     assert main(["run", "--resume", str(bogus)]) == 2
     err = capsys.readouterr().err
-    assert err == f"tilebots: error: {bogus}:1: not a tilebots-journal/1 file\n"
+    assert err == f"tilebots: error: {bogus}:1: not a tilebots-journal/2 file\n"
 
 
 def test_a_resume_takes_nothing_else(tmp_path, capsys):
