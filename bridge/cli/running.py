@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from dataclasses import replace
 from typing import TYPE_CHECKING
@@ -17,7 +18,7 @@ from tilebots.bridge.cli import viewing
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.inspect import warn_if_other_map
 from tilebots.bridge.cli.network import add_zenoh_arguments, wants_zenoh
-from tilebots.bridge.cli.options import seconds_or_none
+from tilebots.bridge.cli.options import option_name, seconds_or_none
 from tilebots.bridge.cli.planning import (
     add_planner_arguments,
     add_quiet_argument,
@@ -107,12 +108,17 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="strategies of the scheduling not to try, comma-separated, to measure what each "
         f"buys ({', '.join(strategy_names())}; docs/executor.md, 'Stages')",
     )
+    # Everything so far shapes the run; a resumed run takes it from its journal.
+    shaping = {action.dest: action.default for action in run._actions}
     run.add_argument("--json", action="store_true", help="print the metrics as JSON")
     add_run_id_argument(run)
+    shaping["run_id"] = None
     add_quiet_argument(run)
     add_zenoh_arguments(run)
     viewing.add_viewer_arguments(run)
-    run.set_defaults(run=viewing.with_view(run_run))
+    for dest in ("help", "map", "plan", "planner"):
+        shaping.pop(dest, None)
+    run.set_defaults(run=viewing.with_view(run_run), run_shaping=shaping)
 
 
 def strategies_argument(text: str) -> frozenset[str]:
@@ -282,23 +288,31 @@ def resume_run(args: argparse.Namespace) -> int:
 
     if args.map is not None or args.plan is not None or args.planner is not None:
         raise CommandError("run: --resume takes the map, plan and schedule from the journal")
+    check_resume_outputs(args)
     try:
         record = read_journal(args.resume)
     except JournalError as error:
         raise CommandError(str(error)) from None
+    check_resume_flags(args, record)
     args.run_id = record.run_id
     if record.finished == RunStatus.FINISHED.value:
         print(f"run {record.run_id} already finished at tick {record.last_tick}")
         return 0
-    tile_map = parse_map(record.map_text, f"{args.resume}: map", record.map_name)
+    source = f"{args.resume}:1"
+    tile_map = parse_map(record.map_text, f"{source}: map", record.map_name)
     problem = Problem.from_map(tile_map)
-    document = plan_from_json(record.plan, f"{args.resume}: plan")
+    document = plan_from_json(record.plan, f"{source}: plan")
     validation = validate_document(problem, document)
     if not validation.valid or validation.plan is None:
-        raise CommandError(f"{args.resume}: invalid plan: {validation.message}")
+        raise CommandError(f"{source}: invalid plan: {validation.message}")
     plan = validation.plan
     schedule = record.schedule
+    check_resumed_schedule(problem, schedule, source)
     args.durations = Durations(*record.durations)
+    if record.cut is not None:
+        # Appending goes on from the last whole line (the journal truncates the rest).
+        print(f"tilebots: warning: {one_line(record.cut)} (a crash mid-write): dropped, the "
+              f"run goes on from the last whole line", file=sys.stderr)  # fmt: skip
     result = ExecutionResult(
         status=ExecutionStatus.FINISHED,
         message=f"resumed after tick {record.last_tick}",
@@ -317,6 +331,84 @@ def resume_run(args: argparse.Namespace) -> int:
         remembered_endpoint=record.endpoint, simulated=record.endpoint is None,
     )  # fmt: skip
     return report_run(args, result, len(plan.moves), journal)
+
+
+RESUME_MATCHED = {
+    "robots": lambda record: record.schedule.robots,
+    "run_id": lambda record: record.run_id,
+    "move_ticks": lambda record: record.durations[0],
+    "pick_ticks": lambda record: record.durations[1],
+    "place_ticks": lambda record: record.durations[2],
+}
+"""The options that may be given with --resume when they say what the journal says."""
+
+
+def check_resume_flags(args: argparse.Namespace, record) -> None:
+    """Refuse an option that would shape the run, given with --resume: the journal decides
+    (one that says what the journal says is fine)."""
+    for dest, default in getattr(args, "run_shaping", {}).items():
+        value = getattr(args, dest, default)
+        if value == default:
+            continue
+        name = option_name(dest)
+        if dest in RESUME_MATCHED:
+            recorded = RESUME_MATCHED[dest](record)
+            if value != recorded:
+                raise CommandError(
+                    f"run: {name} {shown_value(value)} contradicts the journal "
+                    f"{args.resume} ({shown_value(recorded)}); leave it out to resume"
+                )
+            continue
+        raise CommandError(
+            f"run: {name} is not taken with --resume (the journal {args.resume} holds the run)"
+        )
+
+
+def shown_value(value) -> str:
+    return one_line(str(value))
+
+
+def check_resume_outputs(args: argparse.Namespace) -> None:
+    """The journal being resumed is an input: no output of the command may be it."""
+    outputs = {"--save": getattr(args, "rerun_save", None), "--journal": args.journal}
+    for name, path in outputs.items():
+        if path and same_file(path, args.resume):
+            if name == "--journal":
+                continue  # naming the same journal twice is harmless
+            raise CommandError(f"run: {name} {one_line(path)}: is the journal being resumed")
+        if path and name == "--journal":
+            raise CommandError(
+                f"run: --journal {one_line(path)} is not taken with --resume (the run goes "
+                f"on in {one_line(args.resume)})"
+            )
+
+
+def same_file(one: str, other: str) -> bool:
+    """Whether two paths name one file (also through links), or would."""
+    try:
+        return os.path.samefile(one, other)
+    except OSError:
+        return os.path.realpath(one) == os.path.realpath(other)
+
+
+def check_resumed_schedule(problem: Problem, schedule, source: str) -> None:
+    """Before one robot moves, the journal's schedule is checked by the simulator against
+    its map and plan, every rule, to the goal: an edited schedule is refused here rather than
+    found broken ticks into the run."""
+    from tilebots.executor.check.replay import goal_cells, replay, world_of
+    from tilebots.executor.check.rules import ScheduleViolation
+
+    if schedule.map != problem.name:
+        raise CommandError(
+            f"{source}: schedule: for map {shown_value(schedule.map)}, the journal's map is "
+            f"{shown_value(problem.name)}"
+        )
+    try:
+        replay(world_of(problem, schedule.starts), schedule, goal_cells(problem))
+    except (ScheduleViolation, ValueError) as violation:
+        raise CommandError(
+            f"{source}: schedule: does not hold on the journal's map ({violation})"
+        ) from None
 
 
 def report_stream(args: argparse.Namespace):
