@@ -8,7 +8,7 @@ tick (a resumed run starts after the last tick an earlier process carried out);
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
 
 from tilebots.executor.check.replay import check_goal, goal_cells, world_of
@@ -112,9 +112,11 @@ def drive(
     fleet: RobotFleet | None = None,
     run_id: str = "",
     first_tick: int = 1,
+    stop: Callable[[], BaseException | None] | None = None,
 ) -> ExecutionResult:
     """Drive the robots through ``result``'s checked schedule from ``first_tick`` on (a
-    resumed run starts after the last tick an earlier process carried out)."""
+    resumed run starts after the last tick an earlier process carried out); ``stop`` as for
+    :func:`carry_out`."""
     schedule = result.schedule
     if schedule is None:
         raise ValueError("drive: the result holds no schedule")
@@ -136,6 +138,7 @@ def drive(
             fleet=fleet,
             started=started,
             first_tick=first_tick,
+            stop=stop,
         )
     except RobotFailure as failure:
         return replace(
@@ -159,6 +162,7 @@ def carry_out(
     fleet: RobotFleet | None = None,
     started: RunStarted | None = None,
     first_tick: int = 1,
+    stop: Callable[[], BaseException | None] | None = None,
 ) -> World:
     """Carry ``schedule`` out tick by tick: check every rule, drive the robots, emit events.
 
@@ -167,7 +171,10 @@ def carry_out(
     (a resumed run: an earlier process carried them out) are applied and checked without
     driving anything or telling anyone. Raises :class:`ScheduleViolation` at the first broken
     rule, or when the last tick does not leave exactly ``goal`` with no robot carrying; an
-    interrupt (Ctrl-C) is passed on after a :class:`Finished` ``INTERRUPTED`` event.
+    interrupt (Ctrl-C) is passed on after a :class:`Finished` ``INTERRUPTED`` event. ``stop``
+    is asked after every tick has ended (its :class:`TickEnded` told): an interruption it
+    returns (a signal that came mid-tick) is raised there, so the tick at hand is told
+    complete before the run stops.
     """
     audience = observers if isinstance(observers, Observers) else Observers(observers)
     emit = audience.emit
@@ -241,6 +248,9 @@ def carry_out(
             world = following
             last_done = tick
             emit(TickEnded(tick))
+            interruption = None if stop is None else stop()
+            if interruption is not None and tick < schedule.makespan:
+                raise interruption
     except BaseException as stop:
         # Ctrl-C, a signal turned into an exception by the caller, a SystemExit: the ticks so
         # far were carried out; say so before passing it on. (Errors are not interruptions.)

@@ -109,10 +109,12 @@ def register(commands: argparse._SubParsersAction) -> None:
         f"buys ({', '.join(strategy_names())}; docs/executor.md, 'Stages')",
     )
     # Everything so far shapes the run; a resumed run takes it from its journal.
-    shaping = {action.dest: action.default for action in run._actions}
+    shaping = {
+        action.dest: (action.default, tuple(action.option_strings)) for action in run._actions
+    }
     run.add_argument("--json", action="store_true", help="print the metrics as JSON")
     add_run_id_argument(run)
-    shaping["run_id"] = None
+    shaping["run_id"] = (None, ("--run-id",))
     add_quiet_argument(run)
     add_zenoh_arguments(run)
     viewing.add_viewer_arguments(run)
@@ -346,9 +348,11 @@ RESUME_MATCHED = {
 def check_resume_flags(args: argparse.Namespace, record) -> None:
     """Refuse an option that would shape the run, given with --resume: the journal decides
     (one that says what the journal says is fine)."""
-    for dest, default in getattr(args, "run_shaping", {}).items():
+    typed = getattr(args, "argv", ())
+    for dest, (default, options) in getattr(args, "run_shaping", {}).items():
         value = getattr(args, dest, default)
-        if value == default:
+        given = any(word == o or word.startswith(o + "=") for word in typed for o in options)
+        if value == default and not given:  # "--robots 1" on a 3-robot journal is given
             continue
         name = option_name(dest)
         if dest in RESUME_MATCHED:

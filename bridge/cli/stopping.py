@@ -5,7 +5,9 @@ The handler raises :class:`Stopped`, which unwinds through the output writer (it
 temporary file) to :func:`tilebots.bridge.cli.main`. Inside :func:`soft_stop` (an anytime
 planner at work) the first SIGINT or SIGTERM only sets a flag the planner polls between
 iterations, so it stops cleanly with its best plan; a second signal stops at once. Inside
-:func:`terminating_on_sigterm` (a run over Zenoh, a watch) SIGTERM unwinds like Ctrl-C.
+:func:`terminating_on_sigterm` (a run over Zenoh, a watch) SIGTERM unwinds like Ctrl-C; inside
+:func:`after_the_tick` (robots being driven) the first SIGINT or SIGTERM lets the tick at hand
+end, and be journalled, before the run stops; a second stops at once.
 """
 
 from __future__ import annotations
@@ -116,3 +118,33 @@ def terminating_on_sigterm() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def after_the_tick() -> Iterator[Callable[[], BaseException | None]]:
+    """The first SIGINT or SIGTERM is noted rather than raised, so the robots finish the tick
+    at hand and the journal records it (else a resume would send it again, and robots that
+    carried it out would be told it once more); the poll this yields returns the interruption
+    to raise once that tick has ended. A second signal stops at once."""
+    noted: list[int] = []
+
+    def note(signum: int, _frame: object) -> None:
+        if noted:
+            for other in SIGNALS:
+                signal.signal(other, signal.SIG_IGN)  # the cleanup is not interrupted
+            raise Stopped(signum)
+        noted.append(signum)
+
+    def poll() -> BaseException | None:
+        # "signal N": how bridge.cli.main tells SIGTERM (143) from Ctrl-C (130).
+        return KeyboardInterrupt(f"signal {noted[0]}") if noted else None
+
+    if threading.current_thread() is not threading.main_thread():
+        yield poll
+        return
+    previous = {signum: signal.signal(signum, note) for signum in SOFT}
+    try:
+        yield poll
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)

@@ -3,8 +3,9 @@ every acknowledged tick journalled; with `--journal` alone, the same journalled 
 simulated robots.
 
 The bridges the executor starts, its session, the journal and the event publisher are closed
-on every way out, Ctrl-C and SIGTERM included; after an interrupt the command says how to go
-on from the journal.
+on every way out, Ctrl-C and SIGTERM included; while the robots are driven, the first of
+those lets the tick at hand end and be journalled first; after an interrupt the command says
+how to go on from the journal.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import TYPE_CHECKING
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.network import Network, network_of, open_executor_session
 from tilebots.bridge.cli.spawning import SpawnedBridges, alive_robots
-from tilebots.bridge.cli.stopping import terminating_on_sigterm
+from tilebots.bridge.cli.stopping import after_the_tick, terminating_on_sigterm
 from tilebots.executor.core.events import RunStarted, start_view
 from tilebots.executor.core.journal import Journal, journal_header
 from tilebots.robots.simulated import SimulatedRobot
@@ -95,16 +96,18 @@ def drive_over_zenoh(
                 SimulatedRobot(r, cell, carrying)
                 for r, (cell, carrying) in enumerate(zip(view.robots, view.carrying, strict=True))
             ]
-            outcome = drive(
-                problem,
-                plan,
-                result,
-                durations,
-                [journal, *observers],
-                ports,
-                run_id=args.run_id,
-                first_tick=first_tick,
-            )
+            with after_the_tick() as stop:
+                outcome = drive(
+                    problem,
+                    plan,
+                    result,
+                    durations,
+                    [journal, *observers],
+                    ports,
+                    run_id=args.run_id,
+                    first_tick=first_tick,
+                    stop=stop,
+                )
             return outcome, path
         fleet = _open_fleet(args, network, started, stack)
         if network.spawn:
@@ -122,16 +125,18 @@ def drive_over_zenoh(
         except ConnectionError as error:
             raise CommandError(f"run: {error}") from None
         publisher = _publisher(fleet.session, args.run_id, stack)
-        outcome = drive(
-            problem,
-            plan,
-            result,
-            durations,
-            [journal, publisher, *observers],
-            fleet=fleet,
-            run_id=args.run_id,
-            first_tick=first_tick,
-        )
+        with after_the_tick() as stop:  # the tick at hand ends, journalled, before a stop
+            outcome = drive(
+                problem,
+                plan,
+                result,
+                durations,
+                [journal, publisher, *observers],
+                fleet=fleet,
+                run_id=args.run_id,
+                first_tick=first_tick,
+                stop=stop,
+            )
         if outcome.finished:
             bridges.grace = 3.0
     return outcome, path

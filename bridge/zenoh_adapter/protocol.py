@@ -28,7 +28,7 @@ from typing import Any
 
 import zenoh
 from tilebots.executor.core.events import Event, EventFormatError, event_from_json
-from tilebots.maps.documents import RUN_ID_PATTERN
+from tilebots.maps.documents import RUN_ID_RULE, is_run_id
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Action, ActionKind, RobotState
 
@@ -74,8 +74,8 @@ def started_key(run: str) -> str:
 
 
 def check_run_id(run: str) -> str:
-    if not RUN_ID_PATTERN.fullmatch(run):
-        raise ValueError(f"run id {run[:40]!r}: expected 1-64 letters, digits, '_', '.' or '-'")
+    if not is_run_id(run):
+        raise ValueError(f"run id {run[:40]!r}: expected {RUN_ID_RULE}")
     return run
 
 

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import json
 import os
+import random
 from pathlib import Path
 
 import pytest
 from tilebots.bridge.cli import main
-from tilebots.executor.core.journal import read_journal, seal
+from tilebots.executor.core.journal import JournalError, read_journal, seal
 
 SWAP = "; name: swap\nsss....\nsss....\n.......\n....ggg\n....ggg\n"
 
@@ -75,6 +76,7 @@ def test_a_cut_last_line_is_reported_truncated_and_the_run_finishes(stopped, cap
     "flags,message",
     [
         (["--robots", "7"], "run: --robots 7 contradicts the journal"),
+        (["--robots=1"], "run: --robots 1 contradicts the journal"),  # the default, typed
         (["--run-id", "other"], "run: --run-id other contradicts the journal"),
         (["--move-ticks", "3"], "run: --move-ticks 3 contradicts the journal"),
         (["--start", "0,0"], "run: --start is not taken with --resume"),
@@ -151,3 +153,56 @@ def test_a_device_or_fifo_as_journal_is_one_line_at_once(tmp_path, capsys):
     os.mkfifo(fifo)
     assert main(["run", "--resume", str(fifo)]) == 2  # returns: no writer is awaited
     assert "journal file is not a regular file" in capsys.readouterr().err
+
+
+def prefix_states(lines: list[str], journal: Path) -> set[tuple[int, str | None]]:
+    """What each prefix of whole lines of a journal says: (last tick, end)."""
+    states = set()
+    for count in range(1, len(lines) + 1):
+        journal.write_text("".join(lines[:count]))
+        record = read_journal(journal)
+        states.add((record.last_tick, record.finished))
+    return states
+
+
+def test_no_damage_to_a_journal_makes_it_say_more_than_was_recorded(finished_journal, tmp_path):
+    """Seeded, bounded damage of a real journal (a byte changed, the file cut anywhere, a line
+    dropped, repeated or moved): reading it either fails with a JournalError or says what a
+    prefix of the original said, never a tick or an end that was not recorded."""
+    rng = random.Random(26)
+    path = tmp_path / "damaged.journal"
+    truthful = prefix_states(finished_journal, path)
+    original = "".join(finished_journal).encode()
+    kinds = {"byte": 0, "cut": 0, "line": 0}
+    refused_count, at = 0, 0
+    for _ in range(300):
+        lines = list(finished_journal)
+        kind = rng.choice(sorted(kinds))
+        kinds[kind] += 1
+        if kind == "byte":
+            data = bytearray(original)
+            at = rng.randrange(len(data))
+            data[at] = (data[at] + rng.randrange(1, 256)) % 256
+            damaged = bytes(data)
+        elif kind == "cut":
+            damaged = original[: rng.randrange(len(original))]
+        else:
+            at = rng.randrange(1, len(lines))
+            how = rng.choice(("drop", "repeat", "move"))
+            if how == "drop":
+                del lines[at]
+            elif how == "repeat":
+                lines.insert(at, lines[at])
+            else:
+                lines.insert(rng.randrange(1, len(lines)), lines.pop(at))
+            damaged = "".join(lines).encode()
+        path.write_bytes(damaged)
+        try:
+            record = read_journal(path)
+        except JournalError:
+            refused_count += 1
+            continue
+        assert (record.last_tick, record.finished) in truthful, (kind, damaged[-80:])
+        # A changed byte is always found, but for the last newline's (the last line is cut).
+        assert kind != "byte" or at == len(original) - 1, damaged[at - 40 : at + 40]
+    assert min(kinds.values()) > 50 and refused_count > 150
