@@ -206,3 +206,20 @@ def test_no_damage_to_a_journal_makes_it_say_more_than_was_recorded(finished_jou
         # A changed byte is always found, but for the last newline's (the last line is cut).
         assert kind != "byte" or at == len(original) - 1, damaged[at - 40 : at + 40]
     assert min(kinds.values()) > 50 and refused_count > 150
+
+
+@pytest.mark.parametrize(
+    "change,message",
+    [
+        ({"map_text": "sx\n"}, ":1: map:"),
+        ({"map_text": "; name: swap\nsg\n"}, ":1: invalid plan:"),
+        ({"plan": {"format": "tilebots-plan/1", "moves": 3}}, ":1: plan: moves: expected a list"),
+    ],
+)
+def test_a_header_whose_map_or_plan_is_bad_is_one_line(stopped, capsys, change, message):
+    lines = stopped.read_text().splitlines(keepends=True)
+    header = json.loads(lines[0]) | change
+    lines[0] = json.dumps(header, separators=(",", ":")) + "\n"
+    stopped.write_text(resealed(lines))
+    err = refused(["run", "--resume", str(stopped)], capsys, stopped)
+    assert f"{stopped}{message}" in err
