@@ -116,6 +116,8 @@ def _main(argv: list[str]) -> int:
 USER_ERRORS = (
     ("tilebots.maps.mapfile", "MapError"),
     ("tilebots.planner.plan", "PlanFormatError"),
+    ("tilebots.executor.core.schedule", "ScheduleFormatError"),
+    ("tilebots.executor.core.journal", "JournalError"),
     ("tilebots.planner.problem", "ProblemError"),
     ("tilebots.maps.generator", "GenerationError"),
     ("tilebots.maps.atomic", "OutputError"),

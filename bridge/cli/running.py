@@ -330,7 +330,7 @@ def resume_run(args: argparse.Namespace) -> int:
         args, problem, plan, result, record.map_text, record.plan,
         viewing.execution_observers(args),
         first_tick=record.last_tick + 1, journal_path=args.resume,
-        remembered_endpoint=record.endpoint, simulated=record.endpoint is None,
+        remembered_endpoint=record.endpoint, simulated=record.endpoint is None, resumed=record,
     )  # fmt: skip
     return report_run(args, result, len(plan.moves), journal)
 

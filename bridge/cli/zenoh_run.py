@@ -23,7 +23,7 @@ from tilebots.bridge.cli.network import Network, network_of, open_executor_sessi
 from tilebots.bridge.cli.spawning import SpawnedBridges, alive_robots
 from tilebots.bridge.cli.stopping import after_the_tick, terminating_on_sigterm
 from tilebots.executor.core.events import RunStarted, start_view
-from tilebots.executor.core.journal import Journal, journal_header
+from tilebots.executor.core.journal import Journal, JournalRecord, journal_header
 from tilebots.robots.simulated import SimulatedRobot
 
 if TYPE_CHECKING:  # the executor (numpy, scipy) and zenoh come when a run starts: fast --help
@@ -53,11 +53,13 @@ def drive_over_zenoh(
     journal_path: str | None = None,
     remembered_endpoint: str | None = None,
     simulated: bool = False,
+    resumed: JournalRecord | None = None,
 ) -> tuple[ExecutionResult, str]:
     """Drive ``result``'s schedule from ``first_tick`` through Zenoh bridges (or, with
     ``simulated``, simulated robots), journalling every acknowledged tick; returns the result
     and the journal's path. A new journal is started unless ``journal_path`` names the one a
-    resumed run goes on with."""
+    resumed run goes on with (``resumed``: what it was read to say, so it is appended to
+    after the last whole line it was checked to hold)."""
     # The executor's driving (numpy, scipy) only when a run starts (fast --help).
     from tilebots.executor.driving import drive, run_started
 
@@ -88,7 +90,7 @@ def drive_over_zenoh(
                     f"--resume, or name another with --journal)"
                 ) from None
         else:
-            journal = Journal(path, None, args.journal_sync)
+            journal = Journal(path, None, args.journal_sync, resumed)
         stack.callback(journal.close)
         if network is None:
             view = start_view(started)
