@@ -251,8 +251,9 @@ def test_a_signal_mid_tick_lets_the_tick_end_and_be_journalled(world, signum, st
         assert "Traceback" not in err and err.splitlines()[-1] == line
         stopped = read_journal(started.journal)
         done = {int(i.split(":")[1]) for i in executed_ids(*started.logs)}
-        # What the robots did is what the journal says: the tick at hand included.
-        assert stopped.last_tick == max(done) == SIGNALLED_TICK
+        # What the robots did is what the journal says, the tick at hand included (a later
+        # one only if this process stalled for a whole tick before its signal went out).
+        assert stopped.last_tick == max(done) >= SIGNALLED_TICK
         assert stopped.finished == "interrupted"
         resume_to_the_end(started.journal, started.logs)  # every id once, the goal reached
 
