@@ -16,6 +16,7 @@ is appended to again; it is never appended to.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
@@ -45,6 +46,10 @@ _STATUSES = frozenset(status.value for status in RunStatus)
 
 class JournalError(ValueError):
     """A file that is not a readable journal; the message says where and what."""
+
+
+class JournalInUse(JournalError):
+    """Another live process appends to the journal: one run drives its robots, not two."""
 
 
 @dataclass(frozen=True)
@@ -96,13 +101,27 @@ class Journal:
         self._sum = ""
         if header is not None:
             self._file: IO[str] = open(self.path, "x", encoding="utf-8")  # noqa: SIM115
+            self._lock()
             self._write({"format": JOURNAL_FORMAT} | header)
             return
         record = record or read_journal(self.path)
         self._sum = record.last_sum
         self._file = open(self.path, "r+", encoding="utf-8")  # noqa: SIM115
+        self._lock()
         self._file.truncate(record.length)  # a cut last line is never appended to
         self._file.seek(record.length)
+
+    def _lock(self) -> None:
+        # While a run appends, a second one (a resume started while the first still drives
+        # its robots) is refused before it drives anything; the lock dies with its process.
+        try:
+            fcntl.flock(self._file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._file.close()
+            raise JournalInUse(
+                f"{self.path}: another run is appending to this journal (its executor is "
+                f"still running): stop it first"
+            ) from None
 
     def _write(self, line: dict[str, Any]) -> None:
         text, self._sum = seal(json.dumps(line, separators=(",", ":")), self._sum)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from tilebots.bridge.cli import main
-from tilebots.executor.core.journal import JournalError, read_journal, seal
+from tilebots.executor.core.journal import Journal, JournalError, read_journal, seal
 
 SWAP = "; name: swap\nsss....\nsss....\n.......\n....ggg\n....ggg\n"
 
@@ -223,3 +223,13 @@ def test_a_header_whose_map_or_plan_is_bad_is_one_line(stopped, capsys, change, 
     stopped.write_text(resealed(lines))
     err = refused(["run", "--resume", str(stopped)], capsys, stopped)
     assert f"{stopped}{message}" in err
+
+
+def test_a_resume_while_another_run_appends_to_the_journal_is_refused(stopped, capsys):
+    live = Journal(stopped)  # the first executor still drives its robots
+    try:
+        err = refused(["run", "--resume", str(stopped)], capsys, stopped)
+    finally:
+        live.close()
+    assert "another run is appending to this journal" in err
+    assert main(["run", "--resume", str(stopped), "--quiet"]) == 0  # once it is gone

@@ -16,6 +16,7 @@ from tilebots.executor.core.events import Finished, RunStatus, TickEnded
 from tilebots.executor.core.journal import (
     Journal,
     JournalError,
+    JournalInUse,
     journal_header,
     read_journal,
     seal,
@@ -261,3 +262,12 @@ def test_a_tick_line_past_its_size_limit_is_refused(tmp_path):
     write_sealed(path, header(), [{"tick": 1, "pad": "x" * 70_000}])
     with pytest.raises(JournalError, match=r":2: a line of more than 65,536 bytes"):
         read_journal(path)
+
+
+def test_a_journal_another_run_appends_to_is_refused_and_free_again_after(tmp_path):
+    path = tmp_path / "j"
+    first = Journal(path, header())
+    with pytest.raises(JournalInUse, match=r"another run is appending to this journal"):
+        Journal(path)
+    first.close()
+    Journal(path).close()  # the lock went with the first run
