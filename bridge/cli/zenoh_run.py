@@ -3,8 +3,9 @@ every acknowledged tick journalled; with `--journal` alone, the same journalled 
 simulated robots.
 
 The bridges the executor starts, its session, the journal and the event publisher are closed
-on every way out, Ctrl-C and SIGTERM included; after an interrupt the command says how to go
-on from the journal.
+on every way out, Ctrl-C and SIGTERM included; while the robots are driven, the first of
+those lets the tick at hand end and be journalled first; after an interrupt the command says
+how to go on from the journal.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ from typing import TYPE_CHECKING
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.network import Network, network_of, open_executor_session
 from tilebots.bridge.cli.spawning import SpawnedBridges, alive_robots
-from tilebots.bridge.cli.stopping import terminating_on_sigterm
+from tilebots.bridge.cli.stopping import after_the_tick, terminating_on_sigterm
 from tilebots.executor.core.events import RunStarted, start_view
-from tilebots.executor.core.journal import Journal, journal_header
+from tilebots.executor.core.journal import Journal, JournalRecord, journal_header
 from tilebots.robots.simulated import SimulatedRobot
 
 if TYPE_CHECKING:  # the executor (numpy, scipy) and zenoh come when a run starts: fast --help
@@ -52,11 +53,13 @@ def drive_over_zenoh(
     journal_path: str | None = None,
     remembered_endpoint: str | None = None,
     simulated: bool = False,
+    resumed: JournalRecord | None = None,
 ) -> tuple[ExecutionResult, str]:
     """Drive ``result``'s schedule from ``first_tick`` through Zenoh bridges (or, with
     ``simulated``, simulated robots), journalling every acknowledged tick; returns the result
     and the journal's path. A new journal is started unless ``journal_path`` names the one a
-    resumed run goes on with."""
+    resumed run goes on with (``resumed``: what it was read to say, so it is appended to
+    after the last whole line it was checked to hold)."""
     # The executor's driving (numpy, scipy) only when a run starts (fast --help).
     from tilebots.executor.driving import drive, run_started
 
@@ -87,7 +90,7 @@ def drive_over_zenoh(
                     f"--resume, or name another with --journal)"
                 ) from None
         else:
-            journal = Journal(path, None, args.journal_sync)
+            journal = Journal(path, None, args.journal_sync, resumed)
         stack.callback(journal.close)
         if network is None:
             view = start_view(started)
@@ -95,16 +98,18 @@ def drive_over_zenoh(
                 SimulatedRobot(r, cell, carrying)
                 for r, (cell, carrying) in enumerate(zip(view.robots, view.carrying, strict=True))
             ]
-            outcome = drive(
-                problem,
-                plan,
-                result,
-                durations,
-                [journal, *observers],
-                ports,
-                run_id=args.run_id,
-                first_tick=first_tick,
-            )
+            with after_the_tick() as stop:
+                outcome = drive(
+                    problem,
+                    plan,
+                    result,
+                    durations,
+                    [journal, *observers],
+                    ports,
+                    run_id=args.run_id,
+                    first_tick=first_tick,
+                    stop=stop,
+                )
             return outcome, path
         fleet = _open_fleet(args, network, started, stack)
         if network.spawn:
@@ -122,16 +127,18 @@ def drive_over_zenoh(
         except ConnectionError as error:
             raise CommandError(f"run: {error}") from None
         publisher = _publisher(fleet.session, args.run_id, stack)
-        outcome = drive(
-            problem,
-            plan,
-            result,
-            durations,
-            [journal, publisher, *observers],
-            fleet=fleet,
-            run_id=args.run_id,
-            first_tick=first_tick,
-        )
+        with after_the_tick() as stop:  # the tick at hand ends, journalled, before a stop
+            outcome = drive(
+                problem,
+                plan,
+                result,
+                durations,
+                [journal, publisher, *observers],
+                fleet=fleet,
+                run_id=args.run_id,
+                first_tick=first_tick,
+                stop=stop,
+            )
         if outcome.finished:
             bridges.grace = 3.0
     return outcome, path
