@@ -414,18 +414,14 @@ def shown_value(value) -> str:
 
 
 def check_resume_outputs(args: argparse.Namespace) -> None:
-    """The journal being resumed is an input: no output of the command may be it."""
-    outputs = {"--save": getattr(args, "rerun_save", None), "--journal": args.journal}
-    for name, path in outputs.items():
-        if path and same_file(path, args.resume):
-            if name == "--journal":
-                continue  # naming the same journal twice is harmless
-            raise CommandError(f"run: {name} {one_line(path)}: is the journal being resumed")
-        if path and name == "--journal":
-            raise CommandError(
-                f"run: --journal {one_line(path)} is not taken with --resume (the run goes "
-                f"on in {one_line(args.resume)})"
-            )
+    """A resumed run goes on in its journal: another ``--journal`` is refused (the other
+    outputs were checked against the journal with every input, :func:`check_run_outputs`)."""
+    path = args.journal
+    if path and not same_file(path, args.resume):
+        raise CommandError(
+            f"run: --journal {one_line(path)} is not taken with --resume (the run goes "
+            f"on in {one_line(args.resume)})"
+        )
 
 
 def same_file(one: str, other: str) -> bool:

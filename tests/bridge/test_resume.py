@@ -98,11 +98,11 @@ def test_flags_that_say_what_the_journal_says_are_taken(stopped, capsys):
 
 def test_the_journal_being_resumed_is_no_output(stopped, capsys):
     err = refused(["run", "--resume", str(stopped), "--save", str(stopped)], capsys, stopped)
-    assert f"run: --save {stopped}: is the journal being resumed" in err
+    assert f"--save {stopped}: is an input of this command; refusing to overwrite it" in err
     link = stopped.with_name("link.rrd")
     link.symlink_to(stopped)
     err = refused(["run", "--resume", str(stopped), "--save", str(link)], capsys, stopped)
-    assert "is the journal being resumed" in err
+    assert "is an input of this command" in err
 
 
 def test_an_edited_schedule_is_refused_before_one_robot_moves(stopped, capsys):
