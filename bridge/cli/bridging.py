@@ -61,7 +61,11 @@ class _Quit(Exception):
 
 def run_bridge(args: argparse.Namespace) -> int:
     # The adapter imports zenoh: only when the command runs (fast --help).
-    from tilebots.bridge.zenoh_adapter.reference import BridgeSettings, ReferenceBridge
+    from tilebots.bridge.zenoh_adapter.reference import (
+        BridgeSettings,
+        ReferenceBridge,
+        SecondDriver,
+    )
 
     try:
         settings = BridgeSettings(
@@ -94,9 +98,11 @@ def run_bridge(args: argparse.Namespace) -> int:
             session.close()
     except _Quit:
         return 0
-    except ConnectionError as error:
+    except (ConnectionError, SecondDriver) as error:
         raise CommandError(str(error)) from None
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+    if bridge.conflict:  # one driver per robot: the other one keeps it
+        raise CommandError(bridge.conflict)
     return 0

@@ -11,8 +11,11 @@ the hardware bridges are, and none is started (`--bridges external`).
 from __future__ import annotations
 
 import argparse
+import json
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+from tilebots.bridge.cli.errors import CommandError
 
 if TYPE_CHECKING:  # zenoh is imported when a session opens, not to build the parser
     import zenoh
@@ -118,33 +121,102 @@ def wants_zenoh(args: argparse.Namespace) -> bool:
     return bool(args.zenoh or any(getattr(args, name) for name in ZENOH_OPTIONS))
 
 
+BRIDGE_MODES = ("spawn", "external", "simulated")
+"""How a run's robots are driven: reference bridges the executor starts, bridges of their own
+(real robots), or no Zenoh at all (a journalled run on simulated robots)."""
+
+
 @dataclass(frozen=True)
 class Network:
-    """Where the executor's session sits: its settings and the endpoint bridges connect to."""
+    """Where the executor's session sits (its endpoints, those of ``config_file`` included)
+    and how its robots are driven (``bridges``: one of :data:`BRIDGE_MODES`)."""
 
     listen: tuple[str, ...]
     connect: tuple[str, ...]
     config_file: str | None
-    spawn: bool
+    bridges: str
+
+    @property
+    def spawn(self) -> bool:
+        return self.bridges == "spawn"
 
     @property
     def bridge_endpoint(self) -> str | None:
         return self.listen[0] if self.listen else (self.connect[0] if self.connect else None)
 
+    def to_json(self) -> dict[str, Any]:
+        """The journal's record of it: a resume drives the robots the same way."""
+        return {"bridges": self.bridges, "listen": list(self.listen),
+                "connect": list(self.connect), "config": self.config_file}  # fmt: skip
 
-def network_of(args: argparse.Namespace, remembered: str | None = None) -> Network:
+
+SIMULATED = Network((), (), None, "simulated")
+
+
+def network_of(args: argparse.Namespace) -> Network:
+    """The network a new run's options describe."""
     # The protocol imports zenoh: only when a run over Zenoh starts (fast --help).
     from tilebots.bridge.zenoh_adapter.protocol import free_loopback_port, loopback_endpoint
 
-    listen = tuple(args.zenoh_listen or ())
-    connect = tuple(args.zenoh_connect or ())
-    spawn = args.bridges == "spawn" or (
-        args.bridges is None and not listen and not connect and not args.zenoh_config
-    )
-    if not listen and not connect and not args.zenoh_config:
-        # Embedded: a resumed run listens where it did, so surviving bridges find it again.
-        listen = (remembered or loopback_endpoint(free_loopback_port()),)
-    return Network(listen, connect, args.zenoh_config, spawn)
+    listen, connect = config_endpoints(args.zenoh_config)
+    listen = tuple(args.zenoh_listen or listen)
+    connect = tuple(args.zenoh_connect or connect)
+    embedded = not listen and not connect and not args.zenoh_config
+    bridges = args.bridges or ("spawn" if embedded else "external")
+    if not listen and not connect:
+        listen = (loopback_endpoint(free_loopback_port()),)
+    return Network(listen, connect, args.zenoh_config, bridges)
+
+
+def config_endpoints(path: str | None) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The listen and connect endpoints a Zenoh JSON5 file sets (those of a peer where it sets
+    them per mode); none for what it leaves to Zenoh's defaults (all interfaces: never)."""
+    if path is None:
+        return (), ()
+    import zenoh
+
+    try:
+        config, default = zenoh.Config.from_file(path), zenoh.Config()
+    except zenoh.ZError as error:
+        raise CommandError(f"{path}: not a Zenoh configuration: {error}") from None
+    found = []
+    for name in ("listen/endpoints", "connect/endpoints"):
+        value = json.loads(config.get_json(name))
+        if value == json.loads(default.get_json(name)):
+            value = []
+        if isinstance(value, dict):
+            value = value.get("peer", [])
+        if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+            raise CommandError(f"{path}: {name}: expected a list of endpoints")
+        found.append(tuple(value))
+    return found[0], found[1]
+
+
+def recorded_network(args: argparse.Namespace, record: Any, endpoint: Any, source: str) -> Network:
+    """The network a journal recorded (``record``, its header's ``network``; ``endpoint``,
+    what journals before it said), for a resume: the same endpoints and the same bridges,
+    ``--bridges`` alone may change who starts them. Anything else is refused with one line."""
+    if record is None:  # a journal of before: an embedded run listened on its endpoint
+        if not isinstance(endpoint, str) or not endpoint:
+            raise CommandError(
+                f"{source}:1: the journal says no network (endpoint {endpoint!r}): "
+                "it cannot say how its robots were driven"
+            )
+        record = {"bridges": "spawn", "listen": [endpoint], "connect": [], "config": None}
+    try:
+        bridges, config = record["bridges"], record["config"]
+        listen, connect = tuple(record["listen"]), tuple(record["connect"])
+        if bridges not in BRIDGE_MODES or not (config is None or isinstance(config, str)):
+            raise ValueError
+        if not all(isinstance(e, str) and e for e in listen + connect):
+            raise ValueError
+        if bridges != "simulated" and not listen and not connect:
+            raise ValueError
+    except (KeyError, TypeError, ValueError):
+        raise CommandError(f"{source}:1: network: not a network record: {record!r:.80}") from None
+    if args.bridges is not None and bridges != "simulated":
+        bridges = args.bridges
+    return Network(listen, connect, config, bridges)
 
 
 def open_executor_session(network: Network) -> zenoh.Session:

@@ -16,7 +16,13 @@ from typing import TYPE_CHECKING
 from tilebots.bridge.cli import viewing
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.inspect import warn_if_other_map
-from tilebots.bridge.cli.network import add_zenoh_arguments, wants_zenoh
+from tilebots.bridge.cli.network import (
+    SIMULATED,
+    add_zenoh_arguments,
+    network_of,
+    recorded_network,
+    wants_zenoh,
+)
 from tilebots.bridge.cli.options import seconds_or_none
 from tilebots.bridge.cli.planning import (
     add_planner_arguments,
@@ -235,7 +241,7 @@ def run_run(args: argparse.Namespace) -> int:
     if wants_zenoh(args) or args.journal:
         result, journal = drive_over_zenoh(
             args, problem, plan, result, render_map(tile_map), document.to_json(), observers,
-            simulated=not wants_zenoh(args),
+            network=network_of(args) if wants_zenoh(args) else SIMULATED,
         )  # fmt: skip
     else:
         result = drive(problem, plan, result, args.durations, observers, run_id=args.run_id)
@@ -314,7 +320,7 @@ def resume_run(args: argparse.Namespace) -> int:
         args, problem, plan, result, record.map_text, record.plan,
         viewing.execution_observers(args),
         first_tick=record.last_tick + 1, journal_path=args.resume,
-        remembered_endpoint=record.endpoint, simulated=record.endpoint is None,
+        network=recorded_network(args, record.network, record.endpoint, args.resume),
     )  # fmt: skip
     return report_run(args, result, len(plan.moves), journal)
 

@@ -1,19 +1,24 @@
 """Reference bridges started by the executor itself (the embedded default of `run --zenoh`):
-their command line, the subprocesses, one per robot, stopped and reaped on every way out, and
-which robots' bridges are already up (a resumed run starts bridges only for the others)."""
+their command line and the subprocesses, one per robot, stopped and reaped on every way out,
+a signal that arrives while one is being started included (it is held back until the child
+is registered). Which robots already have a bridge is the fleet's to say (their liveliness
+tokens): a resumed run starts bridges only for the others."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import signal
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Iterator, Sequence
 
-if TYPE_CHECKING:  # zenoh is imported when a session opens, not to build the parser
-    import zenoh
+REJOIN_WINDOW = 2.0
+"""Seconds a resumed run waits for the bridges that outlived their executor before it starts
+any: they try its endpoint again every half second at most (protocol.RETRY_PERIOD), so four
+times that sees every one alive; fewer (a 0.5 s probe) missed them and drove each robot twice."""
 
 
 def bridge_command(run: str, robots: Sequence[int], endpoint: str, *options: str) -> list[str]:
@@ -43,9 +48,10 @@ class SpawnedBridges:
             if args.bridge_log:
                 command += ["--log", f"{args.bridge_log}{robot}.jsonl"]
             # Own process group: a Ctrl-C at the terminal reaches us, and we stop them.
-            self.processes.append(
-                subprocess.Popen(command, stdin=subprocess.DEVNULL, start_new_session=True)
-            )
+            with signals_deferred():  # a child started is a child registered, then reaped
+                self.processes.append(
+                    subprocess.Popen(command, stdin=subprocess.DEVNULL, start_new_session=True)
+                )
 
     def check(self) -> None:
         """Raise when a bridge started here has already ended (it will never show up)."""
@@ -72,15 +78,25 @@ class SpawnedBridges:
         self.processes.clear()
 
 
-def alive_robots(session: zenoh.Session, run: str, robots: int, timeout: float = 0.5) -> set[int]:
-    """The robots whose bridge is up now (a resumed run starts bridges only for the others)."""
-    # The protocol imports zenoh: only when a run over Zenoh starts (fast --help).
-    from tilebots.bridge.zenoh_adapter.protocol import alive_robot_key
-
-    found: set[int] = set()
-    for reply in session.liveliness().get(alive_robot_key(run, "*"), timeout=timeout):
-        if reply.ok is not None:
-            tail = str(reply.ok.key_expr).rsplit("/", 1)[-1]
-            if tail.isdigit() and int(tail) < robots:
-                found.add(int(tail))
-    return found
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """SIGINT and SIGTERM held back (in Python, not in the kernel's mask, which a child would
+    inherit and so ignore our SIGTERM) until the block ends, then delivered as they came: an
+    interrupt inside ``Popen`` would otherwise lose the child it had just forked."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers are the main thread's; elsewhere nothing to hold
+        return
+    arrived: list[int] = []
+    signums = (signal.SIGINT, signal.SIGTERM)
+    previous = {
+        signum: signal.signal(signum, lambda number, _frame: arrived.append(number))
+        for signum in signums
+    }
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            if handler is not None:  # None: a handler not set from Python, left as it is
+                signal.signal(signum, handler)
+        for signum in dict.fromkeys(arrived):
+            signal.raise_signal(signum)

@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli.errors import CommandError
-from tilebots.bridge.cli.network import Network, network_of, open_executor_session
-from tilebots.bridge.cli.spawning import SpawnedBridges, alive_robots
+from tilebots.bridge.cli.network import SIMULATED, Network, open_executor_session
+from tilebots.bridge.cli.spawning import REJOIN_WINDOW, SpawnedBridges
 from tilebots.bridge.cli.stopping import terminating_on_sigterm
 from tilebots.executor.core.events import RunStarted, start_view
 from tilebots.executor.core.journal import Journal, journal_header
@@ -50,20 +50,20 @@ def drive_over_zenoh(
     observers: Sequence = (),
     first_tick: int = 1,
     journal_path: str | None = None,
-    remembered_endpoint: str | None = None,
-    simulated: bool = False,
+    network: Network | None = None,
 ) -> tuple[ExecutionResult, str]:
-    """Drive ``result``'s schedule from ``first_tick`` through Zenoh bridges (or, with
-    ``simulated``, simulated robots), journalling every acknowledged tick; returns the result
-    and the journal's path. A new journal is started unless ``journal_path`` names the one a
-    resumed run goes on with."""
+    """Drive ``result``'s schedule from ``first_tick`` through Zenoh bridges on ``network``
+    (its ``bridges`` mode ``simulated``, or none: simulated robots), journalling every
+    acknowledged tick; returns the result and the journal's path. A new journal is started
+    (recording the network) unless ``journal_path`` names the one a resumed run goes on with."""
     # The executor's driving (numpy, scipy) only when a run starts (fast --help).
     from tilebots.executor.driving import drive, run_started
 
     schedule = result.schedule
     assert schedule is not None
     durations = args.durations
-    network = None if simulated else network_of(args, remembered_endpoint)
+    if network is not None and network.bridges == "simulated":
+        network = None
     path = journal_path or default_journal(args)
     started = run_started(problem, plan, schedule, durations, args.run_id, first_tick)
     bridges = SpawnedBridges()
@@ -78,7 +78,7 @@ def drive_over_zenoh(
                 schedule,
                 (durations.move, durations.pick, durations.place),
                 None if network is None else network.bridge_endpoint,
-            )
+            ) | {"network": (network or SIMULATED).to_json()}
             try:
                 journal = Journal(path, header, args.journal_sync)
             except FileExistsError:
@@ -107,17 +107,9 @@ def drive_over_zenoh(
             )
             return outcome, path
         fleet = _open_fleet(args, network, started, stack)
-        if network.spawn:
-            up = (
-                alive_robots(fleet.session, args.run_id, schedule.robots)
-                if first_tick > 1
-                else set()
-            )
-            missing = [r for r in range(schedule.robots) if r not in up]
-            endpoint = network.bridge_endpoint
-            assert endpoint is not None
-            bridges.start(args.run_id, missing, endpoint, args)
         try:
+            if network.spawn:
+                _start_missing_bridges(args, network, fleet, bridges, first_tick > 1)
             fleet.wait_for_bridges(bridges.check)
         except ConnectionError as error:
             raise CommandError(f"run: {error}") from None
@@ -135,6 +127,27 @@ def drive_over_zenoh(
         if outcome.finished:
             bridges.grace = 3.0
     return outcome, path
+
+
+def _start_missing_bridges(
+    args: argparse.Namespace,
+    network: Network,
+    fleet: ZenohFleet,
+    bridges: SpawnedBridges,
+    resumed: bool,
+) -> None:
+    """One driver per robot: a resumed run first waits for the bridges that outlived their
+    executor (they rejoin its endpoint) and starts bridges only for the robots without one."""
+    up = fleet.wait_for_present(REJOIN_WINDOW) if resumed else set()
+    fleet.check_drivers()
+    missing = [r for r in range(fleet.robots) if r not in up]
+    if resumed:
+        kept = ", ".join(map(str, sorted(up))) or "none"
+        print(f"run {args.run_id}: bridges still up for robots {kept}; starting "
+              f"{', '.join(map(str, missing)) or 'none'}", file=sys.stderr)  # fmt: skip
+    endpoint = network.bridge_endpoint
+    assert endpoint is not None
+    bridges.start(args.run_id, missing, endpoint, args)
 
 
 @contextlib.contextmanager

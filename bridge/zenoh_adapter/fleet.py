@@ -26,8 +26,9 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     PayloadError,
     ack_from_json,
     alive_executor_key,
-    alive_robot_key,
+    alive_robots_pattern,
     decode_json,
+    driver_of,
     encode,
     events_key,
     robot_key,
@@ -64,6 +65,10 @@ class BridgesMissing(ConnectionError):
     """Some robots' bridges did not show up in time; the message names them."""
 
 
+class TwoDrivers(ConnectionError):
+    """A robot has two drivers at once (two bridge sessions hold its token): nothing runs."""
+
+
 class ZenohFleet:
     """The robots of run ``started.run_id``, driven over ``session``.
 
@@ -84,7 +89,8 @@ class ZenohFleet:
         self._lock = threading.Condition()
         self._acks: dict[str, Ack] = {}
         self._waiting: set[str] = set()
-        self._alive: set[int] = set()
+        self._drivers: dict[int, set[str]] = {}
+        """The session ids of every robot's bridges whose token is up."""
         self._lost: dict[int, str] = {}
         self.sent = 0
         """Commands published, retries included."""
@@ -95,7 +101,7 @@ class ZenohFleet:
         self._declared.append(session.declare_queryable(started_key(run), self._on_run_query))
         self._declared.append(
             session.liveliness().declare_subscriber(
-                alive_robot_key(run, "*"), self._on_alive, history=True
+                alive_robots_pattern(run), self._on_alive, history=True
             )
         )
         self._declared.append(session.declare_subscriber(robot_key(run, "*", "ack"), self._on_ack))
@@ -113,17 +119,52 @@ class ZenohFleet:
             query.reply(started_key(self.run), self._started_json, encoding=ENCODING)
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
-        robot = _robot_of(str(sample.key_expr))
-        if robot is None or not 0 <= robot < self.robots:
+        driver = driver_of(self.run, str(sample.key_expr))
+        if driver is None or not 0 <= driver.robot < self.robots:
             return
+        robot = driver.robot
         with self._lock:
+            sessions = self._drivers.setdefault(robot, set())
             if sample.kind == zenoh.SampleKind.PUT:
-                self._alive.add(robot)
-                self._lost.pop(robot, None)
+                sessions.add(driver.session)
+                if len(sessions) == 1:
+                    self._lost.pop(robot, None)
+                else:  # mid-run, a second driver fails the robot: the run stops, kept
+                    self._lost[robot] = two_drivers(robot, sessions)
             else:
-                self._alive.discard(robot)
-                self._lost[robot] = "its bridge went away (liveliness token deleted)"
+                sessions.discard(driver.session)
+                if not sessions:
+                    self._lost[robot] = "its bridge went away (liveliness token deleted)"
             self._lock.notify_all()
+
+    def present(self) -> set[int]:
+        """The robots whose bridge is up now."""
+        with self._lock:
+            return {robot for robot, sessions in self._drivers.items() if sessions}
+
+    def drivers(self) -> dict[int, frozenset[str]]:
+        """The session ids of every robot's bridges whose token is up now."""
+        with self._lock:
+            return {robot: frozenset(sessions) for robot, sessions in self._drivers.items()}
+
+    def wait_until(self, condition: Callable[[], bool], timeout: float) -> bool:
+        """Wait (at most ``timeout`` s) until ``condition`` holds; it is asked again at each
+        change of the bridges' tokens and acknowledgements."""
+        with self._lock:
+            return self._lock.wait_for(condition, timeout)
+
+    def wait_for_present(self, window: float) -> set[int]:
+        """The robots whose bridge is up within ``window`` seconds (sooner when all are):
+        a resumed run sees the bridges that outlived their executor before it starts any."""
+        self.wait_until(lambda: len(self.present()) == self.robots, window)
+        return self.present()
+
+    def check_drivers(self) -> None:
+        """Raise :class:`TwoDrivers` when a robot has two bridges."""
+        with self._lock:
+            for robot, sessions in sorted(self._drivers.items()):
+                if len(sessions) > 1:
+                    raise TwoDrivers(two_drivers(robot, sessions))
 
     def _on_ack(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -153,12 +194,15 @@ class ZenohFleet:
         ``check`` (called now and then) may raise to give up sooner."""
         deadline = time.monotonic() + self.settings.presence_timeout
         with self._lock:
-            while len(self._alive) < self.robots:
+            while True:
+                self.check_drivers()
+                if len(self.present()) == self.robots:
+                    break
                 if check is not None:
                     check()
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    missing = sorted(set(range(self.robots)) - self._alive)
+                    missing = sorted(set(range(self.robots)) - self.present())
                     raise BridgesMissing(
                         f"no bridge for robot{'s' if len(missing) > 1 else ''} "
                         f"{', '.join(map(str, missing))} after "
@@ -278,6 +322,11 @@ class EventPublisher:
     def close(self) -> None:
         with contextlib.suppress(zenoh.ZError):
             self._publisher.undeclare()
+
+
+def two_drivers(robot: int, sessions: set[str]) -> str:
+    names = ", ".join(session or "(no session id)" for session in sorted(sessions))
+    return f"robot {robot} has two drivers (bridge sessions {names}): stop all but one"
 
 
 def _robot_of(key: str) -> int | None:

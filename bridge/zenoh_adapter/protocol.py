@@ -10,7 +10,8 @@ Keys, the run id first and the robot id before the verb::
                                                              queryable answering with it
     tilebots/<run>/run                  executor queryable   the run's RunStarted event (JSON)
     tilebots/<run>/events               executor -> anyone   every executor event (DROP)
-    tilebots/<run>/alive/robot/<id>     bridge token         the robot's bridge is up
+    tilebots/<run>/alive/robot/<id>/<zid>
+                                        bridge token         robot's bridge, session <zid>, is up
     tilebots/<run>/alive/executor       executor token       the executor is up
     tilebots/<run>/alive/watcher/<zid>  follower token       a follower listens to the events
 
@@ -50,9 +51,42 @@ def robot_key(run: str, robot: int | str, verb: str) -> str:
     return f"{run_key(run)}/robot/{robot}/{verb}"
 
 
-def alive_robot_key(run: str, robot: int | str) -> str:
-    """The liveliness token of ``robot``'s bridge; ``robot="*"`` matches every bridge's."""
-    return f"{run_key(run)}/alive/robot/{robot}"
+def alive_robot_key(run: str, robot: int | str, driver: str = "") -> str:
+    """The liveliness token of ``robot``'s driver, the Zenoh session id ``driver`` of its
+    bridge (``tilebots/<run>/alive/robot/<id>/<zid>``): two drivers of one robot show as two
+    tokens. Without ``driver``, the key of a bridge older than driver identity."""
+    return f"{run_key(run)}/alive/robot/{robot}" + (f"/{driver}" if driver else "")
+
+
+def alive_robots_pattern(run: str, robot: int | str = "*") -> str:
+    """Every driver token of ``robot`` (``"*"``: of every robot), with or without a session id."""
+    return f"{run_key(run)}/alive/robot/{robot}/**"
+
+
+@dataclass(frozen=True)
+class Driver:
+    """Who drives a robot: its id and the Zenoh session id of its bridge ('' when the token
+    does not say)."""
+
+    robot: int
+    session: str
+
+
+def driver_of(run: str, key: str) -> Driver | None:
+    """The driver a liveliness key of ``run`` names, or ``None`` for any other key. The run's
+    own prefix is cut first, so a run id that is a verb (``robot``) is no robot id."""
+    prefix = f"{run_key(run)}/alive/robot/"
+    if not key.startswith(prefix):
+        return None
+    parts = key[len(prefix) :].split("/")
+    if len(parts) > 2 or not parts[0].isdigit() or not parts[0].isascii():
+        return None
+    return Driver(int(parts[0]), parts[1] if len(parts) == 2 else "")
+
+
+def session_id(session: zenoh.Session) -> str:
+    """The Zenoh session id (zid) of ``session``, as a key chunk."""
+    return str(session.info.zid())
 
 
 def alive_executor_key(run: str) -> str:
@@ -99,6 +133,11 @@ class SessionSettings:
     started before its executor listens); then it fails."""
 
 
+RETRY_PERIOD = 0.5
+"""The longest a client waits between tries of its endpoints: a bridge that lost its executor
+joins the one that listens there again within about this long."""
+
+
 def open_session(settings: SessionSettings) -> zenoh.Session:
     """A Zenoh session as ``settings`` say; a clear ``ConnectionError`` when it cannot open."""
     try:
@@ -113,7 +152,8 @@ def open_session(settings: SessionSettings) -> zenoh.Session:
         config.insert_json5("scouting/delay", "100")
         if settings.connect:
             config.insert_json5("connect/timeout_ms", str(int(settings.connect_timeout * 1000)))
-            retry = {"period_init_ms": 50, "period_max_ms": 500, "period_increase_factor": 2}
+            retry = {"period_init_ms": 50, "period_max_ms": int(RETRY_PERIOD * 1000),
+                     "period_increase_factor": 2}  # fmt: skip
             config.insert_json5("connect/retry", json.dumps(retry))
         return zenoh.open(config)
     except zenoh.ZError as error:

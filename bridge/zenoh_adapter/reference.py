@@ -33,13 +33,16 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     PayloadError,
     alive_executor_key,
     alive_robot_key,
+    alive_robots_pattern,
     cell_of,
     command_from_json,
     decode_event,
     decode_json,
+    driver_of,
     encode,
     events_key,
     robot_key,
+    session_id,
     started_key,
     state_json,
     undeclare_all,
@@ -81,6 +84,10 @@ class BridgeSettings:
             raise ValueError("bridge: idle timeout > 0 seconds")
 
 
+class SecondDriver(RuntimeError):
+    """Another bridge already drives one of this bridge's robots: this one does not start."""
+
+
 class ReferenceBridge:
     """Robots ``robots`` of run ``run`` on ``session``; :meth:`serve` runs until done."""
 
@@ -106,6 +113,10 @@ class ReferenceBridge:
         self._executor_seen = time.monotonic()
         self._executor_present = False
         self._finished = False
+        self.session_id = session_id(session)
+        self.conflict = ""
+        """Why the bridge stopped driving (another driver for one of its robots), or ''."""
+        self._refuse_second_driver()
         if settings.log:
             self._remember(settings.log)
         self._log: IO[str] | None = open(settings.log, "a") if settings.log else None  # noqa: SIM115
@@ -137,9 +148,50 @@ class ReferenceBridge:
         )
         self._declared.extend(self._acks.values())
         self._declared.extend(self._state_out.values())
+        for robot in robots:
+            self._declared.append(
+                session.liveliness().declare_subscriber(
+                    alive_robots_pattern(run, robot), self._inbox_of("driver"), history=True
+                )
+            )
         # Tokens last: a token says the robot listens to its commands.
         for robot in robots:
-            self._declared.append(session.liveliness().declare_token(alive_robot_key(run, robot)))
+            self._declared.append(
+                session.liveliness().declare_token(alive_robot_key(run, robot, self.session_id))
+            )
+
+    def _other_drivers(self, robot: int) -> list[str]:
+        """The sessions of the other bridges whose token for ``robot`` is up now."""
+        others = []
+        pattern = alive_robots_pattern(self.run, robot)
+        for reply in self.session.liveliness().get(pattern, timeout=2.0):
+            driver = None if reply.ok is None else driver_of(self.run, str(reply.ok.key_expr))
+            if driver is not None and driver.session != self.session_id:
+                others.append(driver.session or "(no session id)")
+        return others
+
+    def _refuse_second_driver(self) -> None:
+        """One driver per robot: a robot that already has a bridge gets no second one."""
+        for robot in self.robots:
+            others = self._other_drivers(robot)
+            if others:
+                raise SecondDriver(
+                    f"bridge: robot {robot} already has a driver (bridge session "
+                    f"{', '.join(others)}); not starting a second one"
+                )
+
+    def _on_driver(self, sample: zenoh.Sample) -> None:
+        """A token of one of this bridge's robots: another bridge's means two drivers, and of
+        two that start at once the one with the greater session id stops driving (so exactly
+        one stays, and the executor, which sees both, runs nothing meanwhile)."""
+        driver = driver_of(self.run, str(sample.key_expr))
+        if driver is None or driver.session == self.session_id:
+            return
+        if sample.kind == zenoh.SampleKind.PUT and driver.session < self.session_id:
+            self.conflict = (
+                f"bridge: robot {driver.robot} has another driver (bridge session "
+                f"{driver.session or '(no session id)'}); this bridge stops driving"
+            )
 
     def _remember(self, path: str) -> None:
         """Take up where an earlier process with the same log stopped: its robots' states and
@@ -190,6 +242,10 @@ class ReferenceBridge:
                 self._on_event(item)
             elif kind == "stop":
                 return
+            elif kind == "driver":
+                self._on_driver(item)
+                if self.conflict:
+                    return
             elif kind == "executor":
                 self._executor_present = item.kind == zenoh.SampleKind.PUT
                 self._executor_seen = time.monotonic()

@@ -41,6 +41,8 @@ class JournalRecord:
     last_tick: int
     finished: str | None
     """The status of the run's end when the journal recorded one."""
+    network: Any = None
+    """The header's ``network``: how the robots were driven (bridge/cli/network.py reads it)."""
 
 
 class Journal:
@@ -148,4 +150,5 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
         endpoint=header.get("endpoint") if isinstance(header.get("endpoint"), str) else None,
         last_tick=last_tick,
         finished=finished,
+        network=header.get("network"),
     )

@@ -1,0 +1,99 @@
+"""One driver per robot, in this process on real Zenoh sessions: a bridge's token names its
+session, a second bridge for a robot does not start, two bridges that start at once leave
+one, and the executor runs nothing while a robot has two drivers."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import pytest
+from tilebots.bridge.zenoh_adapter.fleet import FleetSettings, TwoDrivers, ZenohFleet
+from tilebots.bridge.zenoh_adapter.protocol import (
+    Driver,
+    alive_robot_key,
+    alive_robots_pattern,
+    driver_of,
+)
+from tilebots.bridge.zenoh_adapter.reference import ReferenceBridge, SecondDriver
+
+from tests.bridge.zenoh_adapter.harness import bridge_thread, client, executor_session
+from tests.bridge.zenoh_adapter.test_fleet import scheduled
+
+
+def test_a_token_names_its_robot_and_its_bridge_session():
+    assert alive_robot_key("r1", 7, "ab12") == "tilebots/r1/alive/robot/7/ab12"
+    assert alive_robots_pattern("r1") == "tilebots/r1/alive/robot/*/**"
+    assert driver_of("r1", "tilebots/r1/alive/robot/7/ab12") == Driver(7, "ab12")
+    assert driver_of("r1", "tilebots/r1/alive/robot/7") == Driver(7, "")  # an older bridge
+    # The run id "robot" is a run, not the robot chunk of the key.
+    assert driver_of("robot", "tilebots/robot/alive/robot/3/ab") == Driver(3, "ab")
+    for key in ("tilebots/r2/alive/robot/7/ab", "tilebots/r1/alive/robot/x/ab",
+                "tilebots/r1/alive/robot/7/ab/cd", "tilebots/r1/alive/executor"):  # fmt: skip
+        assert driver_of("r1", key) is None
+
+
+@contextmanager
+def driven(
+    run: str, robots: tuple[int, ...]
+) -> Iterator[tuple[ZenohFleet, ReferenceBridge, object]]:
+    """The fleet of a two-robot ``run``, a bridge for ``robots`` and another client session."""
+    _, _, _, started = scheduled(2, run)
+    with (
+        executor_session() as (session, endpoint),
+        ZenohFleet(session, started, FleetSettings(presence_timeout=10)) as fleet,
+        bridge_thread(endpoint, run, robots) as bridge,
+        client(endpoint) as other,
+    ):
+        yield fleet, bridge, other
+
+
+def test_a_second_bridge_for_a_robot_does_not_start():
+    with driven("second", (0,)) as (fleet, first, other):
+        with pytest.raises(SecondDriver) as refused:
+            ReferenceBridge(other, "second", (1, 0))
+        assert str(refused.value) == (
+            f"bridge: robot 0 already has a driver (bridge session {first.session_id}); "
+            "not starting a second one"
+        )
+        assert fleet.wait_for_present(5) == {0}  # robot 1 was not taken either
+
+
+def test_the_executor_runs_nothing_while_a_robot_has_two_drivers():
+    with driven("twice", (0, 1)) as (fleet, bridge, other):
+        assert fleet.wait_for_present(5) == {0, 1}
+        # A driver that skips the check (an older one, or one started at the same instant):
+        # its token is a second one for robot 1.
+        token = other.liveliness().declare_token(alive_robot_key("twice", 1, "0"))
+        assert fleet.wait_until(lambda: len(fleet.drivers()[1]) == 2, 5)
+        with pytest.raises(TwoDrivers) as refused:
+            fleet.wait_for_bridges()
+        assert str(refused.value) == (
+            f"robot 1 has two drivers (bridge sessions 0, {bridge.session_id}): stop all but one"
+        )
+        token.undeclare()
+
+
+def test_of_two_bridges_of_one_robot_the_one_with_the_greater_session_stops_driving():
+    with (
+        executor_session() as (_session, endpoint),
+        client(endpoint) as own,
+        client(endpoint) as other,
+    ):
+        bridge = ReferenceBridge(own, "tie", (0,))
+        serving = threading.Thread(target=bridge.serve, daemon=True)
+        serving.start()
+        try:
+            smaller = "0"  # below any session id of Zenoh's (hex digits, and longer)
+            token = other.liveliness().declare_token(alive_robot_key("tie", 0, smaller))
+            serving.join(timeout=10)
+            assert not serving.is_alive()
+            assert bridge.conflict == (
+                "bridge: robot 0 has another driver (bridge session 0); this bridge stops driving"
+            )
+            token.undeclare()
+        finally:
+            bridge.stop()
+            serving.join(timeout=10)
+            bridge.close()
