@@ -86,10 +86,10 @@ def reap(*processes) -> None:
 
 
 def resume_to_the_end(journal: Path, logs: list[Path]) -> dict:
-    """`run --resume` with external bridges: it finishes at the goal with no command carried
-    out twice; returns its JSON report."""
+    """A plain `run --resume` of a run with external bridges (the journal says so): it
+    finishes at the goal with no command carried out twice; returns its JSON report."""
     resumed = subprocess.run(
-        [*TILEBOTS, "run", "--resume", str(journal), "--bridges", "external", "--json"],
+        [*TILEBOTS, "run", "--resume", str(journal), "--json"],
         capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL,
     )  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
@@ -103,7 +103,7 @@ def resume_to_the_end(journal: Path, logs: list[Path]) -> dict:
 
 def test_a_bridge_killed_mid_run_stops_the_run_cleanly_and_resume_finishes_it(world):
     folder, map_path = world
-    run = "bridge-kill"
+    run = f"bridge-kill-{os.getpid()}"  # unique: the /proc scan below sees other suites
     endpoint, journal, executor = start_run(folder, map_path, run)
     logs = [folder / "b0.jsonl", folder / "b1.jsonl"]
     bridges = []
@@ -120,6 +120,17 @@ def test_a_bridge_killed_mid_run_stops_the_run_cleanly_and_resume_finishes_it(wo
         assert f"tilebots run --resume {journal}" in err
         stopped = read_journal(journal)
         assert stopped.finished == "robot failed" and stopped.last_tick >= 3
+        # With robot 1's bridge gone, a resume waits for it, starts none, and gives up.
+        waited = subprocess.run(
+            [*TILEBOTS, "run", "--resume", str(journal), "--presence-timeout", "1"],
+            capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
+        )  # fmt: skip
+        assert waited.returncode == 2
+        assert waited.stderr.splitlines()[-1] == (
+            f"tilebots: error: run: no bridge for robot 1 after 1 s (run {run})"
+        )
+        assert [int(c.split()[0]) for c in _bridge_processes(run, True)] == [bridges[0].pid]
+        assert read_journal(journal).last_tick == stopped.last_tick
         # Robot 1 comes back with its memory (its log): what it did before dying counts.
         bridges.append(start_bridge(run, 1, endpoint, logs[1], 0))
         report = resume_to_the_end(journal, logs)
@@ -170,7 +181,8 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
     assert not _bridge_processes(run)
 
 
-def _bridge_processes(run: str) -> list[str]:
+def _bridge_processes(run: str, with_pid: bool = False) -> list[str]:
+    """The command lines of the bridge processes of ``run`` (``with_pid``: each after its pid)."""
     found = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
@@ -179,5 +191,5 @@ def _bridge_processes(run: str) -> list[str]:
             except OSError:
                 continue
             if f"tilebots.bridge.cli bridge --run {run} " in command:
-                found.append(command)
+                found.append(f"{entry.name} {command}" if with_pid else command)
     return found
