@@ -81,6 +81,7 @@ def run_started(
     durations: Durations,
     run_id: str,
     first_tick: int = 1,
+    epoch: int = 1,
 ) -> RunStarted:
     """The static first event of a run: everything an observer elsewhere needs to rebuild it."""
     workspace = problem.workspace
@@ -98,6 +99,7 @@ def run_started(
         durations=(durations.move, durations.pick, durations.place),
         ticks=schedule.ticks,
         first_tick=first_tick,
+        epoch=epoch,
     )
 
 
@@ -112,6 +114,7 @@ def drive(
     fleet: RobotFleet | None = None,
     run_id: str = "",
     first_tick: int = 1,
+    epoch: int = 1,
 ) -> ExecutionResult:
     """Drive the robots through ``result``'s checked schedule from ``first_tick`` on (a
     resumed run starts after the last tick an earlier process carried out)."""
@@ -123,7 +126,7 @@ def drive(
             ports = [SimulatedRobot(robot, cell) for robot, cell in enumerate(schedule.starts)]
         fleet = PortFleet(ports)
     audience = Observers(observers)
-    started = run_started(problem, plan, schedule, durations, run_id, first_tick)
+    started = run_started(problem, plan, schedule, durations, run_id, first_tick, epoch)
     try:
         carry_out(
             world_of(problem, schedule.starts),

@@ -321,6 +321,7 @@ def resume_run(args: argparse.Namespace) -> int:
         viewing.execution_observers(args),
         first_tick=record.last_tick + 1, journal_path=args.resume,
         network=recorded_network(args, record.network, record.endpoint, args.resume),
+        epoch=record.epoch + 1,
     )  # fmt: skip
     return report_run(args, result, len(plan.moves), journal)
 

@@ -51,6 +51,7 @@ def drive_over_zenoh(
     first_tick: int = 1,
     journal_path: str | None = None,
     network: Network | None = None,
+    epoch: int = 1,
 ) -> tuple[ExecutionResult, str]:
     """Drive ``result``'s schedule from ``first_tick`` through Zenoh bridges on ``network``
     (its ``bridges`` mode ``simulated``, or none: simulated robots), journalling every
@@ -65,7 +66,7 @@ def drive_over_zenoh(
     if network is not None and network.bridges == "simulated":
         network = None
     path = journal_path or default_journal(args)
-    started = run_started(problem, plan, schedule, durations, args.run_id, first_tick)
+    started = run_started(problem, plan, schedule, durations, args.run_id, first_tick, epoch)
     bridges = SpawnedBridges()
     with terminating_on_sigterm(), contextlib.ExitStack() as stack, _resume_hint(path):
         stack.callback(bridges.close)
@@ -104,6 +105,7 @@ def drive_over_zenoh(
                 ports,
                 run_id=args.run_id,
                 first_tick=first_tick,
+                epoch=epoch,
             )
             return outcome, path
         fleet = _open_fleet(args, network, started, stack)
@@ -123,6 +125,7 @@ def drive_over_zenoh(
             fleet=fleet,
             run_id=args.run_id,
             first_tick=first_tick,
+            epoch=epoch,
         )
         if outcome.finished:
             bridges.grace = 3.0

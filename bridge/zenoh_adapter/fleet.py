@@ -84,6 +84,7 @@ class ZenohFleet:
         self.run = started.run_id
         self.robots = started.robots
         self.durations = started.durations
+        self.epoch = started.epoch
         self.settings = settings
         self.garbage = GarbageLog("executor")
         self._lock = threading.Condition()
@@ -241,7 +242,10 @@ class ZenohFleet:
         raise RobotError(f"robot {robot}: its bridge does not report a state", robot)
 
     def perform(self, actions: Sequence[Action], tick: int) -> Sequence[RobotState]:
-        commands = [Command(self.run, tick, action, self._ticks_of(action)) for action in actions]
+        commands = [
+            Command(self.run, tick, action, self._ticks_of(action), self.epoch)
+            for action in actions
+        ]
         pending = {c.id: c for c in commands}
         with self._lock:
             self._waiting.update(pending)

@@ -210,6 +210,9 @@ class Command:
     action: Action
     ticks: int = 1
     """How many ticks the action takes (the run's durations)."""
+    epoch: int = 0
+    """The epoch of the executor that sent it (``RunStarted.epoch``; 0: not said): a bridge
+    ignores commands of an epoch older than the run's it knows (an executor taken over)."""
 
     @property
     def id(self) -> str:
@@ -229,6 +232,7 @@ class Command:
             "action": self.action.kind.value,
             "cell": None if self.action.cell is None else list(self.action.cell),
             "ticks": self.ticks,
+            "epoch": self.epoch,
         }
 
 
@@ -295,10 +299,11 @@ def command_from_json(data: dict[str, Any], run: str) -> Command:
     try:
         kind = ActionKind(data["action"])
         robot, tick, ticks = data["robot"], data["tick"], data.get("ticks", 1)
-        if not all(is_count(v) for v in (robot, tick, ticks)):
+        epoch = data.get("epoch", 0)
+        if not all(is_count(v) for v in (robot, tick, ticks, epoch)):
             raise ValueError
         cell = None if kind is ActionKind.WAIT else cell_of(data["cell"])
-        command = Command(run, tick, Action(robot, kind, cell), ticks)
+        command = Command(run, tick, Action(robot, kind, cell), ticks, epoch)
     except (KeyError, ValueError, TypeError):
         raise PayloadError("bad command", f"not a command: {shorten(data)}") from None
     if data.get("id") != command.id:

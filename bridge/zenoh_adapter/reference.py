@@ -19,7 +19,7 @@ import json
 import queue
 import random
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import IO, Any
 
 import zenoh
@@ -284,7 +284,9 @@ class ReferenceBridge:
         """Take the run's static part; a robot this bridge already drives keeps its own state
         (the hardware knows where it is), a new one starts where the run has it now."""
         if self.started is not None and started.ticks == self.started.ticks:
-            return  # the same run again (a resumed executor): nothing new
+            if started.epoch > self.started.epoch:  # the same run, taken over by a resume
+                self.started = replace(self.started, epoch=started.epoch)
+            return  # nothing new in the world
         self.started = started
         self._view = start_view(started)
         for robot in self.robots:
@@ -320,6 +322,9 @@ class ReferenceBridge:
         except PayloadError as error:
             self.garbage(key, error)
             return
+        if not self._of_this_epoch(command):
+            self.garbage(key, PayloadError("stale epoch", f"{command.id} of epoch {command.epoch}"))
+            return
         ack = self.done.get(command.id)
         if ack is None:
             ack = self._carry_out(command)
@@ -327,6 +332,18 @@ class ReferenceBridge:
         else:
             self.garbage(key, PayloadError("repeated command", f"{command.id} acknowledged again"))
         self._acknowledge(ack)
+
+    def _of_this_epoch(self, command: Command) -> bool:
+        """Whether ``command`` comes from the executor driving the run now: one of a newer
+        epoch (a resume took over) makes the bridge read the run again; one of an older epoch
+        (the executor taken over, still sending) is not carried out."""
+        epoch = 0 if self.started is None else self.started.epoch
+        if command.epoch > epoch:
+            started = self._fetch_started()
+            if started is not None and started.epoch >= command.epoch:
+                self._adopt(started)
+                epoch = started.epoch
+        return command.epoch >= epoch
 
     def _carry_out(self, command: Command) -> Ack:
         robot = command.robot

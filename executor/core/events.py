@@ -42,7 +42,9 @@ class RunStarted:
     ``(pickup, dropoff)`` pairs in plan order; ``durations`` are the ticks of a move, a pick and
     a place; ``ticks`` is the whole schedule (every robot's action, tick by tick), so a viewer
     can draw the path a robot is about to walk. ``first_tick`` is 1, or the tick a resumed run
-    goes on from (the ticks before it were carried out by an earlier process).
+    goes on from (the ticks before it were carried out by an earlier process). ``epoch``
+    counts the processes that drove the run: 1, raised at each resume (the journal keeps it),
+    so a bridge tells the executor of now from one that was taken over.
     """
 
     run_id: str
@@ -57,6 +59,7 @@ class RunStarted:
     durations: tuple[int, int, int]
     ticks: tuple[tuple[Action, ...], ...]
     first_tick: int = 1
+    epoch: int = 1
 
     @property
     def makespan(self) -> int:

@@ -17,7 +17,7 @@ import os
 from dataclasses import dataclass
 from typing import IO, Any
 
-from tilebots.executor.core.events import Event, Finished, TickEnded
+from tilebots.executor.core.events import Event, Finished, RunStarted, TickEnded
 from tilebots.executor.core.schedule import Schedule, schedule_from_json
 
 JOURNAL_FORMAT = "tilebots-journal/1"
@@ -43,6 +43,8 @@ class JournalRecord:
     """The status of the run's end when the journal recorded one."""
     network: Any = None
     """The header's ``network``: how the robots were driven (bridge/cli/network.py reads it)."""
+    epoch: int = 0
+    """The epoch of the last process that drove the run (0: none said): a resume raises it."""
 
 
 class Journal:
@@ -67,7 +69,9 @@ class Journal:
             os.fsync(self._file.fileno())
 
     def __call__(self, event: Event) -> None:
-        if isinstance(event, TickEnded):
+        if isinstance(event, RunStarted):  # the tick before its first: where it took over
+            self._write({"epoch": event.epoch, "tick": event.first_tick - 1})
+        elif isinstance(event, TickEnded):
             self._write({"tick": event.tick})
         elif isinstance(event, Finished):
             self._write(
@@ -121,7 +125,7 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
             raise TypeError
     except (KeyError, TypeError, ValueError) as error:
         raise JournalError(f"{source}:1: a journal header with a bad field ({error})") from None
-    last_tick, finished = 0, None
+    last_tick, finished, epoch = 0, None, 0
     for number, text in enumerate(lines[1:], start=2):
         if not text.strip():
             continue
@@ -137,6 +141,11 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
         if "finished" in line:
             finished = str(line["finished"])
             continue
+        if "epoch" in line:
+            if type(line["epoch"]) is not int or not line["epoch"] > epoch or tick != last_tick:
+                raise JournalError(f"{source}:{number}: expected a greater epoch at {last_tick}")
+            epoch = line["epoch"]
+            continue
         if tick != last_tick + 1:
             raise JournalError(f"{source}:{number}: tick {tick} after tick {last_tick}")
         last_tick, finished = tick, None  # a resumed run went on after an earlier end
@@ -151,4 +160,5 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
         last_tick=last_tick,
         finished=finished,
         network=header.get("network"),
+        epoch=epoch,
     )

@@ -4,6 +4,8 @@ one, and the executor runs nothing while a robot has two drivers."""
 
 from __future__ import annotations
 
+import json
+import queue
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -11,14 +13,20 @@ from contextlib import contextmanager
 import pytest
 from tilebots.bridge.zenoh_adapter.fleet import FleetSettings, TwoDrivers, ZenohFleet
 from tilebots.bridge.zenoh_adapter.protocol import (
+    COMMAND_QOS,
+    Command,
     Driver,
     alive_robot_key,
     alive_robots_pattern,
     driver_of,
+    encode,
+    robot_key,
 )
 from tilebots.bridge.zenoh_adapter.reference import ReferenceBridge, SecondDriver
+from tilebots.executor.driving import run_started
+from tilebots.robots.model import Durations
 
-from tests.bridge.zenoh_adapter.harness import bridge_thread, client, executor_session
+from tests.bridge.zenoh_adapter.harness import bridge_thread, client, executor_session, rig
 from tests.bridge.zenoh_adapter.test_fleet import scheduled
 
 
@@ -97,3 +105,26 @@ def test_of_two_bridges_of_one_robot_the_one_with_the_greater_session_stops_driv
             bridge.stop()
             serving.join(timeout=10)
             bridge.close()
+
+
+def test_commands_of_an_executor_taken_over_are_not_carried_out():
+    problem, plan, result, _ = scheduled(1, "epochs")
+    started = run_started(problem, plan, result.schedule, Durations(), "epochs", epoch=2)
+    action = result.schedule.ticks[0][0]
+    with rig(started, ((0,),)) as zenoh, client(zenoh.endpoint) as other:
+        zenoh.fleet.wait_for_bridges()
+        acks: queue.Queue = queue.Queue()
+        subscriber = other.declare_subscriber(robot_key("epochs", 0, "ack"), acks.put)
+        stale, now = Command("epochs", 1, action, 1, 1), Command("epochs", 1, action, 1, 2)
+        # One publisher, one key: the stale command reaches the bridge first.
+        publisher = other.declare_publisher(robot_key("epochs", 0, "cmd"), **COMMAND_QOS)
+        publisher.put(encode(stale))
+        publisher.put(encode(now))
+        ack = json.loads(acks.get(timeout=10).payload.to_bytes())
+        assert ack["id"] == now.id and ack["ok"] is True
+        bridge = zenoh.bridges[0]
+        assert bridge.executed == 1 and bridge.started.epoch == 2
+        assert bridge.garbage.seen == {"stale epoch on tilebots/epochs/robot/0/cmd": 1}
+        assert acks.empty()
+        subscriber.undeclare()
+        publisher.undeclare()

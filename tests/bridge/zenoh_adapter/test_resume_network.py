@@ -86,6 +86,7 @@ def test_a_resume_after_a_sigkill_reuses_the_bridges_that_kept_running(world):  
         assert f"run {run}: bridges still up for robots 0, 1; starting none" in resumed.stderr
         record = read_journal(journal)
         assert record.finished == "finished" and record.last_tick == record.schedule.makespan
+        assert record.epoch == 2  # the resume took the run over from the process killed
         ids = executed_ids(folder / "b0.jsonl", folder / "b1.jsonl")
         assert len(ids) == len(set(ids)) == 2 * record.schedule.makespan  # none twice
         assert all(wait_gone(pid) for pid in survivors)  # the run's end stopped them
@@ -133,7 +134,9 @@ def test_zenoh_config_endpoints_are_listened_on_and_journalled(world, capsys):  
             "--zenoh-config", str(config), "--bridges", "spawn",
             "--journal", str(journal)]  # fmt: skip
     assert main(argv) == 0, capsys.readouterr().err
-    network = read_journal(journal).network
+    record = read_journal(journal)
+    assert record.epoch == 1
+    network = record.network
     assert network == {"bridges": "spawn", "listen": [endpoint], "connect": [],
                        "config": str(config)}  # fmt: skip
 
