@@ -4,8 +4,9 @@ it: the executor's peer, and the client of a `tilebots bridge` or `tilebots watc
 
 The embedded default needs no server: the executor opens a Zenoh peer listening on a free
 port of 127.0.0.1 and starts one reference bridge per robot, connected to it. For real
-robots, `--zenoh-listen` / `--zenoh-connect` (and a Zenoh JSON5 `--zenoh-config`) say where
-the hardware bridges are, and none is started (`--bridges external`).
+robots, `--zenoh-listen` / `--zenoh-connect` (and a Zenoh JSON5 `--zenoh-config`, whose own
+endpoints count) say where the hardware bridges are, and none is started (`--bridges
+external`). The journal records the network, and a resume drives the robots the same way.
 """
 
 from __future__ import annotations

@@ -26,8 +26,13 @@ from tilebots.bridge.zenoh_adapter.reference import ReferenceBridge, SecondDrive
 from tilebots.executor.driving import run_started
 from tilebots.robots.model import Durations
 
-from tests.bridge.zenoh_adapter.harness import bridge_thread, client, executor_session, rig
-from tests.bridge.zenoh_adapter.test_fleet import scheduled
+from tests.bridge.zenoh_adapter.harness import (
+    bridge_thread,
+    client,
+    executor_session,
+    rig,
+    scheduled,
+)
 
 
 def test_a_token_names_its_robot_and_its_bridge_session():

@@ -9,30 +9,23 @@ import json
 import os
 import signal
 import subprocess
-import sys
-import threading
 from pathlib import Path
 
-import pytest
 from tilebots.bridge.cli.spawning import bridge_command
 from tilebots.bridge.zenoh_adapter.protocol import (
-    events_key,
     free_loopback_port,
     loopback_endpoint,
 )
-from tilebots.executor.core.events import TickEnded, event_from_json
 from tilebots.executor.core.journal import read_journal
 
-from tests.bridge.zenoh_adapter.harness import SMALL_MAP, client
-
-TILEBOTS = [sys.executable, "-m", "tilebots.bridge.cli"]
-
-
-@pytest.fixture
-def world(tmp_path: Path):
-    path = tmp_path / "swap.map"
-    path.write_text(SMALL_MAP)
-    return tmp_path, path
+from tests.bridge.zenoh_adapter.harness import client
+from tests.bridge.zenoh_adapter.processes import (
+    TILEBOTS,
+    TickWatch,
+    bridge_processes,
+    executed_ids,
+    reap,
+)
 
 
 def start_bridge(run: str, robot: int, endpoint: str, log: Path, latency: float):
@@ -51,38 +44,6 @@ def start_run(folder: Path, map_path: Path, run: str):
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     return endpoint, journal, executor
-
-
-class TickWatch:
-    """Follows a run's events over Zenoh; :meth:`wait_for` blocks until tick ``t`` ended."""
-
-    def __init__(self, session, run: str) -> None:
-        self.tick = 0
-        self.changed = threading.Condition()
-        self.subscriber = session.declare_subscriber(events_key(run), self.on_event)
-
-    def on_event(self, sample) -> None:
-        event = event_from_json(json.loads(sample.payload.to_bytes()))
-        if isinstance(event, TickEnded):
-            with self.changed:
-                self.tick = max(self.tick, event.tick)
-                self.changed.notify_all()
-
-    def wait_for(self, tick: int, timeout: float = 60) -> None:
-        with self.changed:
-            assert self.changed.wait_for(lambda: self.tick >= tick, timeout), self.tick
-
-
-def executed_ids(*logs: Path) -> list[str]:
-    return [json.loads(line)["id"] for log in logs if log.exists()
-            for line in log.read_text().splitlines()]  # fmt: skip
-
-
-def reap(*processes) -> None:
-    for process in processes:
-        if process.poll() is None:
-            process.kill()
-        process.wait(timeout=30)
 
 
 def resume_to_the_end(journal: Path, logs: list[Path]) -> dict:
@@ -129,7 +90,7 @@ def test_a_bridge_killed_mid_run_stops_the_run_cleanly_and_resume_finishes_it(wo
         assert waited.stderr.splitlines()[-1] == (
             f"tilebots: error: run: no bridge for robot 1 after 1 s (run {run})"
         )
-        assert [int(c.split()[0]) for c in _bridge_processes(run, True)] == [bridges[0].pid]
+        assert [int(c.split()[0]) for c in bridge_processes(run, True)] == [bridges[0].pid]
         assert read_journal(journal).last_tick == stopped.last_tick
         # Robot 1 comes back with its memory (its log): what it did before dying counts.
         bridges.append(start_bridge(run, 1, endpoint, logs[1], 0))
@@ -178,18 +139,6 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
     schedule.unlink()
     assert main(["run", *args]) == 0  # the same schedule with simulated robots
     assert json.loads(schedule.read_text()) == zenoh_schedule
-    assert not _bridge_processes(run)
+    assert not bridge_processes(run)
 
 
-def _bridge_processes(run: str, with_pid: bool = False) -> list[str]:
-    """The command lines of the bridge processes of ``run`` (``with_pid``: each after its pid)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
-            except OSError:
-                continue
-            if f"tilebots.bridge.cli bridge --run {run} " in command:
-                found.append(f"{entry.name} {command}" if with_pid else command)
-    return found

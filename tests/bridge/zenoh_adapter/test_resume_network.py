@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import select
 import signal
 import subprocess
 from pathlib import Path
@@ -26,30 +25,14 @@ from tilebots.bridge.zenoh_adapter.protocol import (
 from tilebots.executor.core.journal import read_journal
 
 from tests.bridge.zenoh_adapter.harness import bridge_thread
-from tests.bridge.zenoh_adapter.test_faults import (
+from tests.bridge.zenoh_adapter.processes import (
     TILEBOTS,
     TickWatch,
-    _bridge_processes,
+    bridge_pids,
     executed_ids,
     reap,
-    world,  # noqa: F401 (a fixture)
+    wait_gone,
 )
-
-
-def bridge_pids(run: str) -> list[int]:
-    return [int(line.split()[0]) for line in _bridge_processes(run, with_pid=True)]
-
-
-def wait_gone(pid: int, timeout: float = 30) -> bool:
-    """Wait for a process that is not our child to end (its pidfd turns readable)."""
-    try:
-        descriptor = os.pidfd_open(pid)
-    except ProcessLookupError:
-        return True
-    try:
-        return bool(select.select([descriptor], [], [], timeout)[0])
-    finally:
-        os.close(descriptor)
 
 
 def resume(journal: Path, *flags: str) -> subprocess.CompletedProcess:
@@ -65,7 +48,7 @@ def kill_at_tick(executor: subprocess.Popen, watch: TickWatch, tick: int) -> Non
     executor.wait(timeout=30)
 
 
-def test_a_resume_after_a_sigkill_reuses_the_bridges_that_kept_running(world):  # noqa: F811
+def test_a_resume_after_a_sigkill_reuses_the_bridges_that_kept_running(world):
     folder, map_path = world
     run = f"reuse-{os.getpid()}"
     endpoint = loopback_endpoint(free_loopback_port())
@@ -97,7 +80,7 @@ def test_a_resume_after_a_sigkill_reuses_the_bridges_that_kept_running(world):  
             os.kill(pid, signal.SIGKILL)
 
 
-def test_a_zenoh_connect_run_resumes_by_connecting_again(world):  # noqa: F811
+def test_a_zenoh_connect_run_resumes_by_connecting_again(world):
     folder, map_path = world
     run = f"connect-{os.getpid()}"
     endpoint = loopback_endpoint(free_loopback_port())
@@ -124,7 +107,7 @@ def test_a_zenoh_connect_run_resumes_by_connecting_again(world):  # noqa: F811
         assert json.loads(resumed.stdout.splitlines()[-1])["status"] == "finished"
 
 
-def test_zenoh_config_endpoints_are_listened_on_and_journalled(world, capsys):  # noqa: F811
+def test_zenoh_config_endpoints_are_listened_on_and_journalled(world, capsys):
     folder, map_path = world
     endpoint = loopback_endpoint(free_loopback_port())
     config = folder / "zenoh.json5"
@@ -166,7 +149,7 @@ def test_an_external_bridges_run_resumes_with_external_bridges_unless_told():
     assert recorded_network(argparse.Namespace(bridges="spawn"), external, None, "j").spawn
 
 
-def test_a_signal_while_bridges_are_spawned_leaves_no_bridge(world, capsys, monkeypatch):  # noqa: F811
+def test_a_signal_while_bridges_are_spawned_leaves_no_bridge(world, capsys, monkeypatch):
     folder, map_path = world
     started: list[subprocess.Popen] = []
     real = subprocess.Popen
