@@ -180,7 +180,10 @@ def _open_fleet(
     except ConnectionError as error:
         raise CommandError(str(error)) from None
     stack.callback(session.close)
-    return stack.enter_context(ZenohFleet(session, started, settings))
+    try:
+        return stack.enter_context(ZenohFleet(session, started, settings))
+    except ConnectionError as error:  # a second executor for the run
+        raise CommandError(f"run: {error}") from None
 
 
 def _publisher(session: zenoh.Session, run: str, stack: contextlib.ExitStack) -> EventPublisher:

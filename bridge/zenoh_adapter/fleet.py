@@ -69,6 +69,22 @@ class TwoDrivers(ConnectionError):
     """A robot has two drivers at once (two bridge sessions hold its token): nothing runs."""
 
 
+class SecondExecutor(ConnectionError):
+    """The run already has an executor (its token is up): a second one does not start."""
+
+
+def refuse_second_executor(session: zenoh.Session, run: str) -> None:
+    """One executor per run: a resume of a run whose executor still lives (or one started with
+    the run id of another) is refused before it declares anything. A killed executor's token
+    is gone within milliseconds; a hung one's after Zenoh's lease."""
+    for reply in session.liveliness().get(alive_executor_key(run), timeout=2.0):
+        if reply.ok is not None:
+            raise SecondExecutor(
+                f"run {run} already has an executor (its liveliness token is up): "
+                "not starting a second one"
+            )
+
+
 class ZenohFleet:
     """The robots of run ``started.run_id``, driven over ``session``.
 
@@ -80,6 +96,7 @@ class ZenohFleet:
     def __init__(
         self, session: zenoh.Session, started: RunStarted, settings: FleetSettings = FleetSettings()
     ) -> None:
+        refuse_second_executor(session, started.run_id)
         self.session = session
         self.run = started.run_id
         self.robots = started.robots

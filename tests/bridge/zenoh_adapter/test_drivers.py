@@ -11,7 +11,12 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 import pytest
-from tilebots.bridge.zenoh_adapter.fleet import FleetSettings, TwoDrivers, ZenohFleet
+from tilebots.bridge.zenoh_adapter.fleet import (
+    FleetSettings,
+    SecondExecutor,
+    TwoDrivers,
+    ZenohFleet,
+)
 from tilebots.bridge.zenoh_adapter.protocol import (
     COMMAND_QOS,
     Command,
@@ -133,3 +138,18 @@ def test_commands_of_an_executor_taken_over_are_not_carried_out():
         assert acks.empty()
         subscriber.undeclare()
         publisher.undeclare()
+
+
+def test_a_second_executor_for_a_run_does_not_start():
+    _, _, _, started = scheduled(1, "executors")
+    with (
+        executor_session() as (session, endpoint),
+        client(endpoint) as other,
+        ZenohFleet(session, started),
+    ):
+        with pytest.raises(SecondExecutor) as refused:
+            ZenohFleet(other, started)
+        assert str(refused.value) == (
+            "run executors already has an executor (its liveliness token is up): "
+            "not starting a second one"
+        )
