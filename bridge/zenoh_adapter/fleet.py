@@ -107,8 +107,9 @@ class ZenohFleet:
         self._lock = threading.Condition()
         self._acks: dict[str, Ack] = {}
         self._waiting: set[str] = set()
-        self._drivers: dict[int, set[str]] = {}
-        """The session ids of every robot's bridges whose token is up."""
+        self._tokens: dict[int, set[tuple[str, int]]] = {}
+        """The (session id, epoch) of every robot's tokens that are up: a bridge that reads a
+        newer epoch declares its new token before it takes the old one back."""
         self._lost: dict[int, str] = {}
         self.sent = 0
         """Commands published, retries included."""
@@ -142,28 +143,29 @@ class ZenohFleet:
             return
         robot = driver.robot
         with self._lock:
-            sessions = self._drivers.setdefault(robot, set())
+            tokens = self._tokens.setdefault(robot, set())
             if sample.kind == zenoh.SampleKind.PUT:
-                sessions.add(driver.session)
+                tokens.add((driver.session, driver.epoch))
+                sessions = {session for session, _ in tokens}
                 if len(sessions) == 1:
                     self._lost.pop(robot, None)
                 else:  # mid-run, a second driver fails the robot: the run stops, kept
                     self._lost[robot] = two_drivers(robot, sessions)
             else:
-                sessions.discard(driver.session)
-                if not sessions:
+                tokens.discard((driver.session, driver.epoch))
+                if not tokens:
                     self._lost[robot] = "its bridge went away (liveliness token deleted)"
             self._lock.notify_all()
 
     def present(self) -> set[int]:
         """The robots whose bridge is up now."""
         with self._lock:
-            return {robot for robot, sessions in self._drivers.items() if sessions}
+            return {robot for robot, tokens in self._tokens.items() if tokens}
 
     def drivers(self) -> dict[int, frozenset[str]]:
         """The session ids of every robot's bridges whose token is up now."""
         with self._lock:
-            return {robot: frozenset(sessions) for robot, sessions in self._drivers.items()}
+            return {robot: frozenset(s for s, _ in held) for robot, held in self._tokens.items()}
 
     def wait_until(self, condition: Callable[[], bool], timeout: float) -> bool:
         """Wait (at most ``timeout`` s) until ``condition`` holds; it is asked again at each
@@ -179,10 +181,9 @@ class ZenohFleet:
 
     def check_drivers(self) -> None:
         """Raise :class:`TwoDrivers` when a robot has two bridges."""
-        with self._lock:
-            for robot, sessions in sorted(self._drivers.items()):
-                if len(sessions) > 1:
-                    raise TwoDrivers(two_drivers(robot, sessions))
+        for robot, sessions in sorted(self.drivers().items()):
+            if len(sessions) > 1:
+                raise TwoDrivers(two_drivers(robot, set(sessions)))
 
     def _on_ack(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)

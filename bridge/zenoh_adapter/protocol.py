@@ -10,8 +10,9 @@ Keys, the run id first and the robot id before the verb::
                                                              queryable answering with it
     tilebots/<run>/run                  executor queryable   the run's RunStarted event (JSON)
     tilebots/<run>/events               executor -> anyone   every executor event (DROP)
-    tilebots/<run>/alive/robot/<id>/<zid>
+    tilebots/<run>/alive/robot/<id>/<zid>/<epoch>
                                         bridge token         robot's bridge, session <zid>, is up
+                                                             and follows the run's <epoch>
     tilebots/<run>/alive/executor       executor token       the executor is up
     tilebots/<run>/alive/watcher/<zid>  follower token       a follower listens to the events
 
@@ -51,11 +52,12 @@ def robot_key(run: str, robot: int | str, verb: str) -> str:
     return f"{run_key(run)}/robot/{robot}/{verb}"
 
 
-def alive_robot_key(run: str, robot: int | str, driver: str = "") -> str:
-    """The liveliness token of ``robot``'s driver, the Zenoh session id ``driver`` of its
-    bridge (``tilebots/<run>/alive/robot/<id>/<zid>``): two drivers of one robot show as two
-    tokens. Without ``driver``, the key of a bridge older than driver identity."""
-    return f"{run_key(run)}/alive/robot/{robot}" + (f"/{driver}" if driver else "")
+def alive_robot_key(run: str, robot: int | str, driver: str = "", epoch: int = 0) -> str:
+    """The liveliness token of ``robot``'s driver: the Zenoh session id ``driver`` of its
+    bridge and the run's ``epoch`` it follows (0 before it has read the run):
+    ``tilebots/<run>/alive/robot/<id>/<zid>/<epoch>``. Two drivers of one robot show as two
+    sessions. Without ``driver``, the key of a bridge older than driver identity."""
+    return f"{run_key(run)}/alive/robot/{robot}" + (f"/{driver}/{epoch}" if driver else "")
 
 
 def alive_robots_pattern(run: str, robot: int | str = "*") -> str:
@@ -65,11 +67,12 @@ def alive_robots_pattern(run: str, robot: int | str = "*") -> str:
 
 @dataclass(frozen=True)
 class Driver:
-    """Who drives a robot: its id and the Zenoh session id of its bridge ('' when the token
-    does not say)."""
+    """Who drives a robot: its id, the Zenoh session id of its bridge ('' when the token does
+    not say) and the run's epoch that bridge follows (0: not said, or not read yet)."""
 
     robot: int
     session: str
+    epoch: int = 0
 
 
 def driver_of(run: str, key: str) -> Driver | None:
@@ -79,9 +82,11 @@ def driver_of(run: str, key: str) -> Driver | None:
     if not key.startswith(prefix):
         return None
     parts = key[len(prefix) :].split("/")
-    if len(parts) > 2 or not parts[0].isdigit() or not parts[0].isascii():
+    numbers = parts[:1] + parts[2:]
+    if len(parts) > 3 or not all(n.isdigit() and n.isascii() and len(n) < 20 for n in numbers):
         return None
-    return Driver(int(parts[0]), parts[1] if len(parts) == 2 else "")
+    session = parts[1] if len(parts) > 1 else ""
+    return Driver(int(parts[0]), session, int(parts[2]) if len(parts) == 3 else 0)
 
 
 def session_id(session: zenoh.Session) -> str:

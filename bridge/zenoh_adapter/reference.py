@@ -155,10 +155,20 @@ class ReferenceBridge:
                 )
             )
         # Tokens last: a token says the robot listens to its commands.
-        for robot in robots:
-            self._declared.append(
-                session.liveliness().declare_token(alive_robot_key(run, robot, self.session_id))
-            )
+        self._tokens: list = []
+        self._token_epoch = -1
+        self._declare_tokens(0)
+
+    def _declare_tokens(self, epoch: int) -> None:
+        """Say which epoch of the run this bridge follows: the new tokens first, then the old
+        ones taken back, so the robot never looks driverless."""
+        old, self._token_epoch = self._tokens, epoch
+        liveliness = self.session.liveliness()
+        self._tokens = [
+            liveliness.declare_token(alive_robot_key(self.run, robot, self.session_id, epoch))
+            for robot in self.robots
+        ]
+        undeclare_all(old)
 
     def _other_drivers(self, robot: int) -> list[str]:
         """The sessions of the other bridges whose token for ``robot`` is up now."""
@@ -286,6 +296,7 @@ class ReferenceBridge:
         if self.started is not None and started.ticks == self.started.ticks:
             if started.epoch > self.started.epoch:  # the same run, taken over by a resume
                 self.started = replace(self.started, epoch=started.epoch)
+                self._follow_epoch()
             return  # nothing new in the world
         self.started = started
         self._view = start_view(started)
@@ -293,6 +304,11 @@ class ReferenceBridge:
             if robot not in self.states and robot < started.robots:
                 cell, carrying = self._view.robots[robot], self._view.carrying[robot]
                 self.states[robot] = RobotState(robot, cell, carrying)
+        self._follow_epoch()
+
+    def _follow_epoch(self) -> None:
+        if self.started is not None and self.started.epoch != self._token_epoch:
+            self._declare_tokens(self.started.epoch)
 
     def _ensure_started(self) -> bool:
         if self.started is None:
@@ -431,6 +447,7 @@ class ReferenceBridge:
         self._acks[ack.robot].put(encode(ack))
 
     def close(self) -> None:
+        undeclare_all(self._tokens)
         undeclare_all(self._declared)
         if self._log is not None:
             self._log.close()

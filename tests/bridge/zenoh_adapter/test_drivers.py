@@ -41,14 +41,17 @@ from tests.bridge.zenoh_adapter.harness import (
 
 
 def test_a_token_names_its_robot_and_its_bridge_session():
-    assert alive_robot_key("r1", 7, "ab12") == "tilebots/r1/alive/robot/7/ab12"
+    assert alive_robot_key("r1", 7, "ab12", 3) == "tilebots/r1/alive/robot/7/ab12/3"
     assert alive_robots_pattern("r1") == "tilebots/r1/alive/robot/*/**"
-    assert driver_of("r1", "tilebots/r1/alive/robot/7/ab12") == Driver(7, "ab12")
+    assert driver_of("r1", "tilebots/r1/alive/robot/7/ab12/3") == Driver(7, "ab12", 3)
+    assert driver_of("r1", "tilebots/r1/alive/robot/7/ab12") == Driver(7, "ab12", 0)
     assert driver_of("r1", "tilebots/r1/alive/robot/7") == Driver(7, "")  # an older bridge
     # The run id "robot" is a run, not the robot chunk of the key.
-    assert driver_of("robot", "tilebots/robot/alive/robot/3/ab") == Driver(3, "ab")
-    for key in ("tilebots/r2/alive/robot/7/ab", "tilebots/r1/alive/robot/x/ab",
-                "tilebots/r1/alive/robot/7/ab/cd", "tilebots/r1/alive/executor"):  # fmt: skip
+    assert driver_of("robot", "tilebots/robot/alive/robot/3/ab/1") == Driver(3, "ab", 1)
+    for key in ("tilebots/r2/alive/robot/7/ab/1", "tilebots/r1/alive/robot/x/ab/1",
+                "tilebots/r1/alive/robot/7/ab/cd", "tilebots/r1/alive/robot/7/ab/1/2",
+                "tilebots/r1/alive/robot/7/ab/" + "9" * 40,
+                "tilebots/r1/alive/executor"):  # fmt: skip
         assert driver_of("r1", key) is None
 
 
@@ -136,6 +139,10 @@ def test_commands_of_an_executor_taken_over_are_not_carried_out():
         assert bridge.executed == 1 and bridge.started.epoch == 2
         assert bridge.garbage.seen == {"stale epoch on tilebots/epochs/robot/0/cmd": 1}
         assert acks.empty()
+        # Its token says it follows epoch 2 now (the one of epoch 0 is taken back).
+        tokens = [str(reply.ok.key_expr) for reply in other.liveliness().get(
+            alive_robots_pattern("epochs"), timeout=5) if reply.ok is not None]  # fmt: skip
+        assert tokens == [alive_robot_key("epochs", 0, bridge.session_id, 2)]
         subscriber.undeclare()
         publisher.undeclare()
 
