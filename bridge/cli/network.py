@@ -164,6 +164,11 @@ def network_of(args: argparse.Namespace) -> Network:
     connect = tuple(args.zenoh_connect or connect)
     embedded = not listen and not connect and not args.zenoh_config
     bridges = args.bridges or ("spawn" if embedded else "external")
+    if not listen and not connect and bridges == "external":
+        raise CommandError(
+            f"{args.zenoh_config}: no listen or connect endpoints: bridges of their own could "
+            "not find the executor (give --zenoh-listen or --zenoh-connect)"
+        )
     if not listen and not connect:
         listen = (loopback_endpoint(free_loopback_port()),)
     return Network(listen, connect, args.zenoh_config, bridges)

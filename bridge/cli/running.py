@@ -194,6 +194,7 @@ def run_run(args: argparse.Namespace) -> int:
     for output in (args.schedule_out, args.plan_out, args.executed_plan_out):
         if output is not None:
             check_writable(output, inputs)
+    network = network_of(args) if wants_zenoh(args) else SIMULATED  # refused now, not later
     tile_map = read_map(args.map)
     problem = Problem.from_map(tile_map, args.robot_start)
     try:
@@ -241,7 +242,7 @@ def run_run(args: argparse.Namespace) -> int:
     if wants_zenoh(args) or args.journal:
         result, journal = drive_over_zenoh(
             args, problem, plan, result, render_map(tile_map), document.to_json(), observers,
-            network=network_of(args) if wants_zenoh(args) else SIMULATED,
+            network=network,
         )  # fmt: skip
     else:
         result = drive(problem, plan, result, args.durations, observers, run_id=args.run_id)

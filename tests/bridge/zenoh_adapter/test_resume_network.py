@@ -124,6 +124,22 @@ def test_zenoh_config_endpoints_are_listened_on_and_journalled(world, capsys):
                        "config": str(config)}  # fmt: skip
 
 
+def test_a_zenoh_config_without_endpoints_for_external_bridges_is_refused(world, capsys):
+    folder, map_path = world
+    config = folder / "zenoh.json5"
+    config.write_text("{ mode: 'peer' }\n")
+    schedule = folder / "s.json"
+    argv = ["run", str(map_path), "--planner", "glc", "--zenoh-config", str(config),
+            "--schedule-out", str(schedule)]  # fmt: skip
+    assert main(argv) == 2
+    assert capsys.readouterr().err == (
+        f"tilebots: error: {config}: no listen or connect endpoints: bridges of their own "
+        "could not find the executor (give --zenoh-listen or --zenoh-connect)\n"
+    )
+    assert sorted(path.name for path in folder.iterdir()) == ["swap.map", "zenoh.json5"]  # before
+    # any work: no schedule written
+
+
 @pytest.mark.parametrize(
     "network, endpoint, says",
     [
