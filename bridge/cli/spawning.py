@@ -13,7 +13,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 REJOIN_WINDOW = 2.0
 """Seconds a resumed run waits for the bridges that outlived their executor before it starts
@@ -33,6 +33,8 @@ class SpawnedBridges:
 
     def __init__(self) -> None:
         self.processes: list[subprocess.Popen] = []
+        self.robots: list[int] = []
+        """The robot of each process."""
         self.grace = 0.0
 
     def start(
@@ -52,11 +54,13 @@ class SpawnedBridges:
                 self.processes.append(
                     subprocess.Popen(command, stdin=subprocess.DEVNULL, start_new_session=True)
                 )
+                self.robots.append(robot)
 
-    def check(self) -> None:
-        """Raise when a bridge started here has already ended (it will never show up)."""
-        for process in self.processes:
-            if process.poll() is not None:
+    def check(self, driven: Callable[[], set[int]] = set) -> None:
+        """Raise when a bridge started here has already ended (it will never show up), unless
+        its robot is ``driven`` by another (one that rejoined late: the new one gave way)."""
+        for process, robot in zip(self.processes, self.robots, strict=True):
+            if process.poll() is not None and robot not in driven():
                 raise ConnectionError(f"a reference bridge ended with status {process.returncode}")
 
     def close(self) -> None:
@@ -76,6 +80,7 @@ class SpawnedBridges:
                 process.kill()
                 process.wait()
         self.processes.clear()
+        self.robots.clear()
 
 
 @contextlib.contextmanager

@@ -112,7 +112,7 @@ def drive_over_zenoh(
         try:
             if network.spawn:
                 _start_missing_bridges(args, network, fleet, bridges, first_tick > 1)
-            fleet.wait_for_bridges(bridges.check)
+            fleet.wait_for_bridges(lambda: bridges.check(fleet.present))
         except ConnectionError as error:
             raise CommandError(f"run: {error}") from None
         publisher = _publisher(fleet.session, args.run_id, stack)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import zenoh
@@ -150,7 +150,7 @@ class ZenohFleet:
                 if len(sessions) == 1:
                     self._lost.pop(robot, None)
                 else:  # mid-run, a second driver fails the robot: the run stops, kept
-                    self._lost[robot] = two_drivers(robot, sessions)
+                    self._lost[robot] = f"it has {two_drivers(sessions)}"
             else:
                 tokens.discard((driver.session, driver.epoch))
                 if not tokens:
@@ -183,7 +183,7 @@ class ZenohFleet:
         """Raise :class:`TwoDrivers` when a robot has two bridges."""
         for robot, sessions in sorted(self.drivers().items()):
             if len(sessions) > 1:
-                raise TwoDrivers(two_drivers(robot, set(sessions)))
+                raise TwoDrivers(f"robot {robot} has {two_drivers(sessions)}")
 
     def _on_ack(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -269,15 +269,14 @@ class ZenohFleet:
             self._waiting.update(pending)
         try:
             for _attempt in range(self.settings.retries + 1):
+                self._raise_lost(commands)  # a robot already lost (or driven twice) gets nothing
                 for command in pending.values():
                     self._publishers[command.robot].put(encode(command))
                     self.sent += 1
                 deadline = time.monotonic() + self.settings.timeout
                 with self._lock:
                     while True:
-                        for robot, reason in self._lost.items():
-                            if any(c.robot == robot for c in commands):
-                                raise RobotError(f"robot {robot}: {reason}", robot)
+                        self._raise_lost(commands)
                         for command_id in [i for i in pending if i in self._acks]:
                             del pending[command_id]
                         left = deadline - time.monotonic()
@@ -303,6 +302,12 @@ class ZenohFleet:
                 raise RobotError(f"robot {ack.robot}: refused: {ack.error}", ack.robot)
         self.acknowledged += len(acks)
         return [ack.state for ack in acks]
+
+    def _raise_lost(self, commands: Sequence[Command]) -> None:
+        with self._lock:
+            for robot, reason in self._lost.items():
+                if any(c.robot == robot for c in commands):
+                    raise RobotError(f"robot {robot}: {reason}", robot)
 
     def _ticks_of(self, action: Action) -> int:
         move, pick, place = self.durations
@@ -346,9 +351,9 @@ class EventPublisher:
             self._publisher.undeclare()
 
 
-def two_drivers(robot: int, sessions: set[str]) -> str:
+def two_drivers(sessions: Iterable[str]) -> str:
     names = ", ".join(session or "(no session id)" for session in sorted(sessions))
-    return f"robot {robot} has two drivers (bridge sessions {names}): stop all but one"
+    return f"two drivers (bridge sessions {names}): stop all but one"
 
 
 def _robot_of(key: str) -> int | None:

@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import json
 import queue
+import subprocess
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import pytest
+from tilebots.bridge.cli.spawning import bridge_command
 from tilebots.bridge.zenoh_adapter.fleet import (
     FleetSettings,
     SecondExecutor,
@@ -29,7 +31,8 @@ from tilebots.bridge.zenoh_adapter.protocol import (
 )
 from tilebots.bridge.zenoh_adapter.reference import ReferenceBridge, SecondDriver
 from tilebots.executor.driving import run_started
-from tilebots.robots.model import Durations
+from tilebots.robots.model import Action, ActionKind, Durations
+from tilebots.robots.port import RobotError
 
 from tests.bridge.zenoh_adapter.harness import (
     bridge_thread,
@@ -93,6 +96,11 @@ def test_the_executor_runs_nothing_while_a_robot_has_two_drivers():
         assert str(refused.value) == (
             f"robot 1 has two drivers (bridge sessions 0, {bridge.session_id}): stop all but one"
         )
+        # Mid-run, the tick at hand fails that robot before a command goes out.
+        waits = [Action(robot, ActionKind.WAIT) for robot in (0, 1)]
+        with pytest.raises(RobotError, match=r"^robot 1: it has two drivers \(bridge sessions 0, "):
+            fleet.perform(waits, 1)
+        assert fleet.sent == 0
         token.undeclare()
 
 
@@ -160,3 +168,17 @@ def test_a_second_executor_for_a_run_does_not_start():
             "run executors already has an executor (its liveliness token is up): "
             "not starting a second one"
         )
+
+
+def test_the_bridge_command_for_a_robot_already_driven_says_so_in_one_line():
+    with executor_session() as (_session, endpoint), bridge_thread(endpoint, "cli", (0,)) as first:
+        refused = subprocess.run(
+            bridge_command("cli", (0,), endpoint), capture_output=True, text=True, timeout=60,
+            stdin=subprocess.DEVNULL,
+        )  # fmt: skip
+        assert refused.returncode == 2
+        assert refused.stderr == (
+            f"tilebots: error: bridge: robot 0 already has a driver (bridge session "
+            f"{first.session_id}); not starting a second one\n"
+        )
+        assert first.conflict == ""  # the first one keeps driving

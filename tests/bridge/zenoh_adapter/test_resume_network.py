@@ -10,6 +10,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -188,3 +189,17 @@ def test_a_signal_while_bridges_are_spawned_leaves_no_bridge(world, capsys, monk
     finally:
         for process in started:
             reap(process)
+
+
+def test_a_spawned_bridge_that_gave_way_to_a_late_one_is_no_failure():
+    bridges = spawning.SpawnedBridges()
+    gave_way = subprocess.Popen([sys.executable, "-c", "raise SystemExit(2)"])
+    bridges.processes.append(gave_way)
+    bridges.robots.append(0)
+    try:
+        gave_way.wait(timeout=30)
+        bridges.check(lambda: {0})  # robot 0 has its bridge: the one that rejoined late
+        with pytest.raises(ConnectionError, match="a reference bridge ended with status 2"):
+            bridges.check(set)
+    finally:
+        bridges.close()
