@@ -81,6 +81,7 @@ def run_started(
     durations: Durations,
     run_id: str,
     first_tick: int = 1,
+    epoch: int = 1,
 ) -> RunStarted:
     """The static first event of a run: everything an observer elsewhere needs to rebuild it."""
     workspace = problem.workspace
@@ -98,6 +99,7 @@ def run_started(
         durations=(durations.move, durations.pick, durations.place),
         ticks=schedule.ticks,
         first_tick=first_tick,
+        epoch=epoch,
     )
 
 
@@ -113,6 +115,7 @@ def drive(
     run_id: str = "",
     first_tick: int = 1,
     stop: Callable[[], BaseException | None] | None = None,
+    epoch: int = 1,
 ) -> ExecutionResult:
     """Drive the robots through ``result``'s checked schedule from ``first_tick`` on (a
     resumed run starts after the last tick an earlier process carried out); ``stop`` as for
@@ -125,7 +128,7 @@ def drive(
             ports = [SimulatedRobot(robot, cell) for robot, cell in enumerate(schedule.starts)]
         fleet = PortFleet(ports)
     audience = Observers(observers)
-    started = run_started(problem, plan, schedule, durations, run_id, first_tick)
+    started = run_started(problem, plan, schedule, durations, run_id, first_tick, epoch)
     try:
         carry_out(
             world_of(problem, schedule.starts),
@@ -251,10 +254,10 @@ def carry_out(
             interruption = None if stop is None else stop()
             if interruption is not None and tick < schedule.makespan:
                 raise interruption
-    except BaseException as stop:
+    except BaseException as halted:
         # Ctrl-C, a signal turned into an exception by the caller, a SystemExit: the ticks so
         # far were carried out; say so before passing it on. (Errors are not interruptions.)
-        if not isinstance(stop, Exception):
+        if not isinstance(halted, Exception):
             message = f"interrupted after tick {last_done}"
             emit(Finished(last_done, RunStatus.INTERRUPTED, message))
         raise

@@ -17,7 +17,13 @@ from typing import TYPE_CHECKING
 from tilebots.bridge.cli import viewing
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.inspect import warn_if_other_map
-from tilebots.bridge.cli.network import add_zenoh_arguments, wants_zenoh
+from tilebots.bridge.cli.network import (
+    SIMULATED,
+    add_zenoh_arguments,
+    network_of,
+    recorded_network,
+    wants_zenoh,
+)
 from tilebots.bridge.cli.options import option_name, seconds_or_none
 from tilebots.bridge.cli.planning import (
     add_planner_arguments,
@@ -237,6 +243,7 @@ def run_run(args: argparse.Namespace) -> int:
     from tilebots.robots.model import Durations
 
     inputs = [args.map] + ([args.plan] if args.plan is not None else [])
+    network = network_of(args) if wants_zenoh(args) else SIMULATED  # refused now, not later
     tile_map = read_map(args.map)
     problem = Problem.from_map(tile_map, args.robot_start)
     try:
@@ -284,7 +291,7 @@ def run_run(args: argparse.Namespace) -> int:
     if wants_zenoh(args) or args.journal:
         result, journal = drive_over_zenoh(
             args, problem, plan, result, render_map(tile_map), document.to_json(), observers,
-            simulated=not wants_zenoh(args),
+            network=network,
         )  # fmt: skip
     else:
         result = drive(problem, plan, result, args.durations, observers, run_id=args.run_id)
@@ -371,7 +378,8 @@ def resume_run(args: argparse.Namespace) -> int:
         args, problem, plan, result, record.map_text, record.plan,
         viewing.execution_observers(args),
         first_tick=record.last_tick + 1, journal_path=args.resume,
-        remembered_endpoint=record.endpoint, simulated=record.endpoint is None, resumed=record,
+        network=recorded_network(args, record.network, record.endpoint, args.resume),
+        epoch=record.epoch + 1, resumed=record,
     )  # fmt: skip
     return report_run(args, result, len(plan.moves), journal)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import zenoh
@@ -26,8 +26,9 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     PayloadError,
     ack_from_json,
     alive_executor_key,
-    alive_robot_key,
+    alive_robots_pattern,
     decode_json,
+    driver_of,
     encode,
     events_key,
     robot_key,
@@ -64,6 +65,26 @@ class BridgesMissing(ConnectionError):
     """Some robots' bridges did not show up in time; the message names them."""
 
 
+class TwoDrivers(ConnectionError):
+    """A robot has two drivers at once (two bridge sessions hold its token): nothing runs."""
+
+
+class SecondExecutor(ConnectionError):
+    """The run already has an executor (its token is up): a second one does not start."""
+
+
+def refuse_second_executor(session: zenoh.Session, run: str) -> None:
+    """One executor per run: a resume of a run whose executor still lives (or one started with
+    the run id of another) is refused before it declares anything. A killed executor's token
+    is gone within milliseconds; a hung one's after Zenoh's lease."""
+    for reply in session.liveliness().get(alive_executor_key(run), timeout=2.0):
+        if reply.ok is not None:
+            raise SecondExecutor(
+                f"run {run} already has an executor (its liveliness token is up): "
+                "not starting a second one"
+            )
+
+
 class ZenohFleet:
     """The robots of run ``started.run_id``, driven over ``session``.
 
@@ -75,16 +96,20 @@ class ZenohFleet:
     def __init__(
         self, session: zenoh.Session, started: RunStarted, settings: FleetSettings = FleetSettings()
     ) -> None:
+        refuse_second_executor(session, started.run_id)
         self.session = session
         self.run = started.run_id
         self.robots = started.robots
         self.durations = started.durations
+        self.epoch = started.epoch
         self.settings = settings
         self.garbage = GarbageLog("executor")
         self._lock = threading.Condition()
         self._acks: dict[str, Ack] = {}
         self._waiting: set[str] = set()
-        self._alive: set[int] = set()
+        self._tokens: dict[int, set[tuple[str, int]]] = {}
+        """The (session id, epoch) of every robot's tokens that are up: a bridge that reads a
+        newer epoch declares its new token before it takes the old one back."""
         self._lost: dict[int, str] = {}
         self.sent = 0
         """Commands published, retries included."""
@@ -95,7 +120,7 @@ class ZenohFleet:
         self._declared.append(session.declare_queryable(started_key(run), self._on_run_query))
         self._declared.append(
             session.liveliness().declare_subscriber(
-                alive_robot_key(run, "*"), self._on_alive, history=True
+                alive_robots_pattern(run), self._on_alive, history=True
             )
         )
         self._declared.append(session.declare_subscriber(robot_key(run, "*", "ack"), self._on_ack))
@@ -113,17 +138,52 @@ class ZenohFleet:
             query.reply(started_key(self.run), self._started_json, encoding=ENCODING)
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
-        robot = _robot_of(str(sample.key_expr))
-        if robot is None or not 0 <= robot < self.robots:
+        driver = driver_of(self.run, str(sample.key_expr))
+        if driver is None or not 0 <= driver.robot < self.robots:
             return
+        robot = driver.robot
         with self._lock:
+            tokens = self._tokens.setdefault(robot, set())
             if sample.kind == zenoh.SampleKind.PUT:
-                self._alive.add(robot)
-                self._lost.pop(robot, None)
+                tokens.add((driver.session, driver.epoch))
+                sessions = {session for session, _ in tokens}
+                if len(sessions) == 1:
+                    self._lost.pop(robot, None)
+                else:  # mid-run, a second driver fails the robot: the run stops, kept
+                    self._lost[robot] = f"it has {two_drivers(sessions)}"
             else:
-                self._alive.discard(robot)
-                self._lost[robot] = "its bridge went away (liveliness token deleted)"
+                tokens.discard((driver.session, driver.epoch))
+                if not tokens:
+                    self._lost[robot] = "its bridge went away (liveliness token deleted)"
             self._lock.notify_all()
+
+    def present(self) -> set[int]:
+        """The robots whose bridge is up now."""
+        with self._lock:
+            return {robot for robot, tokens in self._tokens.items() if tokens}
+
+    def drivers(self) -> dict[int, frozenset[str]]:
+        """The session ids of every robot's bridges whose token is up now."""
+        with self._lock:
+            return {robot: frozenset(s for s, _ in held) for robot, held in self._tokens.items()}
+
+    def wait_until(self, condition: Callable[[], bool], timeout: float) -> bool:
+        """Wait (at most ``timeout`` s) until ``condition`` holds; it is asked again at each
+        change of the bridges' tokens and acknowledgements."""
+        with self._lock:
+            return self._lock.wait_for(condition, timeout)
+
+    def wait_for_present(self, window: float) -> set[int]:
+        """The robots whose bridge is up within ``window`` seconds (sooner when all are):
+        a resumed run sees the bridges that outlived their executor before it starts any."""
+        self.wait_until(lambda: len(self.present()) == self.robots, window)
+        return self.present()
+
+    def check_drivers(self) -> None:
+        """Raise :class:`TwoDrivers` when a robot has two bridges."""
+        for robot, sessions in sorted(self.drivers().items()):
+            if len(sessions) > 1:
+                raise TwoDrivers(f"robot {robot} has {two_drivers(sessions)}")
 
     def _on_ack(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -153,12 +213,15 @@ class ZenohFleet:
         ``check`` (called now and then) may raise to give up sooner."""
         deadline = time.monotonic() + self.settings.presence_timeout
         with self._lock:
-            while len(self._alive) < self.robots:
+            while True:
+                self.check_drivers()
+                if len(self.present()) == self.robots:
+                    break
                 if check is not None:
                     check()
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    missing = sorted(set(range(self.robots)) - self._alive)
+                    missing = sorted(set(range(self.robots)) - self.present())
                     raise BridgesMissing(
                         f"no bridge for robot{'s' if len(missing) > 1 else ''} "
                         f"{', '.join(map(str, missing))} after "
@@ -197,21 +260,23 @@ class ZenohFleet:
         raise RobotError(f"robot {robot}: its bridge does not report a state", robot)
 
     def perform(self, actions: Sequence[Action], tick: int) -> Sequence[RobotState]:
-        commands = [Command(self.run, tick, action, self._ticks_of(action)) for action in actions]
+        commands = [
+            Command(self.run, tick, action, self._ticks_of(action), self.epoch)
+            for action in actions
+        ]
         pending = {c.id: c for c in commands}
         with self._lock:
             self._waiting.update(pending)
         try:
             for _attempt in range(self.settings.retries + 1):
+                self._raise_lost(commands)  # a robot already lost (or driven twice) gets nothing
                 for command in pending.values():
                     self._publishers[command.robot].put(encode(command))
                     self.sent += 1
                 deadline = time.monotonic() + self.settings.timeout
                 with self._lock:
                     while True:
-                        for robot, reason in self._lost.items():
-                            if any(c.robot == robot for c in commands):
-                                raise RobotError(f"robot {robot}: {reason}", robot)
+                        self._raise_lost(commands)
                         for command_id in [i for i in pending if i in self._acks]:
                             del pending[command_id]
                         left = deadline - time.monotonic()
@@ -237,6 +302,12 @@ class ZenohFleet:
                 raise RobotError(f"robot {ack.robot}: refused: {ack.error}", ack.robot)
         self.acknowledged += len(acks)
         return [ack.state for ack in acks]
+
+    def _raise_lost(self, commands: Sequence[Command]) -> None:
+        with self._lock:
+            for robot, reason in self._lost.items():
+                if any(c.robot == robot for c in commands):
+                    raise RobotError(f"robot {robot}: {reason}", robot)
 
     def _ticks_of(self, action: Action) -> int:
         move, pick, place = self.durations
@@ -278,6 +349,11 @@ class EventPublisher:
     def close(self) -> None:
         with contextlib.suppress(zenoh.ZError):
             self._publisher.undeclare()
+
+
+def two_drivers(sessions: Iterable[str]) -> str:
+    names = ", ".join(session or "(no session id)" for session in sorted(sessions))
+    return f"two drivers (bridge sessions {names}): stop all but one"
 
 
 def _robot_of(key: str) -> int | None:

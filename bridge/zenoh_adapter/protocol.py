@@ -10,7 +10,9 @@ Keys, the run id first and the robot id before the verb::
                                                              queryable answering with it
     tilebots/<run>/run                  executor queryable   the run's RunStarted event (JSON)
     tilebots/<run>/events               executor -> anyone   every executor event (DROP)
-    tilebots/<run>/alive/robot/<id>     bridge token         the robot's bridge is up
+    tilebots/<run>/alive/robot/<id>/<zid>/<epoch>
+                                        bridge token         robot's bridge, session <zid>, is up
+                                                             and follows the run's <epoch>
     tilebots/<run>/alive/executor       executor token       the executor is up
     tilebots/<run>/alive/watcher/<zid>  follower token       a follower listens to the events
 
@@ -50,9 +52,46 @@ def robot_key(run: str, robot: int | str, verb: str) -> str:
     return f"{run_key(run)}/robot/{robot}/{verb}"
 
 
-def alive_robot_key(run: str, robot: int | str) -> str:
-    """The liveliness token of ``robot``'s bridge; ``robot="*"`` matches every bridge's."""
-    return f"{run_key(run)}/alive/robot/{robot}"
+def alive_robot_key(run: str, robot: int | str, driver: str = "", epoch: int = 0) -> str:
+    """The liveliness token of ``robot``'s driver: the Zenoh session id ``driver`` of its
+    bridge and the run's ``epoch`` it follows (0 before it has read the run):
+    ``tilebots/<run>/alive/robot/<id>/<zid>/<epoch>``. Two drivers of one robot show as two
+    sessions. Without ``driver``, the key of a bridge older than driver identity."""
+    return f"{run_key(run)}/alive/robot/{robot}" + (f"/{driver}/{epoch}" if driver else "")
+
+
+def alive_robots_pattern(run: str, robot: int | str = "*") -> str:
+    """Every driver token of ``robot`` (``"*"``: of every robot), with or without a session id."""
+    return f"{run_key(run)}/alive/robot/{robot}/**"
+
+
+@dataclass(frozen=True)
+class Driver:
+    """Who drives a robot: its id, the Zenoh session id of its bridge ('' when the token does
+    not say) and the run's epoch that bridge follows (0: not said, or not read yet)."""
+
+    robot: int
+    session: str
+    epoch: int = 0
+
+
+def driver_of(run: str, key: str) -> Driver | None:
+    """The driver a liveliness key of ``run`` names, or ``None`` for any other key. The run's
+    own prefix is cut first, so a run id that is a verb (``robot``) is no robot id."""
+    prefix = f"{run_key(run)}/alive/robot/"
+    if not key.startswith(prefix):
+        return None
+    parts = key[len(prefix) :].split("/")
+    numbers = parts[:1] + parts[2:]
+    if len(parts) > 3 or not all(n.isdigit() and n.isascii() and len(n) < 20 for n in numbers):
+        return None
+    session = parts[1] if len(parts) > 1 else ""
+    return Driver(int(parts[0]), session, int(parts[2]) if len(parts) == 3 else 0)
+
+
+def session_id(session: zenoh.Session) -> str:
+    """The Zenoh session id (zid) of ``session``, as a key chunk."""
+    return str(session.info.zid())
 
 
 def alive_executor_key(run: str) -> str:
@@ -99,6 +138,11 @@ class SessionSettings:
     started before its executor listens); then it fails."""
 
 
+RETRY_PERIOD = 0.5
+"""The longest a client waits between tries of its endpoints: a bridge that lost its executor
+joins the one that listens there again within about this long."""
+
+
 def open_session(settings: SessionSettings) -> zenoh.Session:
     """A Zenoh session as ``settings`` say; a clear ``ConnectionError`` when it cannot open."""
     try:
@@ -113,7 +157,8 @@ def open_session(settings: SessionSettings) -> zenoh.Session:
         config.insert_json5("scouting/delay", "100")
         if settings.connect:
             config.insert_json5("connect/timeout_ms", str(int(settings.connect_timeout * 1000)))
-            retry = {"period_init_ms": 50, "period_max_ms": 500, "period_increase_factor": 2}
+            retry = {"period_init_ms": 50, "period_max_ms": int(RETRY_PERIOD * 1000),
+                     "period_increase_factor": 2}  # fmt: skip
             config.insert_json5("connect/retry", json.dumps(retry))
         return zenoh.open(config)
     except zenoh.ZError as error:
@@ -170,6 +215,9 @@ class Command:
     action: Action
     ticks: int = 1
     """How many ticks the action takes (the run's durations)."""
+    epoch: int = 0
+    """The epoch of the executor that sent it (``RunStarted.epoch``; 0: not said): a bridge
+    ignores commands of an epoch older than the run's it knows (an executor taken over)."""
 
     @property
     def id(self) -> str:
@@ -189,6 +237,7 @@ class Command:
             "action": self.action.kind.value,
             "cell": None if self.action.cell is None else list(self.action.cell),
             "ticks": self.ticks,
+            "epoch": self.epoch,
         }
 
 
@@ -255,10 +304,11 @@ def command_from_json(data: dict[str, Any], run: str) -> Command:
     try:
         kind = ActionKind(data["action"])
         robot, tick, ticks = data["robot"], data["tick"], data.get("ticks", 1)
-        if not all(is_count(v) for v in (robot, tick, ticks)):
+        epoch = data.get("epoch", 0)
+        if not all(is_count(v) for v in (robot, tick, ticks, epoch)):
             raise ValueError
         cell = None if kind is ActionKind.WAIT else cell_of(data["cell"])
-        command = Command(run, tick, Action(robot, kind, cell), ticks)
+        command = Command(run, tick, Action(robot, kind, cell), ticks, epoch)
     except (KeyError, ValueError, TypeError):
         raise PayloadError("bad command", f"not a command: {shorten(data)}") from None
     if data.get("id") != command.id:

@@ -19,7 +19,7 @@ import json
 import queue
 import random
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import IO, Any
 
 import zenoh
@@ -33,13 +33,16 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     PayloadError,
     alive_executor_key,
     alive_robot_key,
+    alive_robots_pattern,
     cell_of,
     command_from_json,
     decode_event,
     decode_json,
+    driver_of,
     encode,
     events_key,
     robot_key,
+    session_id,
     started_key,
     state_json,
     undeclare_all,
@@ -81,6 +84,10 @@ class BridgeSettings:
             raise ValueError("bridge: idle timeout > 0 seconds")
 
 
+class SecondDriver(RuntimeError):
+    """Another bridge already drives one of this bridge's robots: this one does not start."""
+
+
 class ReferenceBridge:
     """Robots ``robots`` of run ``run`` on ``session``; :meth:`serve` runs until done."""
 
@@ -106,6 +113,10 @@ class ReferenceBridge:
         self._executor_seen = time.monotonic()
         self._executor_present = False
         self._finished = False
+        self.session_id = session_id(session)
+        self.conflict = ""
+        """Why the bridge stopped driving (another driver for one of its robots), or ''."""
+        self._refuse_second_driver()
         if settings.log:
             self._remember(settings.log)
         self._log: IO[str] | None = open(settings.log, "a") if settings.log else None  # noqa: SIM115
@@ -137,9 +148,60 @@ class ReferenceBridge:
         )
         self._declared.extend(self._acks.values())
         self._declared.extend(self._state_out.values())
-        # Tokens last: a token says the robot listens to its commands.
         for robot in robots:
-            self._declared.append(session.liveliness().declare_token(alive_robot_key(run, robot)))
+            self._declared.append(
+                session.liveliness().declare_subscriber(
+                    alive_robots_pattern(run, robot), self._inbox_of("driver"), history=True
+                )
+            )
+        # Tokens last: a token says the robot listens to its commands.
+        self._tokens: list = []
+        self._token_epoch = -1
+        self._declare_tokens(0)
+
+    def _declare_tokens(self, epoch: int) -> None:
+        """Say which epoch of the run this bridge follows: the new tokens first, then the old
+        ones taken back, so the robot never looks driverless."""
+        old, self._token_epoch = self._tokens, epoch
+        liveliness = self.session.liveliness()
+        self._tokens = [
+            liveliness.declare_token(alive_robot_key(self.run, robot, self.session_id, epoch))
+            for robot in self.robots
+        ]
+        undeclare_all(old)
+
+    def _other_drivers(self, robot: int) -> list[str]:
+        """The sessions of the other bridges whose token for ``robot`` is up now."""
+        others = []
+        pattern = alive_robots_pattern(self.run, robot)
+        for reply in self.session.liveliness().get(pattern, timeout=2.0):
+            driver = None if reply.ok is None else driver_of(self.run, str(reply.ok.key_expr))
+            if driver is not None and driver.session != self.session_id:
+                others.append(driver.session or "(no session id)")
+        return others
+
+    def _refuse_second_driver(self) -> None:
+        """One driver per robot: a robot that already has a bridge gets no second one."""
+        for robot in self.robots:
+            others = self._other_drivers(robot)
+            if others:
+                raise SecondDriver(
+                    f"bridge: robot {robot} already has a driver (bridge session "
+                    f"{', '.join(others)}); not starting a second one"
+                )
+
+    def _on_driver(self, sample: zenoh.Sample) -> None:
+        """A token of one of this bridge's robots: another bridge's means two drivers, and of
+        two that start at once the one with the greater session id stops driving (so exactly
+        one stays, and the executor, which sees both, runs nothing meanwhile)."""
+        driver = driver_of(self.run, str(sample.key_expr))
+        if driver is None or driver.session == self.session_id:
+            return
+        if sample.kind == zenoh.SampleKind.PUT and driver.session < self.session_id:
+            self.conflict = (
+                f"bridge: robot {driver.robot} has another driver (bridge session "
+                f"{driver.session or '(no session id)'}); this bridge stops driving"
+            )
 
     def _remember(self, path: str) -> None:
         """Take up where an earlier process with the same log stopped: its robots' states and
@@ -190,6 +252,10 @@ class ReferenceBridge:
                 self._on_event(item)
             elif kind == "stop":
                 return
+            elif kind == "driver":
+                self._on_driver(item)
+                if self.conflict:
+                    return
             elif kind == "executor":
                 self._executor_present = item.kind == zenoh.SampleKind.PUT
                 self._executor_seen = time.monotonic()
@@ -228,13 +294,21 @@ class ReferenceBridge:
         """Take the run's static part; a robot this bridge already drives keeps its own state
         (the hardware knows where it is), a new one starts where the run has it now."""
         if self.started is not None and started.ticks == self.started.ticks:
-            return  # the same run again (a resumed executor): nothing new
+            if started.epoch > self.started.epoch:  # the same run, taken over by a resume
+                self.started = replace(self.started, epoch=started.epoch)
+                self._follow_epoch()
+            return  # nothing new in the world
         self.started = started
         self._view = start_view(started)
         for robot in self.robots:
             if robot not in self.states and robot < started.robots:
                 cell, carrying = self._view.robots[robot], self._view.carrying[robot]
                 self.states[robot] = RobotState(robot, cell, carrying)
+        self._follow_epoch()
+
+    def _follow_epoch(self) -> None:
+        if self.started is not None and self.started.epoch != self._token_epoch:
+            self._declare_tokens(self.started.epoch)
 
     def _ensure_started(self) -> bool:
         if self.started is None:
@@ -264,6 +338,9 @@ class ReferenceBridge:
         except PayloadError as error:
             self.garbage(key, error)
             return
+        if not self._of_this_epoch(command):
+            self.garbage(key, PayloadError("stale epoch", f"{command.id} of epoch {command.epoch}"))
+            return
         ack = self.done.get(command.id)
         if ack is None:
             ack = self._carry_out(command)
@@ -271,6 +348,18 @@ class ReferenceBridge:
         else:
             self.garbage(key, PayloadError("repeated command", f"{command.id} acknowledged again"))
         self._acknowledge(ack)
+
+    def _of_this_epoch(self, command: Command) -> bool:
+        """Whether ``command`` comes from the executor driving the run now: one of a newer
+        epoch (a resume took over) makes the bridge read the run again; one of an older epoch
+        (the executor taken over, still sending) is not carried out."""
+        epoch = 0 if self.started is None else self.started.epoch
+        if command.epoch > epoch:
+            started = self._fetch_started()
+            if started is not None and started.epoch >= command.epoch:
+                self._adopt(started)
+                epoch = started.epoch
+        return command.epoch >= epoch
 
     def _carry_out(self, command: Command) -> Ack:
         robot = command.robot
@@ -358,6 +447,7 @@ class ReferenceBridge:
         self._acks[ack.robot].put(encode(ack))
 
     def close(self) -> None:
+        undeclare_all(self._tokens)
         undeclare_all(self._declared)
         if self._log is not None:
             self._log.close()

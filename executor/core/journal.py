@@ -25,7 +25,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import IO, Any
 
-from tilebots.executor.core.events import Event, Finished, RunStatus, TickEnded
+from tilebots.executor.core.events import Event, Finished, RunStarted, RunStatus, TickEnded
 from tilebots.executor.core.schedule import Schedule, schedule_from_json
 from tilebots.maps.documents import check_run_id, is_int, parse_document, shown
 from tilebots.maps.limits import (
@@ -74,6 +74,10 @@ class JournalRecord:
     """Bytes of whole, checked lines: what is kept when the journal is appended to."""
     cut: str | None = None
     """What a crash left after the last whole line (a line without its newline), when any."""
+    network: Any = None
+    """The header's ``network``: how the robots were driven (bridge/cli/network.py reads it)."""
+    epoch: int = 0
+    """The epoch of the last process that drove the run (0: none said): a resume raises it."""
 
 
 def seal(body: str, previous: str) -> tuple[str, str]:
@@ -131,7 +135,9 @@ class Journal:
             os.fsync(self._file.fileno())
 
     def __call__(self, event: Event) -> None:
-        if isinstance(event, TickEnded):
+        if isinstance(event, RunStarted):  # the tick before its first: where it took over
+            self._write({"epoch": event.epoch, "tick": event.first_tick - 1})
+        elif isinstance(event, TickEnded):
             self._write({"tick": event.tick})
         elif isinstance(event, Finished):
             self._write(
@@ -191,7 +197,7 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
     header, last_sum = _header(lines[0], source)
     schedule = header["schedule"]
     length = len(lines[0]) + 1
-    last_tick, finished = 0, None
+    last_tick, finished, epoch = 0, None, 0
     for number, text in enumerate(lines[1:], start=2):
         where = f"{source}:{number}"
         if len(text) > MAX_JOURNAL_LINE_BYTES:
@@ -205,6 +211,10 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
             raise JournalError(f"{where}: expected {{'tick': t}} with t a tick")
         if "finished" in line:
             finished = _end(line, tick, last_tick, schedule.makespan, where)
+        elif "epoch" in line:
+            if not is_int(line["epoch"]) or not line["epoch"] > epoch or tick != last_tick:
+                raise JournalError(f"{where}: expected a greater epoch at tick {last_tick}")
+            epoch = line["epoch"]
         elif tick != last_tick + 1:
             raise JournalError(f"{where}: tick {tick} after tick {last_tick}")
         else:
@@ -228,6 +238,8 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
         last_sum=last_sum,
         length=length,
         cut=cut,
+        network=header["whole"].get("network"),
+        epoch=epoch,
     )
 
 

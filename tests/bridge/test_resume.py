@@ -31,9 +31,10 @@ def finished_journal(tmp_path_factory) -> list[str]:
 
 @pytest.fixture
 def stopped(tmp_path, finished_journal) -> Path:
-    """A journal that stopped after tick 10, as a killed executor leaves it."""
+    """A journal that stopped after tick 10, as a killed executor leaves it (the header, the
+    epoch line of the run's first process, ticks 1 to 10)."""
     path = tmp_path / "stopped.journal"
-    path.write_text("".join(finished_journal[:11]))
+    path.write_text("".join(finished_journal[:12]))
     return path
 
 
@@ -63,7 +64,7 @@ def test_a_cut_last_line_is_reported_truncated_and_the_run_finishes(stopped, cap
         file.write('{"tick":11')  # the executor was killed mid-write
     assert main(["run", "--resume", str(stopped), "--quiet"]) == 0
     err = capsys.readouterr().err
-    assert f"tilebots: warning: {stopped}:12: a line cut short, 10 bytes" in err
+    assert f"tilebots: warning: {stopped}:13: a line cut short, 10 bytes" in err
     assert err.count("\n") == 1
     assert '{"tick":11{' not in stopped.read_text()
     record = read_journal(stopped)
@@ -121,7 +122,7 @@ def test_an_edit_without_new_checksums_is_found(stopped, capsys):
     text = stopped.read_text().replace('{"tick":10,', '{"tick":11,')
     stopped.write_text(text)
     err = refused(["run", "--resume", str(stopped)], capsys, stopped)
-    assert f"{stopped}:11: checksum mismatch" in err
+    assert f"{stopped}:12: checksum mismatch" in err
 
 
 def test_a_forged_end_is_found(stopped, capsys):
@@ -129,7 +130,7 @@ def test_a_forged_end_is_found(stopped, capsys):
     lines = stopped.read_text().splitlines(keepends=True)
     stopped.write_text(resealed([*lines, forged[:-1] + ',"sum":"0"}\n']))
     err = refused(["run", "--resume", str(stopped)], capsys, stopped)
-    assert f"{stopped}:12: a run's end at tick 41 after tick 10" in err
+    assert f"{stopped}:13: a run's end at tick 41 after tick 10" in err
 
 
 @pytest.mark.parametrize("run_id", ["", "*", "**", "a/b", "x" * 65])

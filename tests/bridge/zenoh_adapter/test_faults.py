@@ -10,7 +10,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -21,24 +20,20 @@ import pytest
 from tilebots.bridge.cli.spawning import bridge_command
 from tilebots.bridge.cli.stopping import Stopped, after_the_tick, handling_signals
 from tilebots.bridge.zenoh_adapter.protocol import (
-    events_key,
     free_loopback_port,
     loopback_endpoint,
     robot_key,
 )
-from tilebots.executor.core.events import TickEnded, event_from_json
 from tilebots.executor.core.journal import read_journal
 
-from tests.bridge.zenoh_adapter.harness import SMALL_MAP, client
-
-TILEBOTS = [sys.executable, "-m", "tilebots.bridge.cli"]
-
-
-@pytest.fixture
-def world(tmp_path: Path):
-    path = tmp_path / "swap.map"
-    path.write_text(SMALL_MAP)
-    return tmp_path, path
+from tests.bridge.zenoh_adapter.harness import client
+from tests.bridge.zenoh_adapter.processes import (
+    TILEBOTS,
+    TickWatch,
+    bridge_processes,
+    executed_ids,
+    reap,
+)
 
 
 def start_bridge(run: str, robot: int, endpoint: str, log: Path, latency: float):
@@ -90,43 +85,11 @@ def external_run(world, run: str) -> Iterator[ExternalRun]:
         reap(executor, *started.bridges)
 
 
-class TickWatch:
-    """Follows a run's events over Zenoh; :meth:`wait_for` blocks until tick ``t`` ended."""
-
-    def __init__(self, session, run: str) -> None:
-        self.tick = 0
-        self.changed = threading.Condition()
-        self.subscriber = session.declare_subscriber(events_key(run), self.on_event)
-
-    def on_event(self, sample) -> None:
-        event = event_from_json(json.loads(sample.payload.to_bytes()))
-        if isinstance(event, TickEnded):
-            with self.changed:
-                self.tick = max(self.tick, event.tick)
-                self.changed.notify_all()
-
-    def wait_for(self, tick: int, timeout: float = 60) -> None:
-        with self.changed:
-            assert self.changed.wait_for(lambda: self.tick >= tick, timeout), self.tick
-
-
-def executed_ids(*logs: Path) -> list[str]:
-    return [json.loads(line)["id"] for log in logs if log.exists()
-            for line in log.read_text().splitlines()]  # fmt: skip
-
-
-def reap(*processes) -> None:
-    for process in processes:
-        if process.poll() is None:
-            process.kill()
-        process.wait(timeout=30)
-
-
 def resume_to_the_end(journal: Path, logs: list[Path]) -> dict:
-    """`run --resume` with external bridges: it finishes at the goal with no command carried
-    out twice; returns its JSON report."""
+    """A plain `run --resume` of a run with external bridges (the journal says so): it
+    finishes at the goal with no command carried out twice; returns its JSON report."""
     resumed = subprocess.run(
-        [*TILEBOTS, "run", "--resume", str(journal), "--bridges", "external", "--json"],
+        [*TILEBOTS, "run", "--resume", str(journal), "--json"],
         capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL,
     )  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
@@ -139,7 +102,8 @@ def resume_to_the_end(journal: Path, logs: list[Path]) -> dict:
 
 
 def test_a_bridge_killed_mid_run_stops_the_run_cleanly_and_resume_finishes_it(world):
-    with external_run(world, "bridge-kill") as started:
+    # A unique run id: the /proc scan below sees the bridges of other tests too.
+    with external_run(world, f"bridge-kill-{os.getpid()}") as started:
         with client(started.endpoint) as session:
             watch = TickWatch(session, started.run)
             started.bridge(0, 5)
@@ -152,6 +116,18 @@ def test_a_bridge_killed_mid_run_stops_the_run_cleanly_and_resume_finishes_it(wo
         assert f"tilebots run --resume {started.journal}" in err
         stopped = read_journal(started.journal)
         assert stopped.finished == "robot failed" and stopped.last_tick >= 3
+        # With robot 1's bridge gone, a resume waits for it, starts none, and gives up.
+        waited = subprocess.run(
+            [*TILEBOTS, "run", "--resume", str(started.journal), "--presence-timeout", "1"],
+            capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
+        )  # fmt: skip
+        assert waited.returncode == 2
+        assert waited.stderr.splitlines()[-1] == (
+            f"tilebots: error: run: no bridge for robot 1 after 1 s (run {started.run})"
+        )
+        alive = [int(c.split()[0]) for c in bridge_processes(started.run, True)]
+        assert alive == [started.bridges[0].pid]
+        assert read_journal(started.journal).last_tick == stopped.last_tick
         # Robot 1 comes back with its memory (its log): what it did before dying counts.
         started.bridge(1, 0)
         report = resume_to_the_end(started.journal, started.logs)
@@ -190,20 +166,7 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
     schedule.unlink()
     assert main(["run", *args]) == 0  # the same schedule with simulated robots
     assert json.loads(schedule.read_text()) == zenoh_schedule
-    assert not _bridge_processes(run)
-
-
-def _bridge_processes(run: str) -> list[str]:
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
-            except OSError:
-                continue
-            if f"tilebots.bridge.cli bridge --run {run} " in command:
-                found.append(command)
-    return found
+    assert not bridge_processes(run)
 
 
 # A real SIGTERM or SIGINT to a real run while its bridges carry out a tick: the tick at hand
