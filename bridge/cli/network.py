@@ -11,8 +11,10 @@ the hardware bridges are, and none is started (`--bridges external`).
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
+
+from tilebots.bridge.cli.endpoints import endpoint_argument
 
 if TYPE_CHECKING:  # zenoh is imported when a session opens, not to build the parser
     import zenoh
@@ -162,19 +164,24 @@ def add_client_arguments(parser: argparse.ArgumentParser, listen: bool = False) 
         "--connect",
         action="append",
         default=None,
+        type=endpoint_argument,
         metavar="ENDPOINT",
         help=f"the executor's endpoint (default {DEFAULT_CONNECT})",
     )
     if listen:
-        parser.add_argument("--listen", action="append", default=None, metavar="ENDPOINT")
+        parser.add_argument(
+            "--listen", action="append", default=None, type=endpoint_argument, metavar="ENDPOINT"
+        )
     parser.add_argument("--zenoh-config", default=None, metavar="FILE")
 
 
-def open_client_session(args: argparse.Namespace) -> zenoh.Session:
-    """The client session that :func:`add_client_arguments`' options describe."""
+def open_client_session(args: argparse.Namespace, connect_timeout: float = 15.0) -> zenoh.Session:
+    """The client session that :func:`add_client_arguments`' options describe; it gives up
+    when no endpoint answers in ``connect_timeout`` seconds."""
     # The protocol imports zenoh: only when a session opens (fast --help).
     from tilebots.bridge.zenoh_adapter.protocol import SessionSettings, open_session
 
     connect = tuple(args.connect or (DEFAULT_CONNECT,))
     listen = tuple(getattr(args, "listen", None) or ())
-    return open_session(SessionSettings("client", listen, connect, args.zenoh_config))
+    settings = SessionSettings("client", listen, connect, args.zenoh_config)
+    return open_session(replace(settings, connect_timeout=connect_timeout))

@@ -75,12 +75,12 @@ class SpawnedBridges:
 def alive_robots(session: zenoh.Session, run: str, robots: int, timeout: float = 0.5) -> set[int]:
     """The robots whose bridge is up now (a resumed run starts bridges only for the others)."""
     # The protocol imports zenoh: only when a run over Zenoh starts (fast --help).
-    from tilebots.bridge.zenoh_adapter.protocol import alive_robot_key
+    from tilebots.bridge.zenoh_adapter.protocol import alive_robot_key, robot_of
 
     found: set[int] = set()
     for reply in session.liveliness().get(alive_robot_key(run, "*"), timeout=timeout):
         if reply.ok is not None:
-            tail = str(reply.ok.key_expr).rsplit("/", 1)[-1]
-            if tail.isdigit() and int(tail) < robots:
-                found.add(int(tail))
+            robot = robot_of(str(reply.ok.key_expr), run)
+            if robot is not None and robot < robots:
+                found.add(robot)
     return found

@@ -61,7 +61,8 @@ def follow_run(args: argparse.Namespace, observers: Sequence[Observer]) -> int:
     deadline = time.monotonic() + args.timeout
     with terminating_on_sigterm():
         try:
-            session = open_client_session(args)
+            # The whole watch keeps to --timeout, opening the session included.
+            session = open_client_session(args, connect_timeout=min(args.timeout, 15.0))
         except ConnectionError as error:
             raise CommandError(str(error)) from None
         try:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import zenoh
 from tilebots.bridge.zenoh_adapter.protocol import (
+    ALL_REPLIES,
     COMMAND_QOS,
     ENCODING,
     STREAM_QOS,
@@ -31,10 +32,12 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     encode,
     events_key,
     robot_key,
+    robot_of,
     started_key,
     state_from_json,
     undeclare_all,
 )
+from tilebots.bridge.zenoh_adapter.senders import stamp
 from tilebots.executor.core.events import Event, Finished, RunStarted, event_to_json
 from tilebots.robots.model import Action, ActionKind, RobotState
 from tilebots.robots.port import RobotError
@@ -113,7 +116,7 @@ class ZenohFleet:
             query.reply(started_key(self.run), self._started_json, encoding=ENCODING)
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
-        robot = _robot_of(str(sample.key_expr))
+        robot = robot_of(str(sample.key_expr), self.run)
         if robot is None or not 0 <= robot < self.robots:
             return
         with self._lock:
@@ -129,7 +132,7 @@ class ZenohFleet:
         key = str(sample.key_expr)
         try:
             ack = ack_from_json(decode_json(sample.payload.to_bytes(), self.run), self.run)
-            if _robot_of(key) != ack.robot or not 0 <= ack.robot < self.robots:
+            if robot_of(key, self.run) != ack.robot or not 0 <= ack.robot < self.robots:
                 raise PayloadError("unknown robot", f"ack for robot {ack.robot} on {key}")
         except PayloadError as error:
             self.garbage(key, error)
@@ -183,7 +186,8 @@ class ZenohFleet:
     def _query_state(self, robot: int) -> RobotState:
         key = robot_key(self.run, robot, "state")
         for _ in range(self.settings.retries + 1):
-            for reply in self.session.get(key, timeout=self.settings.timeout):
+            timeout = self.settings.timeout
+            for reply in self.session.get(key, timeout=timeout, consolidation=ALL_REPLIES):
                 if reply.ok is None:
                     continue
                 try:
@@ -246,6 +250,7 @@ class ZenohFleet:
 
     def close(self) -> None:
         undeclare_all(self._declared)
+        self.garbage.summary()
 
     def __enter__(self) -> ZenohFleet:
         return self
@@ -259,7 +264,8 @@ class EventPublisher:
 
     The stream may drop under congestion (a slow follower never holds the robots up), except
     the run's first and last events, which are never dropped: a follower heals any other
-    gap from the schedule ``RunStarted`` carries."""
+    gap from the schedule ``RunStarted`` carries. Every event is stamped with the session's
+    id (senders.py): followers and bridges take events from this session only."""
 
     name = "zenoh events"
 
@@ -267,24 +273,17 @@ class EventPublisher:
         self._session = session
         self._key = events_key(run)
         self._publisher = session.declare_publisher(self._key, **STREAM_QOS)
+        self._sequence = 0
 
     def __call__(self, event: Event) -> None:
         payload = encode(event_to_json(event))
+        self._sequence += 1
+        source = stamp(self._publisher, self._sequence)
         if isinstance(event, RunStarted | Finished):
-            self._session.put(self._key, payload, **EDGE_EVENT_QOS)
+            self._session.put(self._key, payload, source_info=source, **EDGE_EVENT_QOS)
         else:
-            self._publisher.put(payload)
+            self._publisher.put(payload, source_info=source)
 
     def close(self) -> None:
         with contextlib.suppress(zenoh.ZError):
             self._publisher.undeclare()
-
-
-def _robot_of(key: str) -> int | None:
-    """The robot id of ``tilebots/<run>/robot/<id>/...`` or ``.../alive/robot/<id>``."""
-    parts = key.split("/")
-    try:
-        index = parts.index("robot")
-        return int(parts[index + 1])
-    except (ValueError, IndexError):
-        return None

@@ -5,7 +5,6 @@ docs/zenoh.md."""
 
 from __future__ import annotations
 
-import json
 import sys
 import threading
 import time
@@ -19,11 +18,10 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     alive_watcher_key,
     decode_event,
     events_key,
-    started_key,
 )
+from tilebots.bridge.zenoh_adapter.senders import ExecutorSender
 from tilebots.executor.core.events import (
     Event,
-    EventFormatError,
     Finished,
     Observer,
     RunStarted,
@@ -31,8 +29,12 @@ from tilebots.executor.core.events import (
     TickEnded,
     advance_to,
     apply_event,
-    event_from_json,
 )
+
+LAST_WORDS = 2.0
+"""Seconds a follower still waits for the run's last events once the executor's token is
+gone: the token's deletion travels ahead of the data (declarations have a higher priority),
+so the ``Finished`` sent just before it may still be on its way."""
 
 
 class RunFollower:
@@ -48,8 +50,10 @@ class RunFollower:
         self.view: RunView | None = None
         self.observers = list(observers)
         self.garbage = GarbageLog("watch")
+        self.executor = ExecutorSender(session, run, self.garbage, timeout=1.0)
         self._changed = threading.Condition()
-        self._pending: list[Event] = []
+        self._pending: list[tuple[Event, zenoh.Sample]] = []
+        self._gone_at: float | None = None
         self._subscriber = session.declare_subscriber(events_key(run), self._on_event)
         self.executor_gone = False
         self._executor = session.liveliness().declare_subscriber(
@@ -66,24 +70,22 @@ class RunFollower:
             self.garbage(key, error)
             return
         with self._changed:
-            self._pending.append(event)
+            # Who sent it is checked in follow(): telling may take a query, never made here.
+            self._pending.append((event, sample))
             self._changed.notify_all()
 
     def _on_executor(self, sample: zenoh.Sample) -> None:
         with self._changed:
             self.executor_gone = sample.kind == zenoh.SampleKind.DELETE
+            self._gone_at = time.monotonic() if self.executor_gone else None
+            if not self.executor_gone:
+                self.executor.executor_changed()
             self._changed.notify_all()
 
-    def fetch_started(self) -> RunStarted | None:
-        for reply in self.session.get(started_key(self.run), timeout=1.0):
-            if reply.ok is not None:
-                try:
-                    event = event_from_json(json.loads(reply.ok.payload.to_bytes()))
-                except (ValueError, EventFormatError):
-                    continue
-                if isinstance(event, RunStarted):
-                    return event
-        return None
+    def _silent_too_long(self) -> bool:
+        """The executor is gone and its last words had their time to arrive."""
+        gone = self._gone_at
+        return gone is not None and time.monotonic() - gone > LAST_WORDS
 
     def follow(
         self, deadline: float, progress: Callable[[RunView], None] | None = None
@@ -91,16 +93,18 @@ class RunFollower:
         """Apply events until the run's ``Finished`` or ``deadline`` (monotonic seconds)."""
         while time.monotonic() < deadline:
             if self.view is None:
-                started = self.fetch_started()
+                started = self.executor.learn()
                 if started is not None:
                     self._apply(started)
             with self._changed:
                 if not self._pending:
-                    if self.executor_gone and self.view is not None:
+                    if self._silent_too_long() and self.view is not None:
                         return self.view  # the executor went away without a last word
                     self._changed.wait(min(0.5, max(deadline - time.monotonic(), 0)))
                 events, self._pending = self._pending, []
-            for event in events:
+            for event, sample in events:
+                if not self.executor.admits(event, sample):
+                    continue
                 self._apply(event)
                 if progress is not None and isinstance(event, TickEnded) and self.view:
                     progress(self.view)
@@ -133,3 +137,4 @@ class RunFollower:
     def close(self) -> None:
         for entity in (self._token, self._executor, self._subscriber):
             entity.undeclare()
+        self.garbage.summary()

@@ -22,13 +22,17 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import re
 import socket
+import threading
 from dataclasses import dataclass
+from itertools import accumulate
 from typing import Any
 
 import zenoh
 from tilebots.executor.core.events import Event, EventFormatError, event_from_json
 from tilebots.maps.documents import RUN_ID_PATTERN
+from tilebots.maps.text import one_line
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Action, ActionKind, RobotState
 
@@ -71,6 +75,24 @@ def events_key(run: str) -> str:
 
 def started_key(run: str) -> str:
     return f"{run_key(run)}/run"
+
+
+def robot_of(key: str, run: str) -> int | None:
+    """The robot id in a key of ``run`` (``tilebots/<run>/robot/<id>/<verb>`` or
+    ``tilebots/<run>/alive/robot/<id>...``), or ``None``. The one key parser: it reads from
+    the known prefix, so a run id that is itself a verb (``robot``) parses as any other."""
+    prefix = run_key(run) + "/"
+    if not key.startswith(prefix):
+        return None
+    parts = key[len(prefix) :].split("/")
+    if parts[:1] == ["alive"]:
+        parts = parts[1:]
+    if len(parts) < 2 or parts[0] != "robot" or not _ROBOT_ID.fullmatch(parts[1]):
+        return None
+    return int(parts[1])
+
+
+_ROBOT_ID = re.compile(r"0|[1-9][0-9]{0,8}")
 
 
 def check_run_id(run: str) -> str:
@@ -118,7 +140,17 @@ def open_session(settings: SessionSettings) -> zenoh.Session:
         return zenoh.open(config)
     except zenoh.ZError as error:
         where = ", ".join(settings.listen + settings.connect) or settings.config_file or "zenoh"
-        raise ConnectionError(f"{where}: cannot open a Zenoh session: {error}") from None
+        reason = zenoh_reason(error)
+        raise ConnectionError(f"{where}: cannot open a Zenoh session: {reason}") from None
+
+
+_RUST_SOURCE = re.compile(r"\s+at\s+\S+\.rs:\d+\.?")
+
+
+def zenoh_reason(error: Exception) -> str:
+    """Zenoh's error message as one printable line, without the Rust source paths it ends
+    its messages with (they say nothing to a user)."""
+    return one_line(_RUST_SOURCE.sub("", str(error)))
 
 
 def free_loopback_port() -> int:
@@ -145,6 +177,9 @@ STREAM_QOS = {
     "encoding": ENCODING,
 }
 """State and event streams: may drop under congestion rather than hold the run up."""
+ALL_REPLIES = zenoh.ConsolidationMode.NONE
+"""Queries take every reply: by default Zenoh keeps one per key, and a stranger answering on
+the same key could then hide the real answer."""
 
 
 # -- payloads --------------------------------------------------------------------------------
@@ -222,29 +257,58 @@ def state_json(state: RobotState) -> dict[str, Any]:
     return {"robot": state.robot, "cell": list(state.cell), "carrying": state.carrying}
 
 
+MESSAGE_LIMIT = 64 * 1024
+"""Bytes a command, acknowledgement, state or event may have (a robot's messages are tiny)."""
+RUN_LIMIT = 64 * 1024 * 1024
+"""Bytes a ``RunStarted`` may have (it carries the map and the whole schedule)."""
+DEPTH_LIMIT = 16
+"""Nesting a payload may have; this protocol's deepest (a schedule's cells) is 5."""
+_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
+_NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
+_DEPTH_STEP = {ord("["): 1, ord("{"): 1, ord("]"): -1, ord("}"): -1}
+
+
+def nesting(payload: bytes) -> int:
+    """How deep ``payload``'s arrays and objects nest, by a flat scan (no recursion, no
+    parse): strings blanked, brackets counted."""
+    brackets = _STRING.sub(b"", payload).translate(None, _NOT_BRACKETS)
+    return max(accumulate(_DEPTH_STEP[b] for b in brackets), default=0)
+
+
+def load_json(payload: bytes, limit: int = MESSAGE_LIMIT) -> Any:
+    """The JSON value of an untrusted payload: its size and nesting checked before it is
+    parsed, so no payload makes the parser recurse or swell; or :class:`PayloadError`."""
+    if len(payload) > limit:
+        raise PayloadError("oversized payload", f"{len(payload):,} bytes, at most {limit:,}")
+    if nesting(payload) > DEPTH_LIMIT:
+        raise PayloadError("too deep payload", f"nested deeper than {DEPTH_LIMIT} levels")
+    try:
+        return json.loads(payload)
+    except (ValueError, UnicodeDecodeError):
+        raise PayloadError("bad JSON", "not JSON") from None
+
+
 def encode(message: Command | Ack | dict[str, Any]) -> bytes:
     data = message if isinstance(message, dict) else message.to_json()
     return json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
 
 
-def decode_json(payload: bytes, run: str) -> dict[str, Any]:
+def decode_json(payload: bytes, run: str, limit: int = MESSAGE_LIMIT) -> dict[str, Any]:
     """The JSON object of a payload of this protocol and run, or :class:`PayloadError`."""
-    try:
-        data = json.loads(payload)
-    except (ValueError, UnicodeDecodeError):
-        raise PayloadError("bad JSON", "not JSON") from None
+    data = load_json(payload, limit)
     if not isinstance(data, dict):
         raise PayloadError("bad JSON", "not a JSON object")
     if data.get("schema") != SCHEMA:
         raise PayloadError("wrong schema", f"schema {shorten(data.get('schema'))}, expected 1")
-    if "run" in data and data["run"] != run:
-        raise PayloadError("foreign run", f"run {shorten(data.get('run'))}, expected {run}")
+    for field in ("run", "run_id"):  # messages name their run "run", events "run_id"
+        if field in data and data[field] != run:
+            raise PayloadError("foreign run", f"run {shorten(data[field])}, expected {run}")
     return data
 
 
 def decode_event(payload: bytes, run: str) -> Event:
     """The executor event of a payload on ``events`` of ``run``, or :class:`PayloadError`."""
-    data = decode_json(payload, run)
+    data = decode_json(payload, run, RUN_LIMIT)  # the stream's RunStarted carries the schedule
     try:
         return event_from_json(data)
     except EventFormatError as error:
@@ -312,19 +376,47 @@ def shorten(value: Any) -> str:
 
 
 class GarbageLog:
-    """Logs garbage once per kind and key (a flood of one kind is one line), counts it all."""
+    """Logs garbage once per kind (a flood of any size, on any number of keys, is a line per
+    kind), every key and message escaped; counts it all, and :meth:`summary` says how much."""
+
+    KEYS_COUNTED = 100_000
+    """Distinct keys remembered for the count; beyond, the count says "at least"."""
 
     def __init__(self, side: str) -> None:
         self.side = side
         self.seen: dict[str, int] = {}
+        """Messages ignored, by kind."""
+        self.keys: set[str] = set()
+        self._lock = threading.Lock()  # zenoh calls from its own threads
 
     def __call__(self, key: str, error: PayloadError) -> None:
-        slot = f"{error.kind} on {key}"
-        self.seen[slot] = self.seen.get(slot, 0) + 1
-        if self.seen[slot] == 1:
+        with self._lock:
+            self.seen[error.kind] = self.seen.get(error.kind, 0) + 1
+            if len(self.keys) < self.KEYS_COUNTED:
+                self.keys.add(key)
+            first = self.seen[error.kind] == 1
+        if first:
             LOG.warning(
-                "tilebots: warning: %s: ignored %s on %s: %s", self.side, error.kind, key, error
-            )
+                "tilebots: warning: %s: ignored %s on %s: %s (once per kind)",
+                self.side, error.kind, one_line(key[:200]), one_line(str(error)),
+            )  # fmt: skip
+
+    @property
+    def total(self) -> int:
+        return sum(self.seen.values())
+
+    def summary(self) -> None:
+        """One line with the counts, when anything was ignored (at the end of a session)."""
+        if not self.total:
+            return
+        keys = len(self.keys)
+        more = "at least " if keys >= self.KEYS_COUNTED else ""
+        kinds = ", ".join(f"{kind} {count:,}" for kind, count in sorted(self.seen.items()))
+        LOG.warning(
+            "tilebots: warning: %s: %s garbage message%s on %s%s key%s ignored (%s)",
+            self.side, f"{self.total:,}", "s" if self.total > 1 else "",
+            more, f"{keys:,}", "s" if keys > 1 else "", kinds,
+        )  # fmt: skip
 
 
 def undeclare_all(entities: list) -> None:

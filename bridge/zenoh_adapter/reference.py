@@ -39,19 +39,18 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     decode_json,
     encode,
     events_key,
+    load_json,
     robot_key,
-    started_key,
     state_json,
     undeclare_all,
 )
+from tilebots.bridge.zenoh_adapter.senders import ExecutorSender
 from tilebots.executor.core.events import (
-    EventFormatError,
     Finished,
     RunStarted,
     RunStatus,
     RunView,
     advance_to,
-    event_from_json,
     start_view,
 )
 from tilebots.robots.model import ActionKind, RobotState, adjacent
@@ -97,6 +96,7 @@ class ReferenceBridge:
         self.settings = settings
         self.rng = random.Random(settings.seed)
         self.garbage = GarbageLog(f"bridge {','.join(map(str, robots))}")
+        self.executor = ExecutorSender(session, run, self.garbage)
         self.inbox: queue.Queue[tuple[str, Any]] = queue.Queue()
         self.started: RunStarted | None = None
         self.states: dict[int, RobotState] = {}
@@ -152,7 +152,7 @@ class ReferenceBridge:
             return
         for text in lines:
             try:
-                line = json.loads(text)
+                line = load_json(text.encode())
                 robot, state = line["robot"], line["state"]
                 if not line["id"].startswith(f"{self.run}:") or robot not in self.robots:
                     continue
@@ -193,6 +193,8 @@ class ReferenceBridge:
             elif kind == "executor":
                 self._executor_present = item.kind == zenoh.SampleKind.PUT
                 self._executor_seen = time.monotonic()
+                if self._executor_present:
+                    self.executor.executor_changed()
 
     def stop(self) -> None:
         """Make :meth:`serve` return after the command at hand (safe from a signal handler)."""
@@ -205,24 +207,14 @@ class ReferenceBridge:
         except PayloadError as error:
             self.garbage(key, error)
             return
+        if not isinstance(event, RunStarted | Finished):
+            return  # the rest of the stream is for followers
+        if not self.executor.admits(event, sample):
+            return
         if isinstance(event, Finished) and event.status is RunStatus.FINISHED:
             self._finished = True
         if isinstance(event, RunStarted):
             self._adopt(event)
-
-    def _fetch_started(self) -> RunStarted | None:
-        """The run's static event, from the executor's queryable (it knows the world)."""
-        for reply in self.session.get(started_key(self.run), timeout=2.0):
-            if reply.ok is None:
-                continue
-            try:
-                event = event_from_json(json.loads(reply.ok.payload.to_bytes()))
-            except (ValueError, EventFormatError) as error:
-                self.garbage(started_key(self.run), PayloadError("bad run", str(error)))
-                continue
-            if isinstance(event, RunStarted) and event.run_id == self.run:
-                return event
-        return None
 
     def _adopt(self, started: RunStarted) -> None:
         """Take the run's static part; a robot this bridge already drives keeps its own state
@@ -238,7 +230,7 @@ class ReferenceBridge:
 
     def _ensure_started(self) -> bool:
         if self.started is None:
-            started = self._fetch_started()
+            started = self.executor.learn()
             if started is not None:
                 self._adopt(started)
         return self.started is not None
@@ -359,6 +351,7 @@ class ReferenceBridge:
 
     def close(self) -> None:
         undeclare_all(self._declared)
+        self.garbage.summary()
         if self._log is not None:
             self._log.close()
             self._log = None

@@ -17,6 +17,9 @@ from tilebots.bridge.cli import main
             "--drop-rate: expected a finite number from 0 to 0.99",
         ),
         (["watch", "--run", "*"], "a run id is 1-64 letters"),
+        (["bridge", "--run", "r", "--robots", "0", "--connect", "garbage"], "expected an endpoint"),
+        (["watch", "--run", "r", "--connect", "tcp/127.0.0.1:0"], "found 'tcp/127.0.0.1:0'"),
+        (["bridge", "--run", "r", "--robots", "0", "--listen", "tcp/\x1b:1"], "'tcp/\\x1b:1'"),
         (["run"], "run: give a map (or --resume JOURNAL)"),
     ],
 )
