@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from tilebots.bridge.cli import main
+from tilebots.bridge.zenoh_adapter.protocol import free_loopback_port, loopback_endpoint
 
 
 @pytest.mark.parametrize(
@@ -44,3 +47,13 @@ def test_a_resume_of_something_that_is_no_journal(tmp_path, capsys):
 def test_a_resume_takes_nothing_else(tmp_path, capsys):
     assert main(["run", "m.map", "--resume", str(tmp_path / "j")]) == 2
     assert "--resume takes the map, plan and schedule from the journal" in capsys.readouterr().err
+
+
+def test_watch_with_nothing_listening_gives_up_within_its_timeout(capsys):
+    endpoint = loopback_endpoint(free_loopback_port())  # nothing listens there
+    began = time.monotonic()
+    assert main(["watch", "--run", "r", "--connect", endpoint, "--timeout", "1"]) == 2
+    assert time.monotonic() - began < 4  # the session's own connect timeout was 15 s
+    err = capsys.readouterr().err
+    assert err.startswith(f"tilebots: error: {endpoint}: cannot open a Zenoh session: ")
+    assert err.count("\n") == 1 and ".rs:" not in err and "cargo" not in err

@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import pytest
 import zenoh
-from tilebots.bridge.zenoh_adapter.fleet import EventPublisher, FleetSettings
+from tilebots.bridge.zenoh_adapter.fleet import EventPublisher, FleetSettings, ZenohFleet
 from tilebots.bridge.zenoh_adapter.follower import RunFollower
 from tilebots.bridge.zenoh_adapter.protocol import (
     DEPTH_LIMIT,
@@ -32,7 +32,7 @@ from tilebots.executor.driving import drive
 from tilebots.executor.results import ExecutionStatus
 from tilebots.robots.port import RobotError
 
-from tests.bridge.zenoh_adapter.harness import client, rig
+from tests.bridge.zenoh_adapter.harness import client, executor_session, rig
 from tests.bridge.zenoh_adapter.test_fleet import UNIT, scheduled
 
 DEEP = b"[" * 100_000 + b"]" * 100_000
@@ -76,6 +76,23 @@ def test_nesting_is_measured_by_a_flat_scan_before_any_parse():
         assert caught.value.kind == kind
     assert load_json(b"[" * DEPTH_LIMIT + b"]" * DEPTH_LIMIT) is not None
     assert len(DEEP) > MESSAGE_LIMIT
+
+
+def wait_for_watcher(session: zenoh.Session, run: str) -> None:
+    seen = threading.Event()
+    token = session.liveliness().declare_subscriber(
+        alive_watcher_key(run, "*"), lambda _sample: seen.set(), history=True
+    )
+    assert seen.wait(20)
+    token.undeclare()
+
+
+def following(follower: RunFollower) -> tuple[threading.Thread, list]:
+    """``follower`` following in a thread; the list gets its view when it ends."""
+    views: list = []
+    thread = threading.Thread(target=lambda: views.append(follower.follow(1e18)), daemon=True)
+    thread.start()
+    return thread, views
 
 
 def test_one_key_parser_reads_from_the_run_prefix():
@@ -174,15 +191,13 @@ def test_a_state_reply_of_deep_garbage_is_no_state_and_no_crash():
         assert zenoh_.fleet.garbage.seen == {"oversized payload": 2}  # one a try
 
 
-def test_a_follower_takes_events_from_the_executor_only_and_hears_its_last_word():
+def test_a_follower_takes_events_from_the_executor_only():
     run = "followed-hostile"
     problem, plan, result, started = scheduled(2, run)
     with rig(started, ((0, 1),)) as zenoh_, client(zenoh_.endpoint) as watcher:
         follower = RunFollower(watcher, run)
         follower.garbage = follower.executor.garbage = CountingLog("watch")
-        views: list = []
-        thread = threading.Thread(target=lambda: views.append(follower.follow(1e18)), daemon=True)
-        thread.start()
+        thread, views = following(follower)
         zenoh_.fleet.wait_for_bridges()
         publisher = EventPublisher(zenoh_.session, run)
         with client(zenoh_.endpoint) as vandal:
@@ -207,3 +222,22 @@ def test_a_follower_takes_events_from_the_executor_only_and_hears_its_last_word(
     assert view.finished is not None and view.finished.status is RunStatus.FINISHED
     assert view.tick == result.schedule.makespan
     assert follower.garbage.seen == {"foreign sender": 2, "too deep payload": 1}
+
+
+def test_a_follower_hears_the_finished_event_sent_just_before_the_executor_leaves():
+    """The executor's token goes away ahead of its last event (declarations have a higher
+    priority than data): the follower waits for that event, not for the token alone."""
+    run = "last-word"
+    _, _, result, started = scheduled(1, run)
+    for _attempt in range(4):
+        with executor_session() as (session, endpoint), client(endpoint) as watcher:
+            with ZenohFleet(session, started) as fleet:
+                thread, views = following(RunFollower(watcher, run))
+                publisher = EventPublisher(session, run)
+                wait_for_watcher(session, run)
+                publisher(started)
+                publisher(TickEnded(result.schedule.makespan))
+                publisher(Finished(result.schedule.makespan, RunStatus.FINISHED, ""))
+                fleet.close()  # the token first, as when the executor's session closes
+            thread.join(20)
+        assert views[0].finished is not None, _attempt
