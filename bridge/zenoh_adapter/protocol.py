@@ -1,4 +1,4 @@
-"""The tilebots Zenoh protocol, version 1 (docs/zenoh.md): key expressions, payloads, QoS and
+"""The tilebots Zenoh protocol, version 2 (docs/zenoh.md): key expressions, payloads, QoS and
 session configuration. Everything both sides (executor and hardware bridge) must agree on
 lives here, so a real driver can import it rather than copy it.
 
@@ -36,7 +36,7 @@ from tilebots.maps.text import one_line
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Action, ActionKind, RobotState
 
-PROTOCOL = "tilebots-zenoh/1"
+PROTOCOL = "tilebots-zenoh/2"
 SCHEMA = 1
 """Every payload carries ``"schema": 1``; any other version is garbage to this side."""
 ENCODING = zenoh.Encoding.APPLICATION_JSON
