@@ -80,7 +80,9 @@ class ExecutorSender:
     def learn(self) -> RunStarted | None:
         """Ask who the executor is now; its ``RunStarted``, or ``None`` when none answers."""
         announced = fetch_started(self.session, self.run, self.garbage, self.timeout)
-        self._stale = False  # asked once per token change: a flood of strangers asks no more
+        # Asked once per token change (and while no executor has answered yet): a flood of
+        # strangers does not make a query each.
+        self._stale = False
         if announced is None:
             return None
         self.executor, self._stale = announced.executor, False
@@ -95,7 +97,7 @@ class ExecutorSender:
         sender = sender_of(sample)
         if sender is None:
             return False
-        if sender != self.executor and self._stale:
+        if sender != self.executor and (self._stale or self.executor is None):
             self.learn()
         return sender == self.executor
 

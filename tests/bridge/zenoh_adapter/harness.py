@@ -17,10 +17,16 @@ from tilebots.bridge.zenoh_adapter.protocol import (
 )
 from tilebots.bridge.zenoh_adapter.reference import BridgeSettings, ReferenceBridge
 from tilebots.executor.core.events import RunStarted
+from tilebots.executor.driving import run_started
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.maps.mapfile import parse_map
 from tilebots.planner.problem import Problem
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
+from tilebots.robots.model import Durations
+
+from tests.executor.checker import problems_of
 
 # Two bars of tiles to swap over a free row: a few moves, a few dozen ticks.
 SMALL_MAP = """
@@ -38,6 +44,17 @@ def small_instance():
     plan = make_planner("glc").solve(problem, Never()).plan
     assert plan is not None
     return problem, plan
+
+
+UNIT = Durations()
+
+
+def scheduled(robots: int, run: str):
+    """The small instance scheduled for ``robots`` robots, checked, and its ``RunStarted``."""
+    problem, plan = small_instance()
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
+    assert result.finished and problems_of(problem, result.schedule) == []
+    return problem, plan, result, run_started(problem, plan, result.schedule, UNIT, run)
 
 
 @contextmanager

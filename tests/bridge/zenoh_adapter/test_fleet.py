@@ -17,25 +17,13 @@ from tilebots.bridge.zenoh_adapter.protocol import alive_watcher_key, encode, ev
 from tilebots.bridge.zenoh_adapter.reference import BridgeSettings
 from tilebots.executor.check.replay import goal_cells
 from tilebots.executor.core.events import RunStatus
-from tilebots.executor.driving import drive, run_started
-from tilebots.executor.planning import plan_schedule
+from tilebots.executor.driving import drive
 from tilebots.executor.results import ExecutionStatus
-from tilebots.executor.settings import ExecutionSettings
-from tilebots.robots.model import Action, ActionKind, Durations
+from tilebots.robots.model import Action, ActionKind
 from tilebots.robots.port import RobotError
 
 from tests.bridge.rerun_adapter.recordings import chunks
-from tests.bridge.zenoh_adapter.harness import client, rig, small_instance
-from tests.executor.checker import problems_of
-
-UNIT = Durations()
-
-
-def scheduled(robots: int, run: str):
-    problem, plan = small_instance()
-    result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
-    assert result.finished and problems_of(problem, result.schedule) == []
-    return problem, plan, result, run_started(problem, plan, result.schedule, UNIT, run)
+from tests.bridge.zenoh_adapter.harness import UNIT, client, rig, scheduled
 
 
 def last_cells(schedule) -> list:

@@ -32,8 +32,7 @@ from tilebots.executor.driving import drive
 from tilebots.executor.results import ExecutionStatus
 from tilebots.robots.port import RobotError
 
-from tests.bridge.zenoh_adapter.harness import client, executor_session, rig
-from tests.bridge.zenoh_adapter.test_fleet import UNIT, scheduled
+from tests.bridge.zenoh_adapter.harness import UNIT, client, executor_session, rig, scheduled
 
 DEEP = b"[" * 100_000 + b"]" * 100_000
 """About 200 KB nested 100,000 deep: ``json.loads`` of it raises RecursionError."""
@@ -232,7 +231,10 @@ def test_a_follower_hears_the_finished_event_sent_just_before_the_executor_leave
     for _attempt in range(4):
         with executor_session() as (session, endpoint), client(endpoint) as watcher:
             with ZenohFleet(session, started) as fleet:
-                thread, views = following(RunFollower(watcher, run))
+                follower = RunFollower(watcher, run)
+                # It knows the executor before the end: one that joins after cannot tell.
+                assert follower.executor.learn() is not None
+                thread, views = following(follower)
                 publisher = EventPublisher(session, run)
                 wait_for_watcher(session, run)
                 publisher(started)
