@@ -7,6 +7,7 @@ import threading
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 
 from tilebots.bridge.zenoh_adapter.fleet import FleetSettings, ZenohFleet
 from tilebots.bridge.zenoh_adapter.protocol import (
@@ -118,3 +119,17 @@ def rig(
             for group in groups
         ]
         yield Rig(session, endpoint, fleet, bridges)
+
+
+def processes_with(text: str) -> list[str]:
+    """The command lines of this machine's processes that contain ``text``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except OSError:
+                continue
+            if text in command:
+                found.append(command)
+    return found

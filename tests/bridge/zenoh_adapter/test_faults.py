@@ -23,7 +23,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
 from tilebots.executor.core.events import TickEnded, event_from_json
 from tilebots.executor.core.journal import read_journal
 
-from tests.bridge.zenoh_adapter.harness import SMALL_MAP, client
+from tests.bridge.zenoh_adapter.harness import SMALL_MAP, client, processes_with
 
 TILEBOTS = [sys.executable, "-m", "tilebots.bridge.cli"]
 
@@ -171,13 +171,4 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
 
 
 def _bridge_processes(run: str) -> list[str]:
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
-            except OSError:
-                continue
-            if f"tilebots.bridge.cli bridge --run {run} " in command:
-                found.append(command)
-    return found
+    return processes_with(f"tilebots.bridge.cli bridge --run {run} ")
