@@ -39,6 +39,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
 )
 from tilebots.bridge.zenoh_adapter.senders import stamp
 from tilebots.executor.core.events import Event, Finished, RunStarted, event_to_json
+from tilebots.maps.text import one_line
 from tilebots.robots.model import Action, ActionKind, RobotState
 from tilebots.robots.port import RobotError
 
@@ -238,7 +239,8 @@ class ZenohFleet:
                 self._waiting.difference_update(c.id for c in commands)
         for ack in acks:
             if not ack.ok:
-                raise RobotError(f"robot {ack.robot}: refused: {ack.error}", ack.robot)
+                # The reason comes from the network: printable, and short, before it is shown.
+                raise RobotError(f"robot {ack.robot}: refused: {one_line(ack.error)}", ack.robot)
         self.acknowledged += len(acks)
         return [ack.state for ack in acks]
 

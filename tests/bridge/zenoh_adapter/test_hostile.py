@@ -5,6 +5,7 @@ protocol. Every test uses real Zenoh sessions on 127.0.0.1 and waits on counts, 
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 from dataclasses import replace
@@ -188,6 +189,33 @@ def test_a_state_reply_of_deep_garbage_is_no_state_and_no_crash():
         for entity in entities:
             entity.undeclare()
         assert zenoh_.fleet.garbage.seen == {"oversized payload": 2}  # one a try
+
+
+def test_a_refusal_reason_from_the_network_is_shown_escaped_and_short():
+    run = "escaped-refusal"
+    _, _, result, started = scheduled(1, run)
+    with rig(started, ()) as zenoh_, client(zenoh_.endpoint) as vandal:
+        reason = "\x1b[2J\rboom " + "x" * 5_000
+        state = {"robot": 0, "cell": [0, 0], "carrying": False}
+
+        def refuse(sample: zenoh.Sample) -> None:
+            command = json.loads(sample.payload.to_bytes())
+            ack = {key: command[key] for key in ("schema", "run", "id", "tick", "robot")}
+            ack |= {"ok": False, "state": state, "error": reason}
+            vandal.put(robot_key(run, 0, "ack"), encode(ack), **BLOCKING)
+
+        entities = [
+            vandal.declare_subscriber(robot_key(run, 0, "cmd"), refuse),
+            vandal.liveliness().declare_token(alive_robot_key(run, 0)),
+        ]
+        zenoh_.fleet.wait_for_bridges()
+        with pytest.raises(RobotError) as refused:
+            zenoh_.fleet.perform(result.schedule.ticks[0], 1)
+        for entity in entities:
+            entity.undeclare()
+    message = str(refused.value)
+    assert message.startswith("robot 0: refused: \\x1b[2J\\x0dboom x")
+    assert len(message) < 200 and not any(ord(c) < 32 for c in message)
 
 
 def test_a_follower_takes_events_from_the_executor_only():
