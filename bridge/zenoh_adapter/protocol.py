@@ -41,6 +41,16 @@ SCHEMA = 1
 """Every payload carries ``"schema": 1``; any other version is garbage to this side."""
 ENCODING = zenoh.Encoding.APPLICATION_JSON
 
+MESSAGE_LIMIT = 64 * 1024
+"""Bytes a command, acknowledgement, state or event may have (a robot's messages are tiny)."""
+RUN_LIMIT = 64 * 1024 * 1024
+"""Bytes a ``RunStarted`` may have (it carries the map and the whole schedule)."""
+DEPTH_LIMIT = 16
+"""Nesting a payload may have; this protocol's deepest (a schedule's cells) is 5."""
+TRANSPORT_LIMIT = RUN_LIMIT + 1024 * 1024
+"""Bytes a Zenoh message may have when it arrives (a payload, its key and Zenoh's own
+fields): a larger one is dropped by Zenoh before it takes memory, the session goes on."""
+
 LOG = logging.getLogger("tilebots.zenoh")
 
 
@@ -119,6 +129,8 @@ class SessionSettings:
     connect_timeout: float = 15.0
     """Seconds a session keeps trying its ``connect`` endpoints when it opens (a bridge may be
     started before its executor listens); then it fails."""
+    max_message: int = TRANSPORT_LIMIT
+    """Bytes a message received may have; Zenoh drops larger ones."""
 
 
 def open_session(settings: SessionSettings) -> zenoh.Session:
@@ -133,6 +145,7 @@ def open_session(settings: SessionSettings) -> zenoh.Session:
         config.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast))
         # A peer waits this long for scouting answers when it opens: none will come here.
         config.insert_json5("scouting/delay", "100")
+        config.insert_json5("transport/link/rx/max_message_size", str(settings.max_message))
         if settings.connect:
             config.insert_json5("connect/timeout_ms", str(int(settings.connect_timeout * 1000)))
             retry = {"period_init_ms": 50, "period_max_ms": 500, "period_increase_factor": 2}
@@ -257,12 +270,6 @@ def state_json(state: RobotState) -> dict[str, Any]:
     return {"robot": state.robot, "cell": list(state.cell), "carrying": state.carrying}
 
 
-MESSAGE_LIMIT = 64 * 1024
-"""Bytes a command, acknowledgement, state or event may have (a robot's messages are tiny)."""
-RUN_LIMIT = 64 * 1024 * 1024
-"""Bytes a ``RunStarted`` may have (it carries the map and the whole schedule)."""
-DEPTH_LIMIT = 16
-"""Nesting a payload may have; this protocol's deepest (a schedule's cells) is 5."""
 _STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
 _NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
 _DEPTH_STEP = {ord("["): 1, ord("{"): 1, ord("]"): -1, ord("}"): -1}

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import logging
 import threading
+from contextlib import closing
 from dataclasses import replace
 
 import pytest
@@ -19,12 +20,16 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     MESSAGE_LIMIT,
     GarbageLog,
     PayloadError,
+    SessionSettings,
     alive_robot_key,
     alive_watcher_key,
     encode,
     events_key,
+    free_loopback_port,
     load_json,
+    loopback_endpoint,
     nesting,
+    open_session,
     robot_key,
     robot_of,
 )
@@ -93,6 +98,32 @@ def following(follower: RunFollower) -> tuple[threading.Thread, list]:
     thread = threading.Thread(target=lambda: views.append(follower.follow(1e18)), daemon=True)
     thread.start()
     return thread, views
+
+
+def test_a_message_past_the_transport_limit_is_dropped_before_it_takes_memory():
+    endpoint = loopback_endpoint(free_loopback_port())
+    small = SessionSettings("peer", listen=(endpoint,), max_message=1 << 20)
+    with closing(open_session(small)) as session, client(endpoint) as vandal:
+        sizes: list[int] = []
+        changed = threading.Condition()
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            with changed:
+                sizes.append(len(sample.payload.to_bytes()))
+                changed.notify_all()
+
+        subscriber = session.declare_subscriber("tilebots/big/events", on_sample)
+        publisher = vandal.declare_publisher("tilebots/big/events", **BLOCKING)
+        while not publisher.matching_status.matching:
+            with changed:
+                changed.wait(0.01)
+        publisher.put(b"x" * (2 << 20))
+        publisher.put(b"small")  # after the big one on the same route: it arrives after it
+        with changed:
+            assert changed.wait_for(lambda: sizes, 20)
+        subscriber.undeclare()
+        publisher.undeclare()
+        assert sizes == [5] and not session.is_closed()
 
 
 def test_one_key_parser_reads_from_the_run_prefix():
