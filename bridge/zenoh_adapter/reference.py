@@ -6,8 +6,9 @@ against its own copy of the world (the schedule's ticks before the command's, fr
 ``RunStarted``, and its robots' own states), carries it out (here: waits the simulated
 latency), and acknowledges it. An id is carried out once: a retried or re-sent command is
 acknowledged again with what was done the first time, so no tick is executed twice. Garbage
-on its keys is logged once per kind and ignored. It stops by itself: when its run finishes,
-or when no executor has been present for ``idle_timeout`` seconds.
+on its keys is logged once per kind and ignored; it takes the run's ``RunStarted`` and
+``Finished`` from the executor's session only (senders.py). It stops by itself: when its run
+finishes, or when no executor has been present for ``idle_timeout`` seconds.
 
 A driver for real robots replaces :meth:`ReferenceBridge.actuate` (and, where the hardware
 knows better, :meth:`ReferenceBridge.impossible`); the rest is the protocol.
