@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import zenoh
 from tilebots.bridge.zenoh_adapter.protocol import (
+    ALL_REPLIES,
     COMMAND_QOS,
     ENCODING,
     STREAM_QOS,
@@ -32,11 +33,14 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     encode,
     events_key,
     robot_key,
+    robot_of,
     started_key,
     state_from_json,
     undeclare_all,
 )
+from tilebots.bridge.zenoh_adapter.senders import stamp
 from tilebots.executor.core.events import Event, Finished, RunStarted, event_to_json
+from tilebots.maps.text import one_line
 from tilebots.robots.model import Action, ActionKind, RobotState
 from tilebots.robots.port import RobotError
 
@@ -189,7 +193,7 @@ class ZenohFleet:
         key = str(sample.key_expr)
         try:
             ack = ack_from_json(decode_json(sample.payload.to_bytes(), self.run), self.run)
-            if _robot_of(key) != ack.robot or not 0 <= ack.robot < self.robots:
+            if robot_of(key, self.run) != ack.robot or not 0 <= ack.robot < self.robots:
                 raise PayloadError("unknown robot", f"ack for robot {ack.robot} on {key}")
         except PayloadError as error:
             self.garbage(key, error)
@@ -246,7 +250,8 @@ class ZenohFleet:
     def _query_state(self, robot: int) -> RobotState:
         key = robot_key(self.run, robot, "state")
         for _ in range(self.settings.retries + 1):
-            for reply in self.session.get(key, timeout=self.settings.timeout):
+            timeout = self.settings.timeout
+            for reply in self.session.get(key, timeout=timeout, consolidation=ALL_REPLIES):
                 if reply.ok is None:
                     continue
                 try:
@@ -299,7 +304,8 @@ class ZenohFleet:
                 self._waiting.difference_update(c.id for c in commands)
         for ack in acks:
             if not ack.ok:
-                raise RobotError(f"robot {ack.robot}: refused: {ack.error}", ack.robot)
+                # The reason comes from the network: printable, and short, before it is shown.
+                raise RobotError(f"robot {ack.robot}: refused: {one_line(ack.error)}", ack.robot)
         self.acknowledged += len(acks)
         return [ack.state for ack in acks]
 
@@ -317,6 +323,7 @@ class ZenohFleet:
 
     def close(self) -> None:
         undeclare_all(self._declared)
+        self.garbage.summary()
 
     def __enter__(self) -> ZenohFleet:
         return self
@@ -330,7 +337,8 @@ class EventPublisher:
 
     The stream may drop under congestion (a slow follower never holds the robots up), except
     the run's first and last events, which are never dropped: a follower heals any other
-    gap from the schedule ``RunStarted`` carries."""
+    gap from the schedule ``RunStarted`` carries. Every event is stamped with the session's
+    id (senders.py): followers and bridges take events from this session only."""
 
     name = "zenoh events"
 
@@ -338,13 +346,16 @@ class EventPublisher:
         self._session = session
         self._key = events_key(run)
         self._publisher = session.declare_publisher(self._key, **STREAM_QOS)
+        self._sequence = 0
 
     def __call__(self, event: Event) -> None:
         payload = encode(event_to_json(event))
+        self._sequence += 1
+        source = stamp(self._publisher, self._sequence)
         if isinstance(event, RunStarted | Finished):
-            self._session.put(self._key, payload, **EDGE_EVENT_QOS)
+            self._session.put(self._key, payload, source_info=source, **EDGE_EVENT_QOS)
         else:
-            self._publisher.put(payload)
+            self._publisher.put(payload, source_info=source)
 
     def close(self) -> None:
         with contextlib.suppress(zenoh.ZError):
@@ -354,13 +365,3 @@ class EventPublisher:
 def two_drivers(sessions: Iterable[str]) -> str:
     names = ", ".join(session or "(no session id)" for session in sorted(sessions))
     return f"two drivers (bridge sessions {names}): stop all but one"
-
-
-def _robot_of(key: str) -> int | None:
-    """The robot id of ``tilebots/<run>/robot/<id>/...`` or ``.../alive/robot/<id>``."""
-    parts = key.split("/")
-    try:
-        index = parts.index("robot")
-        return int(parts[index + 1])
-    except (ValueError, IndexError):
-        return None

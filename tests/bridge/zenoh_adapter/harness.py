@@ -46,6 +46,17 @@ def small_instance():
     return problem, plan
 
 
+UNIT = Durations()
+
+
+def scheduled(robots: int, run: str):
+    """The small instance scheduled for ``robots`` robots, checked, and its ``RunStarted``."""
+    problem, plan = small_instance()
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
+    assert result.finished and problems_of(problem, result.schedule) == []
+    return problem, plan, result, run_started(problem, plan, result.schedule, UNIT, run)
+
+
 @contextmanager
 def executor_session() -> Iterator[tuple[object, str]]:
     endpoint = loopback_endpoint(free_loopback_port())
@@ -107,10 +118,3 @@ def rig(
             for group in groups
         ]
         yield Rig(session, endpoint, fleet, bridges)
-
-
-def scheduled(robots: int, run: str):
-    problem, plan = small_instance()
-    result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
-    assert result.finished and problems_of(problem, result.schedule) == []
-    return problem, plan, result, run_started(problem, plan, result.schedule, Durations(), run)

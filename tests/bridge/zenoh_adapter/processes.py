@@ -49,8 +49,9 @@ def reap(*processes) -> None:
         process.wait(timeout=30)
 
 
-def bridge_processes(run: str, with_pid: bool = False) -> list[str]:
-    """The command lines of the bridge processes of ``run`` (``with_pid``: each after its pid)."""
+def processes_with(text: str, with_pid: bool = False) -> list[str]:
+    """The command lines of this machine's processes that contain ``text`` (``with_pid``: each
+    after its pid)."""
     found = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
@@ -58,9 +59,14 @@ def bridge_processes(run: str, with_pid: bool = False) -> list[str]:
                 command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
             except OSError:
                 continue
-            if f"tilebots.bridge.cli bridge --run {run} " in command:
+            if text in command:
                 found.append(f"{entry.name} {command}" if with_pid else command)
     return found
+
+
+def bridge_processes(run: str, with_pid: bool = False) -> list[str]:
+    """The command lines of the bridge processes of ``run`` (``with_pid``: each after its pid)."""
+    return processes_with(f"tilebots.bridge.cli bridge --run {run} ", with_pid)
 
 
 def bridge_pids(run: str) -> list[int]:

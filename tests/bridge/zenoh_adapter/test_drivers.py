@@ -145,7 +145,7 @@ def test_commands_of_an_executor_taken_over_are_not_carried_out():
         assert ack["id"] == now.id and ack["ok"] is True
         bridge = zenoh.bridges[0]
         assert bridge.executed == 1 and bridge.started.epoch == 2
-        assert bridge.garbage.seen == {"stale epoch on tilebots/epochs/robot/0/cmd": 1}
+        assert bridge.garbage.seen == {"stale epoch": 1}
         assert acks.empty()
         # Its token says it follows epoch 2 now (the one of epoch 0 is taken back).
         tokens = [str(reply.ok.key_expr) for reply in other.liveliness().get(

@@ -19,13 +19,11 @@ from tilebots.executor.check.replay import goal_cells
 from tilebots.executor.core.events import RunStatus
 from tilebots.executor.driving import drive
 from tilebots.executor.results import ExecutionStatus
-from tilebots.robots.model import Action, ActionKind, Durations
+from tilebots.robots.model import Action, ActionKind
 from tilebots.robots.port import RobotError
 
 from tests.bridge.rerun_adapter.recordings import chunks
-from tests.bridge.zenoh_adapter.harness import client, rig, scheduled
-
-UNIT = Durations()
+from tests.bridge.zenoh_adapter.harness import UNIT, client, rig, scheduled
 
 
 def last_cells(schedule) -> list:
