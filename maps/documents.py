@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import re
+from itertools import accumulate
 from typing import Any
 
 from tilebots.maps.limits import MAX_DOCUMENT_BYTES, MAX_NESTING, decode_utf8, read_input
@@ -46,26 +47,29 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return result
 
 
-_STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"')
-_NOT_BRACKET = re.compile(r"[^\[\]{}]+")
-_OPENERS = re.compile(rf"[\[{{]{{{MAX_NESTING + 1}}}")
+_STRING_BYTES = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*"', re.DOTALL)
+_STRING_TEXT = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"', re.DOTALL)
+_NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
+_NOT_BRACKET_TEXT = re.compile(r"[^\[\]{}]+")
+_DEPTH_STEP = {ord("["): 1, ord("{"): 1, ord("]"): -1, ord("}"): -1}
+_DEPTH_STEP_TEXT = {chr(k): v for k, v in _DEPTH_STEP.items()}
+
+
+def nesting(data: bytes | str) -> int:
+    """How deep the arrays and objects of the JSON ``data`` nest, by a flat scan (no parse,
+    so no recursion on untrusted input): strings dropped, brackets counted. Malformed JSON
+    gets the depth its brackets reach, so a run of openers is caught before a parser
+    recurses into it. The one measure for documents, journals and network payloads."""
+    if isinstance(data, bytes):
+        brackets = _STRING_BYTES.sub(b"", data).translate(None, _NOT_BRACKETS)
+        return max(accumulate(_DEPTH_STEP[b] for b in brackets), default=0)
+    brackets_text = _NOT_BRACKET_TEXT.sub("", _STRING_TEXT.sub("", data))
+    return max(accumulate(_DEPTH_STEP_TEXT[c] for c in brackets_text), default=0)
 
 
 def nesting_exceeds(text: str) -> bool:
-    """Whether ``text`` (JSON) nests arrays and objects deeper than :data:`MAX_NESTING`,
-    found without parsing it (so without recursion): the strings dropped, then the innermost
-    empty pairs removed once per level, each pass at the regular-expression engine's speed."""
-    brackets = _NOT_BRACKET.sub("", _STRING.sub("", text))
-    for _ in range(MAX_NESTING):
-        if not brackets:
-            return False
-        inner = brackets.replace("[]", "").replace("{}", "")
-        if inner == brackets:
-            # Unbalanced, so the parser fails anyway: unless a long run of openers would make
-            # it recurse first, it says where.
-            return _OPENERS.search(brackets) is not None
-        brackets = inner
-    return bool(brackets)
+    """Whether ``text`` nests arrays and objects deeper than :data:`MAX_NESTING`."""
+    return nesting(text) > MAX_NESTING
 
 
 def parse_document(text: str, source: str, error: type[ValueError]) -> Any:

@@ -28,12 +28,11 @@ import re
 import socket
 import threading
 from dataclasses import dataclass
-from itertools import accumulate
 from typing import Any
 
 import zenoh
 from tilebots.executor.core.events import Event, EventFormatError, event_from_json
-from tilebots.maps.documents import RUN_ID_RULE, is_run_id
+from tilebots.maps.documents import RUN_ID_RULE, is_run_id, nesting
 from tilebots.maps.text import one_line
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Action, ActionKind, RobotState
@@ -319,18 +318,6 @@ class Ack:
 
 def state_json(state: RobotState) -> dict[str, Any]:
     return {"robot": state.robot, "cell": list(state.cell), "carrying": state.carrying}
-
-
-_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
-_NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
-_DEPTH_STEP = {ord("["): 1, ord("{"): 1, ord("]"): -1, ord("}"): -1}
-
-
-def nesting(payload: bytes) -> int:
-    """How deep ``payload``'s arrays and objects nest, by a flat scan (no recursion, no
-    parse): strings blanked, brackets counted."""
-    brackets = _STRING.sub(b"", payload).translate(None, _NOT_BRACKETS)
-    return max(accumulate(_DEPTH_STEP[b] for b in brackets), default=0)
 
 
 def load_json(payload: bytes, limit: int = MESSAGE_LIMIT) -> Any:
