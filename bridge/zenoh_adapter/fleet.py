@@ -38,7 +38,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     state_from_json,
     undeclare_all,
 )
-from tilebots.bridge.zenoh_adapter.senders import stamp
+from tilebots.bridge.zenoh_adapter.senders import sender_of, stamp
 from tilebots.executor.core.events import Event, Finished, RunStarted, event_to_json
 from tilebots.maps.text import one_line
 from tilebots.robots.model import Action, ActionKind, RobotState
@@ -183,6 +183,12 @@ class ZenohFleet:
         self.wait_until(lambda: len(self.present()) == self.robots, window)
         return self.present()
 
+    def _from_driver(self, robot: int, sample: zenoh.Sample) -> bool:
+        """Whether ``sample`` comes from the session whose token drives ``robot`` (a token
+        without a session id, of an older bridge, vouches for any sender)."""
+        sessions = {session for session, _ in self._tokens.get(robot, ())}
+        return not sessions or "" in sessions or sender_of(sample) in sessions
+
     def check_drivers(self) -> None:
         """Raise :class:`TwoDrivers` when a robot has two bridges."""
         for robot, sessions in sorted(self.drivers().items()):
@@ -199,6 +205,10 @@ class ZenohFleet:
             self.garbage(key, error)
             return
         with self._lock:
+            if not self._from_driver(ack.robot, sample):
+                sender = sender_of(sample) or "an unstamped sender"
+                self.garbage(key, PayloadError("foreign sender", f"ack {ack.id} from {sender}"))
+                return
             if ack.id not in self._waiting:
                 kind = "duplicate ack" if ack.id in self._acks else "late or unknown ack"
                 self.garbage(key, PayloadError(kind, f"ack {ack.id} not awaited"))

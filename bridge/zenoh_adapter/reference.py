@@ -48,7 +48,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     state_json,
     undeclare_all,
 )
-from tilebots.bridge.zenoh_adapter.senders import ExecutorSender
+from tilebots.bridge.zenoh_adapter.senders import ExecutorSender, stamp
 from tilebots.executor.core.events import (
     Finished,
     RunStarted,
@@ -123,6 +123,7 @@ class ReferenceBridge:
         self._log: IO[str] | None = open(settings.log, "a") if settings.log else None  # noqa: SIM115
         self._declared: list = []
         self._acks: dict[int, zenoh.Publisher] = {}
+        self._ack_sequence = 0
         self._state_out: dict[int, zenoh.Publisher] = {}
         for robot in robots:
             self._acks[robot] = session.declare_publisher(
@@ -437,7 +438,11 @@ class ReferenceBridge:
     def _acknowledge(self, ack: Ack) -> None:
         if self.settings.drop_rate and self.rng.random() < self.settings.drop_rate:
             return  # a lost acknowledgement: the executor will ask again
-        self._acks[ack.robot].put(encode(ack))
+        # Stamped with this bridge's session: the executor takes a robot's acknowledgements
+        # only from the session whose token drives it.
+        publisher = self._acks[ack.robot]
+        self._ack_sequence += 1
+        publisher.put(encode(ack), source_info=stamp(publisher, self._ack_sequence))
 
     def close(self) -> None:
         undeclare_all(self._tokens)

@@ -302,3 +302,34 @@ def test_a_follower_hears_the_finished_event_sent_just_before_the_executor_leave
                 fleet.close()  # the token first, as when the executor's session closes
             thread.join(20)
         assert views[0].finished is not None, _attempt
+
+
+def test_an_acknowledgement_from_another_session_than_the_robots_driver_is_not_taken():
+    # A vandal answers every command of robot 0 at once with a refusal, stamped with its own
+    # session or not at all: only the driving bridge's acknowledgements count, so the run
+    # finishes as scheduled and the forgeries are counted.
+    run = "forged-acks"
+    problem, plan, result, started = scheduled(2, run)
+    with rig(started, ((0,), (1,))) as zenoh_, client(zenoh_.endpoint) as vandal:
+        fleet = zenoh_.fleet
+        fleet.garbage = CountingLog("executor")
+        forger = vandal.declare_publisher(robot_key(run, 0, "ack"), **BLOCKING)
+        forged = [0]
+
+        def refuse(sample: zenoh.Sample) -> None:
+            command = json.loads(sample.payload.to_bytes())
+            ack = {key: command[key] for key in ("schema", "run", "id", "tick", "robot")}
+            ack |= {"ok": False, "state": command_state, "error": "forged"}
+            forged[0] += 1
+            stamp = zenoh.SourceInfo(forger.id, forged[0]) if forged[0] % 2 else None
+            forger.put(encode(ack), source_info=stamp)
+
+        command_state = {"robot": 0, "cell": list(started.robot_starts[0]), "carrying": False}
+        listener = vandal.declare_subscriber(robot_key(run, 0, "cmd"), refuse)
+        fleet.wait_for_bridges()
+        outcome = drive(problem, plan, result, UNIT, fleet=fleet, run_id=run)
+        listener.undeclare()
+        forger.undeclare()
+        assert outcome.status is ExecutionStatus.FINISHED, outcome.message
+        assert [b.executed for b in zenoh_.bridges] == [result.schedule.makespan] * 2
+        assert forged[0] >= 1 and fleet.garbage.seen["foreign sender"] >= 1
