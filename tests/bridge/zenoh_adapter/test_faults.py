@@ -9,133 +9,20 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
-import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import pytest
-from tilebots.bridge.cli.spawning import bridge_command
 from tilebots.bridge.cli.stopping import Stopped, after_the_tick, handling_signals
-from tilebots.bridge.zenoh_adapter.protocol import (
-    events_key,
-    free_loopback_port,
-    loopback_endpoint,
-    robot_key,
-)
-from tilebots.executor.core.events import TickEnded, event_from_json
 from tilebots.executor.core.journal import read_journal
 
-from tests.bridge.zenoh_adapter.harness import SMALL_MAP, client
-
-TILEBOTS = [sys.executable, "-m", "tilebots.bridge.cli"]
-
-
-@pytest.fixture
-def world(tmp_path: Path):
-    path = tmp_path / "swap.map"
-    path.write_text(SMALL_MAP)
-    return tmp_path, path
-
-
-def start_bridge(run: str, robot: int, endpoint: str, log: Path, latency: float):
-    command = bridge_command(run, (robot,), endpoint, "--latency", str(latency),
-                             "--log", str(log), "--idle-timeout", "60")  # fmt: skip
-    return subprocess.Popen(command, stdin=subprocess.DEVNULL)
-
-
-def start_run(folder: Path, map_path: Path, run: str):
-    """An executor on a free loopback port waiting for external bridges; its journal."""
-    endpoint = loopback_endpoint(free_loopback_port())
-    journal = folder / "run.journal"
-    executor = subprocess.Popen(
-        [*TILEBOTS, "run", str(map_path), "--planner", "glc", "--robots", "2", "--run-id", run,
-         "--zenoh-listen", endpoint, "--bridges", "external", "--journal", str(journal)],
-        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    return endpoint, journal, executor
-
-
-@dataclass
-class ExternalRun:
-    """An executor waiting for two external bridges (:func:`start_run`), the bridges' logs and
-    the bridges started so far."""
-
-    run: str
-    endpoint: str
-    journal: Path
-    executor: subprocess.Popen
-    logs: list[Path]
-    bridges: list[subprocess.Popen] = field(default_factory=list)
-
-    def bridge(self, robot: int, latency: float) -> subprocess.Popen:
-        process = start_bridge(self.run, robot, self.endpoint, self.logs[robot], latency)
-        self.bridges.append(process)
-        return process
-
-
-@contextmanager
-def external_run(world, run: str) -> Iterator[ExternalRun]:
-    """:class:`ExternalRun` of ``world``; every process it started reaped on the way out."""
-    folder, map_path = world
-    endpoint, journal, executor = start_run(folder, map_path, run)
-    logs = [folder / "b0.jsonl", folder / "b1.jsonl"]
-    started = ExternalRun(run, endpoint, journal, executor, logs)
-    try:
-        yield started
-    finally:
-        reap(executor, *started.bridges)
-
-
-class TickWatch:
-    """Follows a run's events over Zenoh; :meth:`wait_for` blocks until tick ``t`` ended."""
-
-    def __init__(self, session, run: str) -> None:
-        self.tick = 0
-        self.changed = threading.Condition()
-        self.subscriber = session.declare_subscriber(events_key(run), self.on_event)
-
-    def on_event(self, sample) -> None:
-        event = event_from_json(json.loads(sample.payload.to_bytes()))
-        if isinstance(event, TickEnded):
-            with self.changed:
-                self.tick = max(self.tick, event.tick)
-                self.changed.notify_all()
-
-    def wait_for(self, tick: int, timeout: float = 60) -> None:
-        with self.changed:
-            assert self.changed.wait_for(lambda: self.tick >= tick, timeout), self.tick
-
-
-def executed_ids(*logs: Path) -> list[str]:
-    return [json.loads(line)["id"] for log in logs if log.exists()
-            for line in log.read_text().splitlines()]  # fmt: skip
-
-
-def reap(*processes) -> None:
-    for process in processes:
-        if process.poll() is None:
-            process.kill()
-        process.wait(timeout=30)
-
-
-def resume_to_the_end(journal: Path, logs: list[Path]) -> dict:
-    """`run --resume` with external bridges: it finishes at the goal with no command carried
-    out twice; returns its JSON report."""
-    resumed = subprocess.run(
-        [*TILEBOTS, "run", "--resume", str(journal), "--bridges", "external", "--json"],
-        capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL,
-    )  # fmt: skip
-    assert resumed.returncode == 0, resumed.stderr
-    finished = read_journal(journal)
-    assert finished.finished == "finished"
-    assert finished.last_tick == finished.schedule.makespan
-    ids = executed_ids(*logs)
-    assert len(ids) == len(set(ids)) == 2 * finished.schedule.makespan  # none twice
-    return json.loads(resumed.stdout.splitlines()[-1])
+from tests.bridge.zenoh_adapter.harness import client
+from tests.bridge.zenoh_adapter.processes import (
+    CommandWatch,
+    TickWatch,
+    bridge_processes,
+    executed_ids,
+    external_run,
+    resume_to_the_end,
+)
 
 
 def test_a_bridge_killed_mid_run_stops_the_run_cleanly_and_resume_finishes_it(world):
@@ -190,44 +77,13 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
     schedule.unlink()
     assert main(["run", *args]) == 0  # the same schedule with simulated robots
     assert json.loads(schedule.read_text()) == zenoh_schedule
-    assert not _bridge_processes(run)
-
-
-def _bridge_processes(run: str) -> list[str]:
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
-            except OSError:
-                continue
-            if f"tilebots.bridge.cli bridge --run {run} " in command:
-                found.append(command)
-    return found
+    assert not bridge_processes(run)
 
 
 # A real SIGTERM or SIGINT to a real run while its bridges carry out a tick: the tick at hand
 # ends and is journalled before the command exits (143 or 130, one line), so the journal says
 # what the robots did; the moment is a command arriving at a bridge, never a sleep.
 SIGNALLED_TICK = 4
-
-
-class CommandWatch:
-    """Sees robot 0's commands; :meth:`wait_for` blocks until the one of tick ``t`` is sent."""
-
-    def __init__(self, session, run: str) -> None:
-        self.ticks: set[int] = set()
-        self.changed = threading.Condition()
-        self.subscriber = session.declare_subscriber(robot_key(run, 0, "cmd"), self.on_command)
-
-    def on_command(self, sample) -> None:
-        with self.changed:
-            self.ticks.add(json.loads(sample.payload.to_bytes())["tick"])
-            self.changed.notify_all()
-
-    def wait_for(self, tick: int, timeout: float = 60) -> None:
-        with self.changed:
-            assert self.changed.wait_for(lambda: tick in self.ticks, timeout), self.ticks
 
 
 @pytest.mark.parametrize(
