@@ -14,18 +14,15 @@ import pytest
 from tilebots.bridge.cli import main
 from tilebots.executor.core.journal import Journal, JournalError, read_journal, seal
 
+from tests.bridge.helpers import simulated_journal
+
 SWAP = "; name: swap\nsss....\nsss....\n.......\n....ggg\n....ggg\n"
 
 
 @pytest.fixture(scope="module")
 def finished_journal(tmp_path_factory) -> list[str]:
     """The lines of a whole journal of a 2-robot run on simulated robots."""
-    folder = tmp_path_factory.mktemp("run")
-    (folder / "swap.map").write_text(SWAP)
-    journal = folder / "run.journal"
-    argv = ["run", str(folder / "swap.map"), "--planner", "glc", "--robots", "2",
-            "--run-id", "r1", "--journal", str(journal), "--quiet"]  # fmt: skip
-    assert main(argv) == 0
+    journal = simulated_journal(tmp_path_factory.mktemp("run"), SWAP, "r1")
     return journal.read_text().splitlines(keepends=True)
 
 

@@ -1,0 +1,244 @@
+"""Fault injection against the real distributed run: a `tilebots run` listening on loopback for
+two reference bridges started here, one fault of a class from :data:`FAULTS` injected at a tick
+drawn from a seeded ``random.Random`` (the moment is the tick's command seen on Zenoh, never a
+sleep), then `run --resume` until the goal. After each case the invariants hold: what the
+journal says is what the robots did (both when the fault ended the run and at the end), every
+command id is carried out exactly once, each robot's states are the journal's schedule replayed,
+the goal is reached, and no process is left."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+from tilebots.executor.core.journal import read_journal, seal
+from tilebots.robots.model import ActionKind
+
+from tests.bridge.helpers import simulated_journal
+from tests.bridge.zenoh_adapter.harness import SMALL_MAP, client
+from tests.bridge.zenoh_adapter.processes import (
+    CommandWatch,
+    ExternalRun,
+    bridge_processes,
+    executed_lines,
+    external_run,
+    reap,
+    resume,
+)
+
+ROBOTS = (0, 1)
+LATENCY = 20  # ms a command: a signal or a kill lands while a tick is carried out
+
+
+@pytest.fixture(scope="module")
+def makespan(tmp_path_factory) -> int:
+    """The run's length, from the same run on simulated robots: the faults' ticks lie in it."""
+    journal = simulated_journal(tmp_path_factory.mktemp("length"), SMALL_MAP, "length")
+    return read_journal(journal).schedule.makespan
+
+
+@dataclass
+class Case:
+    """A run under test at the moment of its fault: the commands seen so far, the bridge now
+    serving each robot, the seeded choices."""
+
+    started: ExternalRun
+    commands: CommandWatch
+    serving: dict[int, subprocess.Popen]
+    rng: random.Random
+    tick: int
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a fault left: by how many ticks the robots may be ahead of the journal (a kill
+    loses the acknowledgements in flight, a cut line one tick more), and a line the resume
+    must print."""
+
+    ahead: int
+    warning: str | None = None
+
+
+def executor_killed(case: Case) -> Outcome:
+    executor = case.started.executor
+    executor.send_signal(signal.SIGKILL)
+    assert executor.wait(timeout=30) == -signal.SIGKILL
+    assert read_journal(case.started.journal).finished is None
+    return Outcome(ahead=1)
+
+
+def signalled(signum: int, status: int, line: str) -> Callable[[Case], Outcome]:
+    def inject(case: Case) -> Outcome:
+        executor = case.started.executor
+        executor.send_signal(signum)
+        _, err = executor.communicate(timeout=60)
+        assert executor.returncode == status, err
+        assert "Traceback" not in err and err.splitlines()[-1] == line, err
+        assert read_journal(case.started.journal).finished == "interrupted"
+        return Outcome(ahead=0)  # the tick at hand is journaled before the exit
+
+    return inject
+
+
+def bridge_killed(case: Case) -> Outcome:
+    robot = case.rng.choice(ROBOTS)
+    case.serving[robot].send_signal(signal.SIGKILL)
+    case.serving[robot].wait(timeout=30)
+    executor = case.started.executor
+    _, err = executor.communicate(timeout=60)
+    assert executor.returncode == 1, err
+    assert f"robot failed: robot {robot}" in err and "Traceback" not in err, err
+    assert read_journal(case.started.journal).finished == "robot failed"
+    # It comes back with its memory (its log): what it did before dying counts.
+    case.serving[robot] = case.started.bridge(robot, LATENCY)
+    return Outcome(ahead=1)
+
+
+def journal_cut(case: Case) -> Outcome:
+    """A crash mid-write: the executor SIGKILLed, and the line of the last tick the robots
+    carried out cut at a random byte (at least one byte of it kept, its newline lost), as the
+    executor writes a tick's line before it sends the next tick. The bridges are stopped first
+    (each ends after the command at hand), so their logs say all they did, and come back from
+    their logs."""
+    executor_killed(case)
+    for bridge in case.serving.values():
+        bridge.terminate()
+        assert bridge.wait(timeout=30) == 0
+    journal = case.started.journal
+    record = read_journal(journal)
+    data = journal.read_bytes()
+    done = max(line["tick"] for line in executed_lines(*case.started.logs))
+    if done == record.last_tick:  # the last line was being written
+        start = data.rstrip(b"\n").rfind(b"\n") + 1
+        assert start > 0, "only the header is written"
+    else:  # the robots are a tick ahead: its line was being written
+        text, _ = seal(json.dumps({"tick": done}, separators=(",", ":")), record.last_sum)
+        start, data = len(data), data + text.encode() + b"\n"
+    keep = case.rng.randrange(start + 1, len(data) - 1)
+    journal.write_bytes(data[:keep])
+    for robot in case.serving:
+        case.serving[robot] = case.started.bridge(robot, LATENCY)
+    line = data.count(b"\n")  # the cut one, counted from 1
+    cut = f"tilebots: warning: {journal}:{line}: a line cut short, {keep - start} bytes"
+    return Outcome(ahead=1, warning=cut)
+
+
+def bridge_stalled(case: Case) -> Outcome:
+    """A bridge slowed past the executor's acknowledgement timeout (SIGSTOP), let go once the
+    executor has sent it a command again: the run goes on, the command carried out once."""
+    robot = case.rng.choice(ROBOTS)
+    bridge = case.serving[robot]
+    sent = case.commands.sent
+    with case.commands.changed:
+        before = sent.copy()
+    bridge.send_signal(signal.SIGSTOP)
+    try:  # a command of the robot's sent again after the stop
+        case.commands.wait_until(
+            lambda: any(
+                count > max(before[i], 1) and case.commands.robots[i] == robot
+                for i, count in sent.items()
+            ),
+            timeout=30,
+        )
+    finally:
+        bridge.send_signal(signal.SIGCONT)
+    executor = case.started.executor
+    _, err = executor.communicate(timeout=60)
+    assert executor.returncode == 0, err
+    return Outcome(ahead=0)
+
+
+FAULTS: dict[str, Callable[[Case], Outcome]] = {
+    "executor-sigkill": executor_killed,
+    "executor-sigterm": signalled(signal.SIGTERM, 143, "tilebots: stopped by SIGTERM"),
+    "executor-sigint": signalled(signal.SIGINT, 130, "tilebots: interrupted"),
+    "bridge-sigkill": bridge_killed,
+    "journal-cut": journal_cut,
+    "bridge-stalled": bridge_stalled,
+}
+"""Fault classes by name: one line each to add one."""
+
+LATER = (
+    # lands with the "drivers" part: resume sees the live bridges and reuses them, never a
+    # second driver for a robot.
+    "executor SIGKILLed and resumed while the old bridges still live (no second driver)",
+    # lands with the "inputs" part: payloads bounded and typed, garbage ignored and counted.
+    "garbage and a deeply nested payload on robot/<id>/cmd and on events",
+    # lands with the "inputs" part: RunStarted and Finished only from the executor's session.
+    "a spoofed Finished from another session",
+)
+"""Fault classes whose fixes are not on main yet: named here, not run."""
+
+SEEDS = (1, 2)
+
+
+def check_journal_against_robots(journal: Path, logs: list[Path], ahead: int) -> None:
+    """Every tick the journal records was carried out by every robot, and no robot is more
+    than ``ahead`` ticks past it."""
+    record = read_journal(journal)
+    done: dict[int, set[int]] = {robot: set() for robot in ROBOTS}
+    for line in executed_lines(*logs):
+        done[line["robot"]].add(line["tick"])
+    for robot, ticks in done.items():
+        assert set(range(1, record.last_tick + 1)) <= ticks, (robot, record.last_tick)
+        assert max(ticks, default=0) <= record.last_tick + ahead, (robot, record.last_tick)
+    if ahead == 0:
+        assert max(max(ticks, default=0) for ticks in done.values()) == record.last_tick
+
+
+def check_the_robots_did_the_schedule(journal: Path, logs: list[Path]) -> None:
+    """Each command id carried out once, one per robot and tick, and each robot's state after
+    it the journal's schedule replayed."""
+    schedule = read_journal(journal).schedule
+    lines = executed_lines(*logs)
+    ids = [line["id"] for line in lines]
+    assert len(ids) == len(set(ids)) == len(ROBOTS) * schedule.makespan, len(ids)
+    by_turn = {(line["tick"], line["robot"]): line for line in lines}
+    for robot in ROBOTS:
+        cell, carrying = schedule.starts[robot], False
+        for tick, actions in enumerate(schedule.ticks, start=1):
+            action = actions[robot]
+            if action.kind is ActionKind.MOVE:
+                cell = action.cell
+            elif action.kind is not ActionKind.WAIT:
+                carrying = action.kind is ActionKind.PICK
+            line = by_turn[tick, robot]
+            assert line["action"] == action.kind.value, (tick, robot, line)
+            state = line["state"]
+            assert (tuple(state["cell"]), state["carrying"]) == (cell, carrying), (tick, line)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("fault", sorted(FAULTS))
+def test_a_fault_at_a_random_tick_loses_nothing(world, makespan, fault, seed):
+    rng = random.Random(f"{fault}/{seed}")
+    tick = rng.randint(2, makespan - 3)  # a later tick still to drive after it
+    run = f"fault-{fault}-{seed}-{os.getpid()}"  # unique: another suite may run at once
+    with external_run(world, run) as started:
+        with client(started.endpoint) as session:
+            commands = CommandWatch(session, run)
+            serving = {robot: started.bridge(robot, LATENCY) for robot in ROBOTS}
+            commands.wait_for(tick)
+            outcome = FAULTS[fault](Case(started, commands, serving, rng, tick))
+        check_journal_against_robots(started.journal, started.logs, outcome.ahead)
+        if started.executor.returncode != 0:
+            resumed = resume(started.journal)
+            assert resumed.returncode == 0, resumed.stderr
+            assert "Traceback" not in resumed.stderr
+            if outcome.warning:
+                assert outcome.warning in resumed.stderr, resumed.stderr
+        record = read_journal(started.journal)
+        assert (record.finished, record.last_tick) == ("finished", makespan)
+        check_journal_against_robots(started.journal, started.logs, 0)
+        check_the_robots_did_the_schedule(started.journal, started.logs)
+        for bridge in serving.values():  # the run's end tells the bridges to stop
+            assert bridge.wait(timeout=30) == 0
+        reap(started.executor, *started.bridges)
+        assert not bridge_processes(run)
