@@ -63,6 +63,15 @@ class ExternalRun:
         self.bridges.append(process)
         return process
 
+    def resumed(self) -> subprocess.Popen:
+        """`run --resume` of the journal, now the run's executor (the last one ended)."""
+        assert self.executor.poll() is not None
+        self.executor = subprocess.Popen(
+            resume_command(self.journal), stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        return self.executor
+
 
 @contextmanager
 def external_run(world, run: str) -> Iterator[ExternalRun]:
@@ -74,7 +83,7 @@ def external_run(world, run: str) -> Iterator[ExternalRun]:
     try:
         yield started
     finally:
-        reap(executor, *started.bridges)
+        reap(executor, started.executor, *started.bridges)
 
 
 class TickWatch:
@@ -142,11 +151,15 @@ def reap(*processes) -> None:
         process.wait(timeout=30)
 
 
+def resume_command(journal: Path) -> list[str]:
+    return [*TILEBOTS, "run", "--resume", str(journal), "--bridges", "external", "--json"]
+
+
 def resume(journal: Path) -> subprocess.CompletedProcess:
     """`run --resume` of ``journal`` with external bridges, bounded in time."""
     return subprocess.run(
-        [*TILEBOTS, "run", "--resume", str(journal), "--bridges", "external", "--json"],
-        capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL,
+        resume_command(journal), capture_output=True, text=True, timeout=120,
+        stdin=subprocess.DEVNULL,
     )  # fmt: skip
 
 

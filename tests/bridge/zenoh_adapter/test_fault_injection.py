@@ -54,6 +54,13 @@ class Case:
     serving: dict[int, subprocess.Popen]
     rng: random.Random
     tick: int
+    stderr: str | None = None
+
+    def end(self) -> str:
+        """What the executor printed on stderr, once it has ended (read once, kept)."""
+        if self.stderr is None:
+            _, self.stderr = self.started.executor.communicate(timeout=60)
+        return self.stderr
 
 
 @dataclass(frozen=True)
@@ -67,10 +74,11 @@ class Outcome:
 
 
 def executor_killed(case: Case) -> Outcome:
-    executor = case.started.executor
+    executor, journal = case.started.executor, case.started.journal
+    ends = journal.read_text().count('{"finished":')  # an earlier run's, if resumed
     executor.send_signal(signal.SIGKILL)
     assert executor.wait(timeout=30) == -signal.SIGKILL
-    assert read_journal(case.started.journal).finished is None
+    assert journal.read_text().count('{"finished":') == ends  # a killed run writes no end
     return Outcome(ahead=1)
 
 
@@ -78,7 +86,7 @@ def signalled(signum: int, status: int, line: str) -> Callable[[Case], Outcome]:
     def inject(case: Case) -> Outcome:
         executor = case.started.executor
         executor.send_signal(signum)
-        _, err = executor.communicate(timeout=60)
+        err = case.end()
         assert executor.returncode == status, err
         assert "Traceback" not in err and err.splitlines()[-1] == line, err
         assert read_journal(case.started.journal).finished == "interrupted"
@@ -92,7 +100,7 @@ def bridge_killed(case: Case) -> Outcome:
     case.serving[robot].send_signal(signal.SIGKILL)
     case.serving[robot].wait(timeout=30)
     executor = case.started.executor
-    _, err = executor.communicate(timeout=60)
+    err = case.end()
     assert executor.returncode == 1, err
     assert f"robot failed: robot {robot}" in err and "Traceback" not in err, err
     assert read_journal(case.started.journal).finished == "robot failed"
@@ -149,9 +157,8 @@ def bridge_stalled(case: Case) -> Outcome:
         )
     finally:
         bridge.send_signal(signal.SIGCONT)
-    executor = case.started.executor
-    _, err = executor.communicate(timeout=60)
-    assert executor.returncode == 0, err
+    err = case.end()
+    assert case.started.executor.returncode == 0, err
     return Outcome(ahead=0)
 
 
@@ -177,6 +184,16 @@ LATER = (
 """Fault classes whose fixes are not on main yet: named here, not run."""
 
 SEEDS = (1, 2)
+"""The default run's seeds: every fault class twice, a few seconds each."""
+
+SWEEP = int(os.environ.get("TILEBOTS_FAULT_SWEEP", "0"))
+"""Seeds more for every class (``TILEBOTS_FAULT_SWEEP=6``: 36 cases, about a minute on two
+cores), marked slow; none unless asked, to keep the default run fast."""
+
+CASES = [
+    *SEEDS,
+    *(pytest.param(seed, marks=pytest.mark.slow) for seed in range(3, 3 + SWEEP)),
+]
 
 
 def check_journal_against_robots(journal: Path, logs: list[Path], ahead: int) -> None:
@@ -215,25 +232,37 @@ def check_the_robots_did_the_schedule(journal: Path, logs: list[Path]) -> None:
             assert (tuple(state["cell"]), state["carrying"]) == (cell, carrying), (tick, line)
 
 
-@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("seed", CASES)
 @pytest.mark.parametrize("fault", sorted(FAULTS))
 def test_a_fault_at_a_random_tick_loses_nothing(world, makespan, fault, seed):
+    """``fault`` at a seeded tick; for an even seed a second one, of a seeded class, at a later
+    tick of the resumed run; then the last resume to the goal."""
     rng = random.Random(f"{fault}/{seed}")
-    tick = rng.randint(2, makespan - 3)  # a later tick still to drive after it
+    chain = [fault, *(rng.choice(sorted(FAULTS)) for _ in range(1 - seed % 2))]
     run = f"fault-{fault}-{seed}-{os.getpid()}"  # unique: another suite may run at once
+    warning = None  # what the next resume must report
     with external_run(world, run) as started:
         with client(started.endpoint) as session:
             commands = CommandWatch(session, run)
             serving = {robot: started.bridge(robot, LATENCY) for robot in ROBOTS}
-            commands.wait_for(tick)
-            outcome = FAULTS[fault](Case(started, commands, serving, rng, tick))
-        check_journal_against_robots(started.journal, started.logs, outcome.ahead)
+            low = 2  # a tick no executor has sent yet, and one still to drive after it
+            for name in chain:
+                if low > makespan - 3 or started.executor.returncode == 0:
+                    break
+                if started.executor.returncode is not None:
+                    started.resumed()
+                tick = rng.randint(low, makespan - 3)
+                commands.wait_for(tick)
+                case = Case(started, commands, serving, rng, tick)
+                outcome = FAULTS[name](case)
+                err = case.end()
+                assert "Traceback" not in err and (warning or "") in err, (name, tick, err)
+                check_journal_against_robots(started.journal, started.logs, outcome.ahead)
+                warning, low = outcome.warning, max(commands.ticks) + 1
         if started.executor.returncode != 0:
             resumed = resume(started.journal)
             assert resumed.returncode == 0, resumed.stderr
-            assert "Traceback" not in resumed.stderr
-            if outcome.warning:
-                assert outcome.warning in resumed.stderr, resumed.stderr
+            assert "Traceback" not in resumed.stderr and (warning or "") in resumed.stderr
         record = read_journal(started.journal)
         assert (record.finished, record.last_tick) == ("finished", makespan)
         check_journal_against_robots(started.journal, started.logs, 0)
