@@ -26,6 +26,7 @@ from tilebots.executor.core.events import TickEnded, event_from_json
 from tilebots.executor.core.journal import read_journal
 
 TILEBOTS = [sys.executable, "-m", "tilebots.bridge.cli"]
+EXTERNAL = ("--bridges", "external")  # `run --resume` flags: the bridges are the test's
 
 
 def start_bridge(run: str, robot: int, endpoint: str, log: Path, latency: float):
@@ -63,11 +64,12 @@ class ExternalRun:
         self.bridges.append(process)
         return process
 
-    def resumed(self) -> subprocess.Popen:
-        """`run --resume` of the journal, now the run's executor (the last one ended)."""
+    def resumed(self, flags: tuple[str, ...] = EXTERNAL) -> subprocess.Popen:
+        """`run --resume` of the journal (``flags``: with external bridges), now the run's
+        executor (the last one ended)."""
         assert self.executor.poll() is not None
         self.executor = subprocess.Popen(
-            resume_command(self.journal), stdin=subprocess.DEVNULL,
+            resume_command(self.journal, flags), stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
         return self.executor
@@ -151,14 +153,14 @@ def reap(*processes) -> None:
         process.wait(timeout=30)
 
 
-def resume_command(journal: Path) -> list[str]:
-    return [*TILEBOTS, "run", "--resume", str(journal), "--bridges", "external", "--json"]
+def resume_command(journal: Path, flags: tuple[str, ...]) -> list[str]:
+    return [*TILEBOTS, "run", "--resume", str(journal), *flags, "--json"]
 
 
-def resume(journal: Path) -> subprocess.CompletedProcess:
-    """`run --resume` of ``journal`` with external bridges, bounded in time."""
+def resume(journal: Path, flags: tuple[str, ...] = EXTERNAL) -> subprocess.CompletedProcess:
+    """`run --resume` of ``journal`` (``flags``: with external bridges), bounded in time."""
     return subprocess.run(
-        resume_command(journal), capture_output=True, text=True, timeout=120,
+        resume_command(journal, flags), capture_output=True, text=True, timeout=120,
         stdin=subprocess.DEVNULL,
     )  # fmt: skip
 

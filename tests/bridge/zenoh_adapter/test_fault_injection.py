@@ -14,16 +14,19 @@ import random
 import signal
 import subprocess
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pytest
+from tilebots.bridge.zenoh_adapter.protocol import events_key, robot_key
+from tilebots.executor.core.events import Finished, RunStatus, event_to_json
 from tilebots.executor.core.journal import read_journal, seal
 from tilebots.robots.model import ActionKind
 
 from tests.bridge.helpers import simulated_journal
 from tests.bridge.zenoh_adapter.harness import SMALL_MAP, client
 from tests.bridge.zenoh_adapter.processes import (
+    EXTERNAL,
     CommandWatch,
     ExternalRun,
     bridge_processes,
@@ -50,6 +53,7 @@ class Case:
     serving each robot, the seeded choices."""
 
     started: ExternalRun
+    session: object
     commands: CommandWatch
     serving: dict[int, subprocess.Popen]
     rng: random.Random
@@ -66,11 +70,11 @@ class Case:
 @dataclass(frozen=True)
 class Outcome:
     """What a fault left: by how many ticks the robots may be ahead of the journal (a kill
-    loses the acknowledgements in flight, a cut line one tick more), and a line the resume
-    must print."""
+    loses the acknowledgements in flight), a line the resume must print, and its flags."""
 
     ahead: int
     warning: str | None = None
+    resume: tuple[str, ...] = EXTERNAL
 
 
 def executor_killed(case: Case) -> Outcome:
@@ -157,6 +161,11 @@ def bridge_stalled(case: Case) -> Outcome:
         )
     finally:
         bridge.send_signal(signal.SIGCONT)
+    return finishes_by_itself(case)
+
+
+def finishes_by_itself(case: Case) -> Outcome:
+    """The fault was weathered: the run reaches the goal with no resume."""
     err = case.end()
     assert case.started.executor.returncode == 0, err
     return Outcome(ahead=0)
@@ -172,15 +181,39 @@ FAULTS: dict[str, Callable[[Case], Outcome]] = {
 }
 """Fault classes by name: one line each to add one."""
 
-LATER = (
-    # lands with the "drivers" part: resume sees the live bridges and reuses them, never a
-    # second driver for a robot.
-    "executor SIGKILLed and resumed while the old bridges still live (no second driver)",
-    # lands with the "inputs" part: payloads bounded and typed, garbage ignored and counted.
-    "garbage and a deeply nested payload on robot/<id>/cmd and on events",
-    # lands with the "inputs" part: RunStarted and Finished only from the executor's session.
-    "a spoofed Finished from another session",
-)
+
+def executor_killed_bridges_live(case: Case) -> Outcome:
+    """The executor SIGKILLed while its bridges live on, then resumed plainly (the embedded
+    default, which spawns bridges): it must drive the live ones, never a second driver."""
+    return replace(executor_killed(case), resume=())
+
+
+def hostile_payloads(case: Case) -> Outcome:
+    """Garbage and a ~200 KB deeply nested JSON on a robot's commands and on the run's events,
+    from a session of no executor: every peer ignores them and the run goes on."""
+    run, robot = case.started.run, case.rng.choice(ROBOTS)
+    for key in (robot_key(run, robot, "cmd"), events_key(run)):
+        for payload in (b"\xff\x1b[2J garbage\r", b"[" * 100_000 + b"]" * 100_000):
+            case.session.put(key, payload)
+    return finishes_by_itself(case)
+
+
+def spoofed_finished(case: Case) -> Outcome:
+    """A `Finished` of the run from another session: the bridges take the run's end only from
+    the executor's session, and the run goes on."""
+    spoof = Finished(case.tick, RunStatus.FINISHED, "the goal configuration is reached")
+    case.session.put(events_key(case.started.run), json.dumps(event_to_json(spoof)))
+    return finishes_by_itself(case)
+
+
+LATER: dict[str, Callable[[Case], Outcome]] = {
+    # lands with the "drivers" part
+    "executor-sigkill-bridges-live": executor_killed_bridges_live,
+    # lands with the "inputs" part
+    "hostile-payloads": hostile_payloads,
+    # lands with the "inputs" part
+    "spoofed-finished": spoofed_finished,
+}
 """Fault classes whose fixes are not on main yet: named here, not run."""
 
 SEEDS = (1, 2)
@@ -240,7 +273,7 @@ def test_a_fault_at_a_random_tick_loses_nothing(world, makespan, fault, seed):
     rng = random.Random(f"{fault}/{seed}")
     chain = [fault, *(rng.choice(sorted(FAULTS)) for _ in range(1 - seed % 2))]
     run = f"fault-{fault}-{seed}-{os.getpid()}"  # unique: another suite may run at once
-    warning = None  # what the next resume must report
+    warning, flags = None, EXTERNAL  # what the next resume must report, its flags
     with external_run(world, run) as started:
         with client(started.endpoint) as session:
             commands = CommandWatch(session, run)
@@ -250,17 +283,18 @@ def test_a_fault_at_a_random_tick_loses_nothing(world, makespan, fault, seed):
                 if low > makespan - 3 or started.executor.returncode == 0:
                     break
                 if started.executor.returncode is not None:
-                    started.resumed()
+                    started.resumed(flags)
                 tick = rng.randint(low, makespan - 3)
                 commands.wait_for(tick)
-                case = Case(started, commands, serving, rng, tick)
+                case = Case(started, session, commands, serving, rng, tick)
                 outcome = FAULTS[name](case)
                 err = case.end()
                 assert "Traceback" not in err and (warning or "") in err, (name, tick, err)
                 check_journal_against_robots(started.journal, started.logs, outcome.ahead)
-                warning, low = outcome.warning, max(commands.ticks) + 1
+                warning, flags = outcome.warning, outcome.resume
+                low = max(commands.ticks) + 1
         if started.executor.returncode != 0:
-            resumed = resume(started.journal)
+            resumed = resume(started.journal, flags)
             assert resumed.returncode == 0, resumed.stderr
             assert "Traceback" not in resumed.stderr and (warning or "") in resumed.stderr
         record = read_journal(started.journal)
