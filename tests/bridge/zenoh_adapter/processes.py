@@ -6,6 +6,7 @@ and the reaping of every process on the way out."""
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 import threading
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from tilebots.bridge.cli.spawning import bridge_command
 from tilebots.bridge.zenoh_adapter.protocol import (
+    alive_executor_key,
     events_key,
     free_loopback_port,
     loopback_endpoint,
@@ -134,6 +136,47 @@ class CommandWatch:
 
     def wait_for(self, tick: int, timeout: float = 60) -> None:
         self.wait_until(lambda: tick in self.ticks, timeout)
+
+
+class ExecutorPresence:
+    """Counts the times this session has seen the run's executor appear (its liveliness token);
+    :meth:`wait_beyond` blocks until it has seen one more than ``count``."""
+
+    def __init__(self, session, run: str) -> None:
+        import zenoh  # the tests of the executor's core do not load it
+
+        self.seen = 0
+        self.put = zenoh.SampleKind.PUT
+        self.changed = threading.Condition()
+        self.subscriber = session.liveliness().declare_subscriber(
+            alive_executor_key(run), self.on_token, history=True
+        )
+
+    def on_token(self, sample) -> None:
+        if sample.kind == self.put:
+            with self.changed:
+                self.seen += 1
+                self.changed.notify_all()
+
+    def wait_beyond(self, count: int, timeout: float = 60) -> None:
+        with self.changed:
+            assert self.changed.wait_for(lambda: self.seen > count, timeout), self.seen
+
+
+def resumed_under_watch(
+    started: ExternalRun, presence: ExecutorPresence, gate: subprocess.Popen,
+    flags: tuple[str, ...] = EXTERNAL,
+) -> None:  # fmt: skip
+    """`run --resume` that drives nothing before this session sees its executor (so hears its
+    commands): bridge ``gate`` is held stopped (the run waits for it) until then."""
+    with presence.changed:
+        count = presence.seen
+    gate.send_signal(signal.SIGSTOP)
+    try:
+        started.resumed(flags)
+        presence.wait_beyond(count)
+    finally:
+        gate.send_signal(signal.SIGCONT)
 
 
 def executed_lines(*logs: Path) -> list[dict]:

@@ -28,12 +28,14 @@ from tests.bridge.zenoh_adapter.harness import SMALL_MAP, client
 from tests.bridge.zenoh_adapter.processes import (
     EXTERNAL,
     CommandWatch,
+    ExecutorPresence,
     ExternalRun,
     bridge_processes,
     executed_lines,
     external_run,
     reap,
     resume,
+    resumed_under_watch,
 )
 
 ROBOTS = (0, 1)
@@ -276,14 +278,14 @@ def test_a_fault_at_a_random_tick_loses_nothing(world, makespan, fault, seed):
     warning, flags = None, EXTERNAL  # what the next resume must report, its flags
     with external_run(world, run) as started:
         with client(started.endpoint) as session:
-            commands = CommandWatch(session, run)
+            commands, presence = CommandWatch(session, run), ExecutorPresence(session, run)
             serving = {robot: started.bridge(robot, LATENCY) for robot in ROBOTS}
             low = 2  # a tick no executor has sent yet, and one still to drive after it
             for name in chain:
                 if low > makespan - 3 or started.executor.returncode == 0:
                     break
-                if started.executor.returncode is not None:
-                    started.resumed(flags)
+                if started.executor.returncode is not None:  # the watch hears it all
+                    resumed_under_watch(started, presence, serving[ROBOTS[-1]], flags)
                 tick = rng.randint(low, makespan - 3)
                 commands.wait_for(tick)
                 case = Case(started, session, commands, serving, rng, tick)
