@@ -223,6 +223,12 @@ def resume_to_the_end(journal: Path, logs: list[Path]) -> dict:
 
 def bridge_processes(run: str) -> list[str]:
     """The command lines of the reference bridges of ``run`` still running on this machine."""
+    return processes_naming(f"tilebots.bridge.cli bridge --run {run} ")
+
+
+def processes_naming(text: str) -> list[str]:
+    """The command lines (arguments joined by spaces) of the processes on this machine that
+    hold ``text``."""
     found = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
@@ -230,6 +236,6 @@ def bridge_processes(run: str) -> list[str]:
                 command = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
             except OSError:
                 continue
-            if f"tilebots.bridge.cli bridge --run {run} " in command:
+            if text in command:
                 found.append(command)
     return found

@@ -1,10 +1,11 @@
 """Fault injection against the real distributed run: a `tilebots run` listening on loopback for
-two reference bridges started here, one fault of a class from :data:`FAULTS` injected at a tick
+two reference bridges started here, a fault of a class from :data:`FAULTS` injected at a tick
 drawn from a seeded ``random.Random`` (the moment is the tick's command seen on Zenoh, never a
-sleep), then `run --resume` until the goal. After each case the invariants hold: what the
-journal says is what the robots did (both when the fault ended the run and at the end), every
-command id is carried out exactly once, each robot's states are the journal's schedule replayed,
-the goal is reached, and no process is left."""
+sleep), for an even seed a second one into the resumed run, then `run --resume` until the
+goal. After each case the invariants hold: what the journal says is what the robots did (both
+when a fault ended the run and at the end), every command id is carried out exactly once, each
+robot's states are the journal's schedule replayed, the goal is reached, and no process is
+left. :data:`LATER` holds the classes whose fixes have not landed: written, not run."""
 
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ from tests.bridge.zenoh_adapter.processes import (
     bridge_processes,
     executed_lines,
     external_run,
+    processes_naming,
     reap,
     resume,
     resumed_under_watch,
@@ -306,4 +308,6 @@ def test_a_fault_at_a_random_tick_loses_nothing(world, makespan, fault, seed):
         for bridge in serving.values():  # the run's end tells the bridges to stop
             assert bridge.wait(timeout=30) == 0
         reap(started.executor, *started.bridges)
-        assert not bridge_processes(run)
+        # Nothing of the run is left: no bridge, no executor (run --run-id or run --resume).
+        assert not bridge_processes(run) and not processes_naming(f" {run} ")
+        assert not processes_naming(f"--resume {started.journal} ")
