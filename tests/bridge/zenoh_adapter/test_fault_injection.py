@@ -224,8 +224,9 @@ SEEDS = (1, 2)
 """The default run's seeds: every fault class twice, a few seconds each."""
 
 SWEEP = int(os.environ.get("TILEBOTS_FAULT_SWEEP", "0"))
-"""Seeds more for every class (``TILEBOTS_FAULT_SWEEP=6``: 36 cases, about a minute on two
-cores), marked slow; none unless asked, to keep the default run fast."""
+"""Seeds more for every class, marked slow (``TILEBOTS_FAULT_SWEEP=10 pytest -m slow``: 60
+cases, under two minutes on two shared cores); none unless asked, to keep the default run
+fast (slow tests are in it)."""
 
 CASES = [
     *SEEDS,
