@@ -1,4 +1,4 @@
-"""The fixtures of the adapter's tests: a folder with the small map."""
+"""Fixtures of the adapter's process tests: the small map written as a file."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ from tests.bridge.zenoh_adapter.harness import SMALL_MAP
 
 
 @pytest.fixture
-def world(tmp_path: Path):
+def world(tmp_path: Path) -> tuple[Path, Path]:
+    """A temporary folder and the small map in it."""
     path = tmp_path / "swap.map"
     path.write_text(SMALL_MAP)
     return tmp_path, path

@@ -10,95 +10,21 @@ import json
 import os
 import signal
 import subprocess
-import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import pytest
-from tilebots.bridge.cli.spawning import bridge_command
 from tilebots.bridge.cli.stopping import Stopped, after_the_tick, handling_signals
-from tilebots.bridge.zenoh_adapter.protocol import (
-    free_loopback_port,
-    loopback_endpoint,
-    robot_key,
-)
 from tilebots.executor.core.journal import read_journal
 
 from tests.bridge.zenoh_adapter.harness import client
 from tests.bridge.zenoh_adapter.processes import (
     TILEBOTS,
+    CommandWatch,
     TickWatch,
     bridge_processes,
     executed_ids,
-    reap,
+    external_run,
+    resume_to_the_end,
 )
-
-
-def start_bridge(run: str, robot: int, endpoint: str, log: Path, latency: float):
-    command = bridge_command(run, (robot,), endpoint, "--latency", str(latency),
-                             "--log", str(log), "--idle-timeout", "60")  # fmt: skip
-    return subprocess.Popen(command, stdin=subprocess.DEVNULL)
-
-
-def start_run(folder: Path, map_path: Path, run: str):
-    """An executor on a free loopback port waiting for external bridges; its journal."""
-    endpoint = loopback_endpoint(free_loopback_port())
-    journal = folder / "run.journal"
-    executor = subprocess.Popen(
-        [*TILEBOTS, "run", str(map_path), "--planner", "glc", "--robots", "2", "--run-id", run,
-         "--zenoh-listen", endpoint, "--bridges", "external", "--journal", str(journal)],
-        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    return endpoint, journal, executor
-
-
-@dataclass
-class ExternalRun:
-    """An executor waiting for two external bridges (:func:`start_run`), the bridges' logs and
-    the bridges started so far."""
-
-    run: str
-    endpoint: str
-    journal: Path
-    executor: subprocess.Popen
-    logs: list[Path]
-    bridges: list[subprocess.Popen] = field(default_factory=list)
-
-    def bridge(self, robot: int, latency: float) -> subprocess.Popen:
-        process = start_bridge(self.run, robot, self.endpoint, self.logs[robot], latency)
-        self.bridges.append(process)
-        return process
-
-
-@contextmanager
-def external_run(world, run: str) -> Iterator[ExternalRun]:
-    """:class:`ExternalRun` of ``world``; every process it started reaped on the way out."""
-    folder, map_path = world
-    endpoint, journal, executor = start_run(folder, map_path, run)
-    logs = [folder / "b0.jsonl", folder / "b1.jsonl"]
-    started = ExternalRun(run, endpoint, journal, executor, logs)
-    try:
-        yield started
-    finally:
-        reap(executor, *started.bridges)
-
-
-def resume_to_the_end(journal: Path, logs: list[Path]) -> dict:
-    """A plain `run --resume` of a run with external bridges (the journal says so): it
-    finishes at the goal with no command carried out twice; returns its JSON report."""
-    resumed = subprocess.run(
-        [*TILEBOTS, "run", "--resume", str(journal), "--json"],
-        capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL,
-    )  # fmt: skip
-    assert resumed.returncode == 0, resumed.stderr
-    finished = read_journal(journal)
-    assert finished.finished == "finished"
-    assert finished.last_tick == finished.schedule.makespan
-    ids = executed_ids(*logs)
-    assert len(ids) == len(set(ids)) == 2 * finished.schedule.makespan  # none twice
-    return json.loads(resumed.stdout.splitlines()[-1])
 
 
 def test_a_bridge_killed_mid_run_stops_the_run_cleanly_and_resume_finishes_it(world):
@@ -173,24 +99,6 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
 # ends and is journalled before the command exits (143 or 130, one line), so the journal says
 # what the robots did; the moment is a command arriving at a bridge, never a sleep.
 SIGNALLED_TICK = 4
-
-
-class CommandWatch:
-    """Sees robot 0's commands; :meth:`wait_for` blocks until the one of tick ``t`` is sent."""
-
-    def __init__(self, session, run: str) -> None:
-        self.ticks: set[int] = set()
-        self.changed = threading.Condition()
-        self.subscriber = session.declare_subscriber(robot_key(run, 0, "cmd"), self.on_command)
-
-    def on_command(self, sample) -> None:
-        with self.changed:
-            self.ticks.add(json.loads(sample.payload.to_bytes())["tick"])
-            self.changed.notify_all()
-
-    def wait_for(self, tick: int, timeout: float = 60) -> None:
-        with self.changed:
-            assert self.changed.wait_for(lambda: tick in self.ticks, timeout), self.ticks
 
 
 @pytest.mark.parametrize(
