@@ -123,6 +123,11 @@ def register(commands: argparse._SubParsersAction) -> None:
     shaping["run_id"] = (None, ("--run-id",))
     add_quiet_argument(run)
     add_zenoh_arguments(run)
+    # How the run is networked is the journal's too (a resume listens and connects as the run
+    # did); --bridges may still say how its robots are driven now.
+    for action in run._actions:
+        if action.dest in ("zenoh", "zenoh_listen", "zenoh_connect", "zenoh_config"):
+            shaping[action.dest] = (action.default, tuple(action.option_strings))
     viewing.add_viewer_arguments(run)
     for dest in ("help", "map", "plan", "planner"):
         shaping.pop(dest, None)

@@ -81,6 +81,9 @@ def test_a_cut_last_line_is_reported_truncated_and_the_run_finishes(stopped, cap
         (["--schedule-out", "s.json"], "run: --schedule-out is not taken with --resume"),
         (["--time-limit", "3"], "run: --time-limit is not taken with --resume"),
         (["--journal", "other.journal"], "run: --journal other.journal is not taken"),
+        (["--zenoh-listen", "tcp/127.0.0.1:7447"], "run: --zenoh-listen is not taken with"),
+        (["--zenoh-connect", "tcp/127.0.0.1:7447"], "run: --zenoh-connect is not taken with"),
+        (["--zenoh"], "run: --zenoh is not taken with --resume"),
     ],
 )
 def test_a_flag_that_contradicts_the_journal_is_refused(stopped, capsys, flags, message):
