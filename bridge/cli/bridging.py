@@ -53,6 +53,14 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="the bridge's memory: a JSON line per command carried out; started again with "
         "the same file, a bridge goes on from it (no command carried out twice)",
     )
+    bridge.add_argument(
+        "--parent",
+        type=int,
+        default=None,
+        metavar="PID",
+        help="the executor that starts this bridge (spawned bridges): if it is gone before the "
+        "bridge serves, the bridge does not start",
+    )
     bridge.set_defaults(run=run_bridge)
 
 
@@ -64,6 +72,7 @@ def run_bridge(args: argparse.Namespace) -> int:
     # The adapter imports zenoh: only when the command runs (fast --help).
     from tilebots.bridge.zenoh_adapter.reference import (
         BridgeSettings,
+        Orphaned,
         ReferenceBridge,
         SecondDriver,
     )
@@ -73,7 +82,8 @@ def run_bridge(args: argparse.Namespace) -> int:
     check_outputs([log], [args.zenoh_config])
     try:
         settings = BridgeSettings(
-            args.latency, args.jitter, args.drop_rate, args.seed, args.idle_timeout, args.log
+            args.latency, args.jitter, args.drop_rate, args.seed, args.idle_timeout, args.log,
+            args.parent,
         )
     except ValueError as error:
         raise CommandError(str(error)) from None
@@ -100,8 +110,8 @@ def run_bridge(args: argparse.Namespace) -> int:
                 bridge.close()
         finally:
             session.close()
-    except _Quit:
-        return 0
+    except (_Quit, Orphaned):
+        return 0  # asked to stop, or nobody to serve: nothing to say
     except (ConnectionError, SecondDriver) as error:
         raise CommandError(str(error)) from None
     finally:

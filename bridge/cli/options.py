@@ -97,6 +97,7 @@ RANGES: dict[str, Range] = {
     "jitter": Range(0.0, 3_600.0, integer=False),
     "drop_rate": Range(0.0, 0.99, integer=False),
     "idle_timeout": Range(0.0, 86_400.0, integer=False, open_low=True),
+    "parent": Range(1, 4_194_304),  # a pid (Linux pid_max at most 2**22)
     "timeout": Range(0.0, 86_400.0, integer=False, open_low=True),
     "ticks": Range(10, 1_000_000),
     "rrt_seconds": Range(0.0, 3_600.0, integer=False, open_low=True),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import subprocess
 import sys
@@ -45,7 +46,7 @@ class SpawnedBridges:
                 run, (robot,), endpoint,
                 "--latency", str(args.bridge_latency), "--jitter", str(args.bridge_jitter),
                 "--drop-rate", str(args.bridge_drop_rate), "--seed", str(robot),
-                "--idle-timeout", "10",
+                "--idle-timeout", "10", "--parent", str(os.getpid()),
             )  # fmt: skip
             if args.bridge_log:
                 command += ["--log", f"{args.bridge_log}{robot}.jsonl"]

@@ -17,6 +17,7 @@ knows better, :meth:`ReferenceBridge.impossible`); the rest is the protocol.
 from __future__ import annotations
 
 import json
+import os
 import queue
 import random
 import time
@@ -74,6 +75,11 @@ class BridgeSettings:
     seed: int = 0
     idle_timeout: float = 30.0
     log: str | None = None
+    parent: int | None = None
+    """The pid of the executor that started this bridge (``--parent``): where that process is
+    gone before the bridge says it drives its robots, the bridge does not start, so that a
+    bridge still starting when its executor was killed never becomes a second driver beside
+    those the resumed run starts or reuses."""
 
     def __post_init__(self) -> None:
         if not (self.latency >= 0 and 0 <= self.jitter <= self.latency):
@@ -86,6 +92,10 @@ class BridgeSettings:
 
 class SecondDriver(RuntimeError):
     """Another bridge already drives one of this bridge's robots: this one does not start."""
+
+
+class Orphaned(RuntimeError):
+    """The executor that started this bridge is gone before it served: it does not start."""
 
 
 class ReferenceBridge:
@@ -117,6 +127,7 @@ class ReferenceBridge:
         self.session_id = session_id(session)
         self.conflict = ""
         """Why the bridge stopped driving (another driver for one of its robots), or ''."""
+        self._refuse_orphan()
         self._refuse_second_driver()
         if settings.log:
             self._remember(settings.log)
@@ -159,6 +170,7 @@ class ReferenceBridge:
         # Tokens last: a token says the robot listens to its commands.
         self._tokens: list = []
         self._token_epoch = -1
+        self._refuse_orphan()  # the executor may have died while this one was setting up
         self._declare_tokens(0)
 
     def _declare_tokens(self, epoch: int) -> None:
@@ -181,6 +193,11 @@ class ReferenceBridge:
             if driver is not None and driver.session != self.session_id:
                 others.append(driver.session or "(no session id)")
         return others
+
+    def _refuse_orphan(self) -> None:
+        parent = self.settings.parent
+        if parent is not None and os.getppid() != parent:
+            raise Orphaned(f"bridge: the executor that started it (pid {parent}) is gone")
 
     def _refuse_second_driver(self) -> None:
         """One driver per robot: a robot that already has a bridge gets no second one."""

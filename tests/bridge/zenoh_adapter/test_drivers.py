@@ -5,6 +5,7 @@ one, and the executor runs nothing while a robot has two drivers."""
 from __future__ import annotations
 
 import json
+import os
 import queue
 import subprocess
 import threading
@@ -29,7 +30,12 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     encode,
     robot_key,
 )
-from tilebots.bridge.zenoh_adapter.reference import ReferenceBridge, SecondDriver
+from tilebots.bridge.zenoh_adapter.reference import (
+    BridgeSettings,
+    Orphaned,
+    ReferenceBridge,
+    SecondDriver,
+)
 from tilebots.executor.driving import run_started
 from tilebots.robots.model import Action, ActionKind, Durations
 from tilebots.robots.port import RobotError
@@ -82,6 +88,19 @@ def test_a_second_bridge_for_a_robot_does_not_start():
             "not starting a second one"
         )
         assert fleet.wait_for_present(5) == {0}  # robot 1 was not taken either
+
+
+def test_a_bridge_whose_executor_died_while_it_started_does_not_start():
+    # A spawned bridge names its executor (--parent): one still setting up when that executor
+    # was killed must not become a second driver beside those a resumed run starts.
+    with driven("orphan", (0,)) as (fleet, _first, other):
+        with pytest.raises(Orphaned, match=r"the executor that started it \(pid 1\) is gone"):
+            ReferenceBridge(other, "orphan", (1,), BridgeSettings(parent=1))
+        mine = ReferenceBridge(other, "orphan", (1,), BridgeSettings(parent=os.getppid()))
+        try:
+            assert fleet.wait_for_present(5) == {0, 1}  # its executor lives: it serves
+        finally:
+            mine.close()
 
 
 def test_the_executor_runs_nothing_while_a_robot_has_two_drivers():
