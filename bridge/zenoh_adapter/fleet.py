@@ -150,7 +150,7 @@ class ZenohFleet:
             tokens = self._tokens.setdefault(robot, set())
             if sample.kind == zenoh.SampleKind.PUT:
                 tokens.add((driver.session, driver.epoch))
-                sessions = {session for session, _ in tokens}
+                sessions = _newest(tokens)
                 if len(sessions) == 1:
                     self._lost.pop(robot, None)
                 else:  # mid-run, a second driver fails the robot: the run stops, kept
@@ -167,9 +167,10 @@ class ZenohFleet:
             return {robot for robot, tokens in self._tokens.items() if tokens}
 
     def drivers(self) -> dict[int, frozenset[str]]:
-        """The session ids of every robot's bridges whose token is up now."""
+        """The session ids of every robot's bridges whose token is up now and follows the
+        newest epoch among them (one of an older epoch gives way: it drives nothing)."""
         with self._lock:
-            return {robot: frozenset(s for s, _ in held) for robot, held in self._tokens.items()}
+            return {robot: frozenset(_newest(held)) for robot, held in self._tokens.items()}
 
     def wait_until(self, condition: Callable[[], bool], timeout: float) -> bool:
         """Wait (at most ``timeout`` s) until ``condition`` holds; it is asked again at each
@@ -186,7 +187,7 @@ class ZenohFleet:
     def _from_driver(self, robot: int, sample: zenoh.Sample) -> bool:
         """Whether ``sample`` comes from the session whose token drives ``robot`` (a token
         without a session id, of an older bridge, vouches for any sender)."""
-        sessions = {session for session, _ in self._tokens.get(robot, ())}
+        sessions = _newest(self._tokens.get(robot, set()))
         return not sessions or "" in sessions or sender_of(sample) in sessions
 
     def check_drivers(self) -> None:
@@ -370,6 +371,14 @@ class EventPublisher:
     def close(self) -> None:
         with contextlib.suppress(zenoh.ZError):
             self._publisher.undeclare()
+
+
+def _newest(tokens: set[tuple[str, int]]) -> set[str]:
+    """The sessions of the tokens (session, epoch) that follow the newest epoch among them."""
+    if not tokens:
+        return set()
+    newest = max(epoch for _, epoch in tokens)
+    return {session for session, epoch in tokens if epoch == newest}
 
 
 def two_drivers(sessions: Iterable[str]) -> str:

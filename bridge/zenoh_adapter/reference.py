@@ -210,13 +210,17 @@ class ReferenceBridge:
                 )
 
     def _on_driver(self, sample: zenoh.Sample) -> None:
-        """A token of one of this bridge's robots: another bridge's means two drivers, and of
-        two that start at once the one with the greater session id stops driving (so exactly
-        one stays, and the executor, which sees both, runs nothing meanwhile)."""
+        """A token of one of this bridge's robots: another bridge's means two drivers. The one
+        that follows an older epoch of the run gives way (a bridge of a killed executor that
+        joins late beside the one its resumed run started), and of two that follow the same
+        epoch the one with the greater session id (so exactly one stays, and the executor,
+        which sees both, runs nothing meanwhile)."""
         driver = driver_of(self.run, str(sample.key_expr))
         if driver is None or driver.session == self.session_id:
             return
-        if sample.kind == zenoh.SampleKind.PUT and driver.session < self.session_id:
+        newer = driver.epoch > self._token_epoch
+        same = driver.epoch == self._token_epoch and driver.session < self.session_id
+        if sample.kind == zenoh.SampleKind.PUT and (newer or same):
             self.conflict = (
                 f"bridge: robot {driver.robot} has another driver (bridge session "
                 f"{driver.session or '(no session id)'}); this bridge stops driving"

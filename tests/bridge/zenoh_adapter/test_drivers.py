@@ -103,6 +103,18 @@ def test_a_bridge_whose_executor_died_while_it_started_does_not_start():
             mine.close()
 
 
+def test_a_driver_of_an_older_epoch_gives_way_to_one_of_the_newest():
+    # A bridge of a killed executor that joins late beside the one its resumed run started:
+    # the tokens of the older epoch count for nothing, so no robot has two drivers.
+    with driven("epochs-newest", (0, 1)) as (fleet, bridge, other):
+        assert fleet.wait_for_present(5) == {0, 1}
+        newer = other.liveliness().declare_token(alive_robot_key("epochs-newest", 1, "ffff", 99))
+        assert fleet.wait_until(lambda: fleet.drivers()[1] == {"ffff"}, 5), fleet.drivers()
+        fleet.check_drivers()  # one driver per robot: no TwoDrivers
+        assert fleet.drivers()[0] == {bridge.session_id}
+        newer.undeclare()
+
+
 def test_the_executor_runs_nothing_while_a_robot_has_two_drivers():
     with driven("twice", (0, 1)) as (fleet, bridge, other):
         assert fleet.wait_for_present(5) == {0, 1}
