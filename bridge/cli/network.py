@@ -39,6 +39,7 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--zenoh-listen",
         action="append",
+        type=endpoint_argument,
         default=None,
         metavar="ENDPOINT",
         help="listen on this Zenoh endpoint (e.g. tcp/127.0.0.1:7447)",
@@ -46,6 +47,7 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--zenoh-connect",
         action="append",
+        type=endpoint_argument,
         default=None,
         metavar="ENDPOINT",
         help="connect to this Zenoh endpoint (a router or the bridges' peer)",
@@ -180,12 +182,14 @@ def config_endpoints(path: str | None) -> tuple[tuple[str, ...], tuple[str, ...]
     them per mode); none for what it leaves to Zenoh's defaults (all interfaces: never)."""
     if path is None:
         return (), ()
+    # zenoh and the protocol only when a run over Zenoh starts (fast --help).
     import zenoh
+    from tilebots.bridge.zenoh_adapter.protocol import zenoh_reason
 
     try:
         config, default = zenoh.Config.from_file(path), zenoh.Config()
     except zenoh.ZError as error:
-        raise CommandError(f"{path}: not a Zenoh configuration: {error}") from None
+        raise CommandError(f"{path}: not a Zenoh configuration: {zenoh_reason(error)}") from None
     found = []
     for name in ("listen/endpoints", "connect/endpoints"):
         value = json.loads(config.get_json(name))

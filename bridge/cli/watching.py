@@ -64,7 +64,7 @@ def follow_run(args: argparse.Namespace, observers: Sequence[Observer]) -> int:
     with terminating_on_sigterm():
         try:
             # The whole watch keeps to --timeout, opening the session included.
-            session = open_client_session(args, connect_timeout=min(args.timeout, 15.0))
+            session = open_client_session(args, connect_timeout=args.timeout)
         except ConnectionError as error:
             raise CommandError(str(error)) from None
         try:

@@ -209,7 +209,7 @@ _RUST_SOURCE = re.compile(r"\s+at\s+\S+\.rs:\d+\.?")
 def zenoh_reason(error: Exception) -> str:
     """Zenoh's error message as one printable line, without the Rust source paths it ends
     its messages with (they say nothing to a user)."""
-    return one_line(_RUST_SOURCE.sub("", str(error)))
+    return one_line(" ".join(_RUST_SOURCE.sub("", str(error)).split()))
 
 
 def free_loopback_port() -> int:

@@ -24,6 +24,8 @@ from tilebots.bridge.zenoh_adapter.protocol import free_loopback_port, loopback_
         (["watch", "--run", "r", "--connect", "tcp/127.0.0.1:0"], "found 'tcp/127.0.0.1:0'"),
         (["bridge", "--run", "r", "--robots", "0", "--listen", "tcp/\x1b:1"], "'tcp/\\x1b:1'"),
         (["run"], "run: give a map (or --resume JOURNAL)"),
+        (["run", "x.map", "--zenoh-listen", "tcp/127.0.0.1"], "found 'tcp/127.0.0.1'"),
+        (["run", "x.map", "--zenoh-connect", "garbage"], "expected an endpoint like"),
     ],
 )
 def test_bad_options_are_one_line_errors(argv, message, capsys):
@@ -57,3 +59,16 @@ def test_watch_with_nothing_listening_gives_up_within_its_timeout(capsys):
     err = capsys.readouterr().err
     assert err.startswith(f"tilebots: error: {endpoint}: cannot open a Zenoh session: ")
     assert err.count("\n") == 1 and ".rs:" not in err and "cargo" not in err
+
+
+def test_a_zenoh_configuration_that_does_not_parse_is_one_line_without_rust_paths(
+    tmp_path, capsys
+):
+    (tmp_path / "m.map").write_text("sbbg\n")
+    (tmp_path / "z.json5").write_text("{garbage")
+    argv = ["run", str(tmp_path / "m.map"), "--robots", "1", "--plan-out", str(tmp_path / "p.json")]
+    assert main([*argv, "--zenoh-config", str(tmp_path / "z.json5")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and ".rs:" not in err and "\\n" not in err
+    assert err.startswith(f"tilebots: error: {tmp_path / 'z.json5'}: not a Zenoh configuration: ")
+    assert not (tmp_path / "p.json").exists()
