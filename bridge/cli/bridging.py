@@ -9,6 +9,7 @@ and zenoh with it, is imported when the command runs.
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 
 from tilebots.bridge.cli.errors import CommandError
@@ -18,13 +19,17 @@ from tilebots.maps.atomic import Output, check_outputs
 
 
 def robots_argument(text: str) -> tuple[int, ...]:
-    try:
-        robots = tuple(int(part) for part in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected robot ids like 0,1, found {text!r}") from None
+    """``--robots``: distinct decimal robot ids, without leading zeros (as in the keys)."""
+    parts = text.split(",")
+    if not all(_ROBOT_ID.fullmatch(part) for part in parts):
+        raise argparse.ArgumentTypeError(f"expected robot ids like 0,1, found {text!r}")
+    robots = tuple(int(part) for part in parts)
     if not robots or any(r < 0 or r > 9999 for r in robots) or len(set(robots)) != len(robots):
         raise argparse.ArgumentTypeError(f"expected distinct robot ids 0..9999, found {text!r}")
     return robots
+
+
+_ROBOT_ID = re.compile(r"0|[1-9][0-9]{0,3}")
 
 
 def register(commands: argparse._SubParsersAction) -> None:

@@ -376,6 +376,8 @@ def resume_run(args: argparse.Namespace) -> int:
         starts=schedule.starts,
     )
     args.schedule_out = None
+    # How the run was networked is checked before anything is said of resuming it.
+    network = recorded_network(args, record.network, record.endpoint, args.resume)
     if not args.json:
         print(f"run {record.run_id}: resuming after tick {record.last_tick} of "
               f"{schedule.makespan}", flush=True)  # fmt: skip
@@ -383,8 +385,7 @@ def resume_run(args: argparse.Namespace) -> int:
         args, problem, plan, result, record.map_text, record.plan,
         viewing.execution_observers(args),
         first_tick=record.last_tick + 1, journal_path=args.resume,
-        network=recorded_network(args, record.network, record.endpoint, args.resume),
-        epoch=record.epoch + 1, resumed=record,
+        network=network, epoch=record.epoch + 1, resumed=record,
     )  # fmt: skip
     return report_run(args, result, len(plan.moves), journal)
 

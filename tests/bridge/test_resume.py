@@ -234,3 +234,17 @@ def test_a_resume_while_another_run_appends_to_the_journal_is_refused(stopped, c
         live.close()
     assert "another run is appending to this journal" in err
     assert main(["run", "--resume", str(stopped), "--quiet"]) == 0  # once it is gone
+
+
+def test_a_journal_whose_network_is_unreadable_is_refused_before_resuming(stopped, capsys):
+    lines = stopped.read_text().splitlines(keepends=True)
+    header = json.loads(lines[0])
+    header["network"] = {"bridges": "teleport"}
+    lines[0] = json.dumps(header, separators=(",", ":")) + "\n"
+    stopped.write_text(resealed(lines))
+    before = stopped.read_bytes()
+    assert main(["run", "--resume", str(stopped)]) == 2
+    captured = capsys.readouterr()
+    assert "resuming" not in captured.out and captured.err.count("\n") == 1
+    assert f"{stopped}:1: network" in captured.err
+    assert stopped.read_bytes() == before

@@ -14,6 +14,7 @@ from tilebots.bridge.zenoh_adapter.protocol import free_loopback_port, loopback_
     [
         (["bridge", "--run", "a/b", "--robots", "0"], "a run id is 1-64 letters"),
         (["bridge", "--run", "r", "--robots", "0,x"], "expected robot ids like 0,1"),
+        (["bridge", "--run", "r", "--robots", "01"], "expected robot ids like 0,1, found '01'"),
         (["bridge", "--run", "r", "--robots", "0,0"], "expected distinct robot ids"),
         (
             ["bridge", "--run", "r", "--robots", "0", "--drop-rate", "1.5"],
