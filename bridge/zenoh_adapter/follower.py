@@ -13,10 +13,9 @@ from collections.abc import Callable, Sequence
 import zenoh
 from tilebots.bridge.zenoh_adapter.protocol import (
     GarbageLog,
-    PayloadError,
     alive_executor_key,
     alive_watcher_key,
-    decode_event,
+    event_of,
     events_key,
 )
 from tilebots.bridge.zenoh_adapter.senders import ExecutorSender
@@ -63,11 +62,8 @@ class RunFollower:
         self._token = session.liveliness().declare_token(alive_watcher_key(run, str(session.zid())))
 
     def _on_event(self, sample: zenoh.Sample) -> None:
-        key = str(sample.key_expr)
-        try:
-            event = decode_event(sample.payload.to_bytes(), self.run)
-        except PayloadError as error:
-            self.garbage(key, error)
+        event = event_of(sample, self.run, self.garbage)
+        if event is None:
             return
         with self._changed:
             # Who sent it is checked in follow(): telling may take a query, never made here.

@@ -27,6 +27,7 @@ import logging
 import re
 import socket
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -349,6 +350,18 @@ def decode_json(payload: bytes, run: str, limit: int = MESSAGE_LIMIT) -> dict[st
         if field in data and data[field] != run:
             raise PayloadError("foreign run", f"run {shorten(data[field])}, expected {run}")
     return data
+
+
+def event_of(
+    sample: zenoh.Sample, run: str, garbage: Callable[[str, PayloadError], None]
+) -> Event | None:
+    """The event a sample on ``events`` of ``run`` carries, or ``None`` where it is garbage
+    (told to ``garbage`` with its key)."""
+    try:
+        return decode_event(sample.payload.to_bytes(), run)
+    except PayloadError as error:
+        garbage(str(sample.key_expr), error)
+        return None
 
 
 def decode_event(payload: bytes, run: str) -> Event:

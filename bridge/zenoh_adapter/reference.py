@@ -38,10 +38,10 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     alive_robots_pattern,
     cell_of,
     command_from_json,
-    decode_event,
     decode_json,
     driver_of,
     encode,
+    event_of,
     events_key,
     load_json,
     robot_key,
@@ -290,13 +290,8 @@ class ReferenceBridge:
         self.inbox.put(("stop", (None, None)))
 
     def _on_event(self, sample: zenoh.Sample) -> None:
-        key = str(sample.key_expr)
-        try:
-            event = decode_event(sample.payload.to_bytes(), self.run)
-        except PayloadError as error:
-            self.garbage(key, error)
-            return
-        if not isinstance(event, RunStarted | Finished):
+        event = event_of(sample, self.run, self.garbage)
+        if event is None or not isinstance(event, RunStarted | Finished):
             return  # the rest of the stream is for followers
         if not self.executor.admits(event, sample):
             return

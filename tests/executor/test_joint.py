@@ -20,11 +20,19 @@ from tilebots.executor.results import ExecutionStatus
 from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.validator import validate_plan
-from tilebots.robots.model import ActionKind, Durations
+from tilebots.robots.model import Durations
 
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
-from tests.executor.helpers import CRAMPED, CRAMPED_MOVES, LINE, LINE_MOVES, WIDE, moves
+from tests.executor.helpers import (
+    CRAMPED,
+    CRAMPED_MOVES,
+    LINE,
+    LINE_MOVES,
+    WIDE,
+    moves,
+    replayed,
+)
 
 NO_STALL_SEARCH = SchedulerSettings(stall_search=0)
 # The scheduler by itself: no joint search, and no portfolio (whose parking, with pauses and
@@ -160,13 +168,8 @@ def test_longer_actions_get_their_waits_before_them():
     situation = start_situation(problem.start.bits, (0, 1, 8), plan.moves)
     found = joint_search(problem.workspace, situation, durations, budget=60_000)
     assert found.status is JointStatus.FOUND
-    cells = tuple(problem.workspace.cell(c) for c in found.starts)
-    assert problems_of(problem, Schedule(problem.name, cells, found.ticks)) == []
-    for robot in range(3):
-        column = [tick[robot].kind for tick in found.ticks]
-        for t, kind in enumerate(column):
-            need = durations.of(kind) - 1 if kind is not ActionKind.WAIT else 0
-            assert t >= need and all(k is ActionKind.WAIT for k in column[t - need : t])
+    # Every rule, the independent checker, and each action after its d - 1 waits.
+    replayed(problem, found, found.starts, durations)
 
 
 def test_a_situation_midway_continues_to_the_goal():
