@@ -20,7 +20,7 @@ _EXPORTS = {
     "ExecutionSettings": "tilebots.executor.settings",
     "ExecutionResult": "tilebots.executor.results",
     "ExecutionStatus": "tilebots.executor.results",
-    "SchedulerSettings": "tilebots.executor.scheduler.loop",
+    "SchedulerSettings": "tilebots.executor.scheduler.settings",
     "plan_schedule": "tilebots.executor.planning",
     "plan_schedules": "tilebots.executor.planning",
     "execute": "tilebots.executor.driving",
@@ -53,7 +53,7 @@ if TYPE_CHECKING:
     from tilebots.executor.driving import RobotFailure, drive, execute
     from tilebots.executor.planning import plan_schedule, plan_schedules
     from tilebots.executor.results import ExecutionResult, ExecutionStatus
-    from tilebots.executor.scheduler.loop import SchedulerSettings
+    from tilebots.executor.scheduler.settings import SchedulerSettings
     from tilebots.executor.settings import ExecutionSettings
 
 

@@ -13,7 +13,8 @@ from tilebots.executor.check.replay import accepted
 from tilebots.executor.core.records import Scheduling, SchedulingStatus
 from tilebots.executor.joint.rescue import rescue
 from tilebots.executor.portfolio import Search, reorders, second_choices, with_eager_relays
-from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
+from tilebots.executor.scheduler.loop import Scheduler
+from tilebots.executor.scheduler.settings import SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from tilebots.executor.scheduler.loop import SchedulerSettings
+from tilebots.executor.scheduler.settings import SchedulerSettings
 from tilebots.executor.strategies import STRATEGIES, check_strategies
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Durations

@@ -18,7 +18,8 @@ from tilebots.executor.joint.search import (
     situation_after,
     start_situation,
 )
-from tilebots.executor.scheduler.loop import ONE_ACTING, Stall, blocked_message
+from tilebots.executor.scheduler.loop import ONE_ACTING, Scheduler, blocked_message
+from tilebots.executor.scheduler.stalls import Stall
 from tilebots.executor.search.walks import walk
 from tilebots.planner.configuration import Configuration, cells_of
 from tilebots.planner.move import Move
@@ -275,7 +276,7 @@ def rescue(stall: Stall, *, search: Callable[..., JointResult] = joint_search) -
     middle = Configuration(workspace, found.tiles)
     sub_problem = Problem(problem.name, workspace, middle, problem.goal)
     # The follower goes on as this attempt: its stall searches and its acting count.
-    sub = stall.carried_on(sub_problem, [moves[m] for m in rest], found.cells).run()
+    sub = Scheduler.carrying_on(stall, sub_problem, [moves[m] for m in rest], found.cells).run()
     if sub.status is not SchedulingStatus.FINISHED:
         return None
     shift = cut + len(found.ticks)

@@ -31,122 +31,24 @@ Inside, cells are the workspace's flat indices; the actions it emits use ``(row,
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 from tilebots.executor.check.pick_rules import order_allows, safe_to_pick
-from tilebots.executor.core.records import Assignment, Scheduling, SchedulingStatus
+from tilebots.executor.core.records import Scheduling, SchedulingStatus
 from tilebots.executor.core.tasks import Task
 from tilebots.executor.scheduler.ground import Ground
 from tilebots.executor.scheduler.relays import Relays
 from tilebots.executor.scheduler.runners import Phase, Runner
+from tilebots.executor.scheduler.settings import SchedulerSettings
 from tilebots.executor.scheduler.sleepers import Sleepers
+from tilebots.executor.scheduler.stalls import Attempt, Stall, StallHook, StallSearches
 from tilebots.executor.scheduler.task_book import TaskBook
 from tilebots.executor.scheduler.traffic import Traffic
 from tilebots.planner.move import Move
 from tilebots.planner.problem import Problem
 from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
 
-
-@dataclass(frozen=True)
-class SchedulerSettings:
-    """How the scheduler works.
-
-    ``max_active`` caps the robots acting on tasks at once (``None``: all of them; the others
-    only step out of the way); ``swap_targets`` lets a closer free robot take over a task not
-    yet picked; ``stall_ticks`` is how long without a pick or a place counts as a stall
-    (``None``: ``(4 (n + k) + 40)`` times the longest action); ``search_budget`` caps the
-    states one space-time search may expand; ``relays`` lets a carrier blocked by a robot
-    that cannot make way hand its tile over to that robot (docs/executor.md, "Relays") after
-    ``relay_patience`` ticks blocked (``None``: ``(k + 4)`` times the longest action).
-    """
-
-    max_active: int | None = None
-    swap_targets: bool = True
-    stall_ticks: int | None = None
-    search_budget: int = 50_000
-    relays: bool = True
-    relay_patience: int | None = None
-    stall_search: int = 500
-    """States a joint search may reach at a stall, before any fallback (joint/rescue.py; 0:
-    none)."""
-    stall_search_misses: int = 2
-    """Stalls of one attempt are searched (also after fallbacks) until this many searches
-    found nothing or led to a block: each such miss costs a stall's simulation, and a
-    rescued attempt goes on with the same count."""
-    stall_search_moves: int = 100
-    """Plans of at most this many moves get the joint search at a stall."""
-    shortcuts: bool = True
-    """Robots whose decision changed nothing sleep (sleepers.py), and a search that found for
-    certain that there is no track is not run again while nothing it reads changed
-    (traffic.py). They only save work: ``False`` (every robot decides every tick, every
-    search runs) gives the same schedules, slower; a test compares the two."""
-
-
-@dataclass
-class StallSearches:
-    """What the joint searches at the stalls of one attempt have spent and found nothing
-    for (joint/rescue.py), shared by the schedulers that carry on after a rescue: a
-    deterministic search that found nothing once is not run again."""
-
-    misses: int = 0
-    """Stalls where the searches found nothing, or the schedule after what they found
-    blocked."""
-    failed: set[tuple] = field(default_factory=set)
-    """The searches (situation, moves to start, acting robots) that found nothing."""
-
-
-@dataclass(frozen=True)
-class Attempt:
-    """Where an attempt stands: how many robots act on tasks, the moves completed since the
-    last fallback, and its stall searches (shared by the schedulers that carry it on)."""
-
-    active: int
-    completed_since_fallback: int
-    searches: StallSearches
-
-
-@dataclass(frozen=True)
-class Stall:
-    """What a stall hook is told of a scheduler that stalled, before any fallback: its
-    problem, moves, starts, durations, settings and time budget, the move that could not be
-    carried out, the last tick with progress, the ticks and assignments so far, the fallbacks
-    taken, the attempt to carry on (:meth:`carried_on`) and the hook itself."""
-
-    problem: Problem
-    moves: tuple[Move, ...]
-    starts: tuple[int, ...]
-    durations: Durations
-    settings: SchedulerSettings
-    out_of_time: Callable[[], str | None] | None
-    stalled: int
-    last_progress: int
-    ticks: tuple[tuple[Action, ...], ...]
-    assignments: tuple[Assignment, ...]
-    fallbacks: int
-    attempt: Attempt
-    hook: StallHook
-
-    def carried_on(
-        self, problem: Problem, moves: Sequence[Move], starts: Sequence[int]
-    ) -> Scheduler:
-        """A scheduler of ``moves`` from ``problem``'s start with the robots on ``starts``
-        that goes on as this attempt: the same settings, time budget, acting count, stall
-        searches and hook."""
-        return Scheduler(
-            problem,
-            moves,
-            starts,
-            self.durations,
-            self.settings,
-            self.out_of_time,
-            on_stall=self.hook,
-            attempt=self.attempt,
-        )
-
-
-StallHook = Callable[[Stall], "Scheduling | None"]
-"""Called at a stall before any fallback (the joint search's rescue, joint/rescue.py): the
-whole schedule, or ``None`` to fall back as usual."""
+DEFAULT_SETTINGS = SchedulerSettings()
+"""The settings of a scheduler given none."""
 
 ONE_ACTING = "they block each other on the tiles even with one robot acting"
 """Why the scheduler reports BLOCKED (a joint search may say more, joint/search.py)."""
@@ -170,7 +72,7 @@ class Scheduler:
         moves: Sequence[Move],
         starts: Sequence[int],
         durations: Durations = UNIT_DURATIONS,
-        settings: SchedulerSettings = SchedulerSettings(),
+        settings: SchedulerSettings = DEFAULT_SETTINGS,
         out_of_time: Callable[[], str | None] | None = None,
         longest: int | None = None,
         *,
@@ -181,7 +83,7 @@ class Scheduler:
         why, in words): then the attempt ends BLOCKED at once, without the fallbacks; with
         ``longest`` the run ends LONGER once the schedule has that many ticks; ``on_stall``
         is asked at a stall before any fallback (while ``settings`` allow a stall search);
-        ``attempt`` carries on an attempt another scheduler began (:meth:`Stall.carried_on`)."""
+        ``attempt`` carries on an attempt another scheduler began (:meth:`carrying_on`)."""
         self.problem = problem
         self.on_stall = on_stall
         self.out_of_time = out_of_time
@@ -230,6 +132,24 @@ class Scheduler:
             self.runners,
             self.relay_patience,
             enabled=settings.shortcuts,
+        )
+
+    @classmethod
+    def carrying_on(
+        cls, stall: Stall, problem: Problem, moves: Sequence[Move], starts: Sequence[int]
+    ) -> Scheduler:
+        """A scheduler of ``moves`` from ``problem``'s start with the robots on ``starts``
+        that goes on as the attempt of ``stall``: the same settings, time budget, acting
+        count, stall searches and hook."""
+        return cls(
+            problem,
+            moves,
+            starts,
+            stall.durations,
+            stall.settings,
+            stall.out_of_time,
+            on_stall=stall.hook,
+            attempt=stall.attempt,
         )
 
     # The tick loop -------------------------------------------------------------------------

@@ -17,7 +17,8 @@ from tilebots.executor.joint.search import (
 )
 from tilebots.executor.planning import plan_schedule
 from tilebots.executor.results import ExecutionStatus
-from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
+from tilebots.executor.scheduler.loop import Scheduler
+from tilebots.executor.scheduler.settings import SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.validator import validate_plan
 from tilebots.robots.model import Durations

@@ -12,7 +12,7 @@ from tilebots.executor.core.metrics import measure
 from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.planning import plan_schedule
 from tilebots.executor.results import ExecutionStatus
-from tilebots.executor.scheduler.loop import SchedulerSettings
+from tilebots.executor.scheduler.settings import SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.termination import Progress, StopReason, Termination
 from tilebots.robots.model import Action, ActionKind, Durations

@@ -10,9 +10,9 @@ import pytest
 from tilebots.executor.planning import plan_schedule, plan_schedules
 from tilebots.executor.results import ExecutionStatus
 from tilebots.executor.scheduler.ground import Ground
-from tilebots.executor.scheduler.loop import SchedulerSettings
 from tilebots.executor.scheduler.relays import Relays
 from tilebots.executor.scheduler.runners import Phase, Runner
+from tilebots.executor.scheduler.settings import SchedulerSettings
 from tilebots.executor.scheduler.task_book import TaskBook
 from tilebots.executor.scheduler.traffic import Traffic
 from tilebots.executor.settings import ExecutionSettings

@@ -8,7 +8,9 @@ from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.joint.rescue import MOST_ROBOTS, involved, rescue
 from tilebots.executor.joint.search import JointStatus, Situation, joint_search, start_situation
-from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings, StallHook
+from tilebots.executor.scheduler.loop import Scheduler
+from tilebots.executor.scheduler.settings import SchedulerSettings
+from tilebots.executor.scheduler.stalls import StallHook
 from tilebots.planner.validator import validate_plan
 
 from tests.conftest import make_problem

@@ -25,7 +25,8 @@ from tilebots.executor.core.schedule import Schedule, read_schedule, write_sched
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.joint.rescue import rescue
 from tilebots.executor.planning import plan_schedule
-from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
+from tilebots.executor.scheduler.loop import Scheduler
+from tilebots.executor.scheduler.settings import SchedulerSettings
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.starts import choose_starts
 from tilebots.maps.generator import GeneratorSettings, generate

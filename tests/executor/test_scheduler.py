@@ -6,7 +6,8 @@ from __future__ import annotations
 from tilebots.executor.core.records import SchedulingStatus
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.joint.rescue import rescue
-from tilebots.executor.scheduler.loop import Scheduler, SchedulerSettings
+from tilebots.executor.scheduler.loop import Scheduler
+from tilebots.executor.scheduler.settings import SchedulerSettings
 from tilebots.executor.starts import choose_starts
 from tilebots.planner.move import Move
 
