@@ -257,7 +257,8 @@ def test_a_line_crossed_by_a_carrier_with_robots_on_it_is_never_slower_than_one_
 
 
 # rooms_instance(22) of tests/executor/instances.py: three robots take 17 ticks, as two do,
-# and so do four with one parked (19 before the late timings: execution._timings).
+# and so do four with one parked (19 before the late timings: the "parking-timings"
+# strategy, fewer.timings).
 ROOMS = """
 g..#.g##
 gbbbbbs#
