@@ -28,7 +28,16 @@ FOREIGN = {"rerun", "zenoh"}
 # The executor's stages, lowest first: a module may import the modules of its own stage and of
 # lower ones only ("": the front door, the modules at the top of executor/). Stages of one rank
 # are apart: neither imports the other.
-STAGES = {"core": 0, "search": 1, "check": 1, "scheduler": 2, "joint": 3, "improve": 3, "": 4}
+STAGES = {
+    "core": 0,
+    "search": 1,
+    "check": 1,
+    "dispatch": 2,
+    "scheduler": 2,
+    "joint": 3,
+    "improve": 3,
+    "": 4,
+}
 
 
 def imports_of(path: Path) -> list[str]:

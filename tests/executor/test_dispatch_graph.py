@@ -1,0 +1,49 @@
+"""The action dependency graph on tiny hand-made schedules: the dependencies it holds, the
+following moves it serialises and counts, and a ring of robots reported as a cycle."""
+
+from __future__ import annotations
+
+import pytest
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.dispatch.graph import DependencyCycle, DependencyKind, build_graph
+from tilebots.robots.model import Action, ActionKind
+
+
+def move(robot: int, row: int, col: int) -> Action:
+    return Action(robot, ActionKind.MOVE, (row, col))
+
+
+def test_a_following_move_waits_for_the_exit_and_is_counted():
+    # Robot 1 leaves (0,1) for (0,2) on the tick robot 0 enters (0,1).
+    schedule = Schedule("row", ((0, 0), (0, 1)), ((move(0, 0, 1), move(1, 0, 2)),))
+    graph = build_graph(schedule)
+    assert graph.following == 1
+    entry, exit_ = graph.steps
+    assert (entry.robot, exit_.robot) == (0, 1)
+    assert [(d.node, d.kind) for d in graph.waits[entry.node]] == [
+        (exit_.node, DependencyKind.CELL)
+    ]
+    assert graph.waits[exit_.node] == ()
+
+
+def test_a_pick_waits_for_the_robot_that_stood_on_the_tile_and_a_place_for_the_pick():
+    # Robot 1 stands on (0,2), leaves it; robot 0 picks it, then places it back.
+    ticks = (
+        (Action.wait(0), move(1, 0, 3)),
+        (Action(0, ActionKind.PICK, (0, 2)), Action.wait(1)),
+        (Action(0, ActionKind.PLACE, (0, 2)), Action.wait(1)),
+        (Action.wait(0), move(1, 0, 2)),
+    )
+    graph = build_graph(Schedule("row", ((0, 1), (0, 2)), ticks))
+    leave, pick, place, back = graph.steps
+    assert [(d.node, d.kind) for d in graph.waits[pick.node]] == [(leave.node, DependencyKind.CELL)]
+    assert graph.waits[place.node] == ()  # its own pick: robot order
+    assert [(d.node, d.kind) for d in graph.waits[back.node]] == [(place.node, DependencyKind.TILE)]
+    assert graph.following == 0
+
+
+def test_robots_rotating_on_a_ring_of_cells_are_a_cycle_named_by_robot_and_cell():
+    ring = ((0, 0), (0, 1), (1, 1), (1, 0))
+    ticks = (tuple(move(r, *ring[(r + 1) % 4]) for r in range(4)),)
+    with pytest.raises(DependencyCycle, match=r"tick 1: .*robot 0 from \[0, 0\] to \[0, 1\]"):
+        build_graph(Schedule("square", ring, ticks))
