@@ -134,6 +134,60 @@ class RobotWaited:
 
 
 @dataclass(frozen=True, slots=True)
+class ActionSent:
+    """Asynchronous dispatch: ``robot``'s step ``sequence`` (its ``sequence``-th action,
+    waits not counted; planned for ``tick``) is sent to it as the run's ``number``-th
+    dispatch event, ``at`` seconds after the run started (virtual seconds in simulation)."""
+
+    tick: int
+    robot: int
+    sequence: int
+    action: str
+    cell: Cell
+    number: int
+    at: float
+
+
+@dataclass(frozen=True, slots=True)
+class ActionDone:
+    """Asynchronous dispatch: ``robot`` acknowledged its step ``sequence`` done as the run's
+    ``number``-th dispatch event (``sent``: the number of its :class:`ActionSent`), at
+    ``done_at`` seconds; the schedule planned it done at ``planned_at`` (its tick times the
+    seconds of a tick), so ``done_at - planned_at`` is the robot's lag. :class:`RobotMoved`,
+    :class:`TilePicked` or :class:`TilePlaced` follows it, as in lockstep."""
+
+    tick: int
+    robot: int
+    sequence: int
+    action: str
+    cell: Cell
+    sent: int
+    number: int
+    sent_at: float
+    done_at: float
+    planned_at: float
+
+    @property
+    def lag(self) -> float:
+        return self.done_at - self.planned_at
+
+
+@dataclass(frozen=True, slots=True)
+class DependencyWaited:
+    """Asynchronous dispatch: ``robot`` is ready for its step ``sequence`` (planned for
+    ``tick``) at ``at`` seconds but waits for robot ``on_robot``'s step ``on_sequence``
+    (``why``: ``cell``, ``tile`` or ``connected``, as the dependency graph says)."""
+
+    tick: int
+    robot: int
+    sequence: int
+    on_robot: int
+    on_sequence: int
+    why: str
+    at: float
+
+
+@dataclass(frozen=True, slots=True)
 class Finished:
     """The last event of a run; ``makespan`` is the last tick carried out."""
 
@@ -151,6 +205,9 @@ Event = (
     | TilePlaced
     | RobotWaited
     | TickEnded
+    | ActionSent
+    | ActionDone
+    | DependencyWaited
     | Finished
 )
 Observer = Callable[[Event], None]
@@ -164,6 +221,9 @@ EVENT_TYPES: dict[str, type] = {
     "tile_placed": TilePlaced,
     "robot_waited": RobotWaited,
     "tick_ended": TickEnded,
+    "action_sent": ActionSent,
+    "action_done": ActionDone,
+    "dependency_waited": DependencyWaited,
     "finished": Finished,
 }
 _TYPE_NAMES = {kind: name for name, kind in EVENT_TYPES.items()}
@@ -172,6 +232,9 @@ _TYPE_NAMES = {kind: name for name, kind in EVENT_TYPES.items()}
 _CELL_FIELDS = {"pickup", "dropoff", "source", "target", "cell"}
 _CELLS_FIELDS = {"obstacles", "start_tiles", "goal_tiles", "robot_starts"}
 _OPTIONAL_INT_FIELDS = {"task"}
+_SECONDS_FIELDS = {"at", "sent_at", "done_at", "planned_at"}
+_STEP_ACTIONS = ("move", "pick", "place")
+_WHY = ("cell", "tile", "connected")
 
 
 class EventFormatError(ValueError):
@@ -261,6 +324,18 @@ def _field_from_json(event: str, name: str, value: Any) -> Any:
         if isinstance(value, bool):
             return value
         raise EventFormatError(f"{where}: expected true or false, found {_short(value)}")
+    if name in _SECONDS_FIELDS:
+        if isinstance(value, int | float) and not isinstance(value, bool) and 0 <= value < 1e12:
+            return float(value)
+        raise EventFormatError(f"{where}: expected seconds >= 0, found {_short(value)}")
+    if name == "action":
+        if value in _STEP_ACTIONS:
+            return value
+        raise EventFormatError(f"{where}: expected move, pick or place, found {_short(value)}")
+    if name == "why":
+        if value in _WHY:
+            return value
+        raise EventFormatError(f"{where}: expected cell, tile or connected, found {_short(value)}")
     if name in ("run_id", "map_name", "message"):
         if isinstance(value, str):
             return value
