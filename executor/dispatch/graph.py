@@ -137,9 +137,7 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
     for index, actions in enumerate(schedule.ticks):
         tick = index + 1
         first = len(steps)
-        for action in actions:
-            if action.kind is ActionKind.WAIT:
-                continue
+        for action in _exits_first(tick, actions, cells):
             robot = action.robot
             node = len(steps)
             kind_ticks = durations.of(action.kind)
@@ -195,8 +193,6 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
         following=following,
         makespan=schedule.makespan,
     )
-    if following:
-        check_acyclic(graph)
     return graph
 
 
@@ -211,50 +207,48 @@ def _others(steps: Sequence[Step], robot: int, needs: list[Dependency]) -> tuple
     return tuple(kept)
 
 
-def check_acyclic(graph: ActionGraph) -> None:
-    """Raise :class:`DependencyCycle` when the graph's dependencies form a cycle."""
-    # Only following moves point within a tick, so a cycle lies among the moves of one tick.
-    by_tick: dict[int, list[Step]] = {}
-    for step in graph.steps:
-        if step.action.kind is ActionKind.MOVE:
-            by_tick.setdefault(step.tick, []).append(step)
-    for tick, moves in sorted(by_tick.items()):
-        inside = {s.node for s in moves}
-        after = {s.node: [d.node for d in graph.waits[s.node] if d.node in inside] for s in moves}
-        cycle = _find_cycle(after)
-        if cycle:
-            ring = ", ".join(
-                f"robot {graph.steps[n].robot} from {list(graph.steps[n].origin)} to "
-                f"{list(graph.steps[n].cell)}"
-                for n in cycle
-            )
-            raise DependencyCycle(
-                f"tick {tick}: the robots rotate on a ring of cells ({ring}): each waits for "
-                "the next to leave, so no order carries the tick out off lockstep"
-            )
-
-
-def _find_cycle(after: dict[int, list[int]]) -> list[int]:
-    """A cycle of the graph ``after`` (node -> nodes it waits for), or []."""
-    colour: dict[int, int] = {}
-    for root in sorted(after):
-        if colour.get(root):
+def _exits_first(tick: int, actions: Sequence[Action], cells: Sequence[Cell]) -> list[Action]:
+    """The tick's actions without waits, a robot that leaves a cell before the one that enters
+    it on the same tick (so the steps' order is one the dependencies allow), or
+    :class:`DependencyCycle` for robots rotating on a ring of cells."""
+    steps = [a for a in actions if a.kind is not ActionKind.WAIT]
+    moves = {cells[a.robot]: a for a in steps if a.kind is ActionKind.MOVE}
+    if not any(a.cell in moves for a in moves.values()):
+        return steps
+    # Each cell is left by one robot at most and entered by one at most: the moves of the
+    # tick form chains (a robot enters the cell the next one leaves) and rings.
+    entered_by = {a.cell: a for a in moves.values()}
+    order: list[Action] = []
+    placed: set[int] = set()
+    for action in steps:
+        if action.robot in placed:
             continue
-        path: list[int] = []
-        stack = [(root, iter(after[root]))]
-        colour[root] = 1
-        path.append(root)
-        while stack:
-            node, children = stack[-1]
-            child = next(children, None)
-            if child is None:
-                colour[node] = 2
-                stack.pop()
-                path.pop()
-            elif colour.get(child) == 1:
-                return path[path.index(child) :]
-            elif not colour.get(child):
-                colour[child] = 1
-                path.append(child)
-                stack.append((child, iter(after.get(child, ()))))
-    return []
+        if action.kind is not ActionKind.MOVE:
+            order.append(action)
+            placed.add(action.robot)
+            continue
+        # Walk back to the head of the chain: the move whose target nobody leaves.
+        chain = [action]
+        while chain[-1].cell in moves and moves[chain[-1].cell].robot not in placed:
+            after = moves[chain[-1].cell]
+            if after is action:
+                ring = ", ".join(
+                    f"robot {a.robot} from {list(cells[a.robot])} to {list(a.cell or ())}"
+                    for a in chain
+                )
+                raise DependencyCycle(
+                    f"tick {tick}: the robots rotate on a ring of cells ({ring}): each waits "
+                    "for the next to leave, so no order carries the tick out off lockstep"
+                )
+            chain.append(after)
+        # The chain's far end leaves first; then, back along it, each robot that enters.
+        for move in reversed(chain):
+            order.append(move)
+            placed.add(move.robot)
+        # Robots entering the cell this one leaves come after it (the rest of the chain).
+        follower = entered_by.get(cells[action.robot])
+        while follower is not None and follower.robot not in placed:
+            order.append(follower)
+            placed.add(follower.robot)
+            follower = entered_by.get(cells[follower.robot])
+    return order

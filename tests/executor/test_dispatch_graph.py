@@ -6,7 +6,11 @@ from __future__ import annotations
 import pytest
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.dispatch.graph import DependencyCycle, DependencyKind, build_graph
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.settings import ExecutionSettings
 from tilebots.robots.model import Action, ActionKind
+
+from tests.executor.instances import random_instance
 
 
 def move(robot: int, row: int, col: int) -> Action:
@@ -18,7 +22,7 @@ def test_a_following_move_waits_for_the_exit_and_is_counted():
     schedule = Schedule("row", ((0, 0), (0, 1)), ((move(0, 0, 1), move(1, 0, 2)),))
     graph = build_graph(schedule)
     assert graph.following == 1
-    entry, exit_ = graph.steps
+    exit_, entry = graph.steps  # the robot that leaves first: the steps' order is a valid one
     assert (entry.robot, exit_.robot) == (0, 1)
     assert [(d.node, d.kind) for d in graph.waits[entry.node]] == [
         (exit_.node, DependencyKind.CELL)
@@ -47,3 +51,19 @@ def test_robots_rotating_on_a_ring_of_cells_are_a_cycle_named_by_robot_and_cell(
     ticks = (tuple(move(r, *ring[(r + 1) % 4]) for r in range(4)),)
     with pytest.raises(DependencyCycle, match=r"tick 1: .*robot 0 from \[0, 0\] to \[0, 1\]"):
         build_graph(Schedule("square", ring, ticks))
+
+
+@pytest.mark.parametrize("seed", [2, 3, 5, 7, 8, 10])  # instances 2 and 3 robots finish
+def test_every_step_comes_after_what_it_waits_for_on_scheduled_instances(seed):
+    problem, plan = random_instance(seed, moves=8)
+    for robots in (2, 3):
+        result = plan_schedule(problem, plan, ExecutionSettings(robots=robots))
+        assert result.schedule is not None
+        graph = build_graph(result.schedule)
+        actions = sum(a.kind is not ActionKind.WAIT for tick in result.schedule.ticks for a in tick)
+        assert len(graph) == actions
+        for step in graph.steps:
+            assert all(d.node < step.node for d in graph.waits[step.node])
+            assert all(graph.steps[d.node].robot != step.robot for d in graph.waits[step.node])
+            previous = graph.previous(step.node)
+            assert previous is None or previous < step.node
