@@ -8,6 +8,14 @@ Plans come from the GLC planner (``planner.registry``). With the shared options 
 defaults the benchmark uses its own large instances (40x40, n = 150, 10% obstacles,
 overlapping start and goal, 3 seeds); ``--size``, ``--n``, ``--obstacles`` and ``--seeds``
 override them.
+
+Then the families of ``maps/bench/multi`` (bench/families.py), on the best plans stored beside
+their maps: per family K/1 for K = 2, 3, 4 (median and worst), the makespan over its lower
+bound (median), the runs slower than with fewer robots, and where the 4 robots' ticks went
+(bench/waits.py), beside the goals (K = 4 at most 0.40 on families of 100 tiles and more,
+0.35 on the open and far-apart ones; K = 2 at most 0.60). ``--families-only`` runs only them;
+``--without`` switches executor strategies off (``executor/strategies.py``) to measure what
+they buy; ``--write-maps DIR`` writes the families' maps.
 """
 
 from __future__ import annotations
@@ -20,7 +28,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tilebots.bench.families import FAMILIES, MULTI, Family, family_instances, write_maps
 from tilebots.bench.registry import benchmark
+from tilebots.bench.waits import KINDS, NO_WAITS, Waits, waits_of
+from tilebots.bridge.cli.running import strategies_argument
 from tilebots.executor.planning import plan_schedule, plan_schedules
 from tilebots.executor.search.walks import COMPILED
 from tilebots.executor.settings import ExecutionSettings
@@ -150,19 +161,42 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="only the scheduling time of the long plan (1,000 moves) for 1 and 4 robots",
     )
+    parser.add_argument(
+        "--families-only",
+        action="store_true",
+        help="only the map families of maps/bench/multi",
+    )
+    parser.add_argument(
+        "--write-maps",
+        type=Path,
+        metavar="DIR",
+        help="write the maps of the families (committed as maps/bench/multi), stop",
+    )
+    parser.add_argument(
+        "--without",
+        type=strategies_argument,
+        default=frozenset(),
+        metavar="STRATEGY,...",
+        help="executor strategies switched off for the families (executor/strategies.py)",
+    )
 
 
-@benchmark(
-    "executor", "executor: makespan for 1-4 robots, speed-up, scheduling time", configure
-)
+@benchmark("executor", "executor: makespan for 1-4 robots, speed-up, scheduling time", configure)
 def bench_executor(args: argparse.Namespace) -> int:
     given = (args.seeds, args.size, args.n, args.obstacles)
     seeds, size, n, obstacles = OWN_INSTANCES if given == SHARED_DEFAULTS else given
     settings = GeneratorSettings(
         height=size, width=size, n=n, obstacle_density=obstacles, overlap="overlapping"
     )
+    if args.write_maps is not None:
+        written = write_maps(args.write_maps)
+        print(f"wrote {len(written)} maps to {args.write_maps}")
+        return 0
     if args.long_only:
         long_plan_lines(Problem.from_map(generate(settings, 0)))
+        return 0
+    if args.families_only:
+        families_table(ExecutionSettings(without=args.without))
         return 0
     figures = {k: Runs() for k in ROBOTS}
     sizes, source = [], ""
@@ -188,7 +222,106 @@ def bench_executor(args: argparse.Namespace) -> int:
         print_table(small, SMALL_GOALS)
     if first is not None and source == "glc":
         long_plan_lines(first)
+    if given == SHARED_DEFAULTS:
+        families_table(ExecutionSettings(without=args.without))
     return 0
+
+
+FAMILY_GOALS = {2: 0.60, 4: 0.40}
+OPEN_OR_APART_GOAL = 0.35
+GOAL_TILES = 100
+"""The 4-robot goal holds for the families' maps of at least this many tiles."""
+
+
+@dataclass
+class FamilyRuns:
+    """One family's figures: per robot count the K/1 ratios and the makespans over their
+    lower bounds, the runs slower than with fewer robots, and the 4 robots' waits."""
+
+    ratios: dict[int, list[float]] = field(default_factory=lambda: {k: [] for k in ROBOTS})
+    bounds: dict[int, list[float]] = field(default_factory=lambda: {k: [] for k in ROBOTS})
+    slower: int = 0
+    blocked: int = 0
+    waits: Waits = NO_WAITS
+    seconds: float = 0.0
+    tiles: list[int] = field(default_factory=list)
+    """The tile count of each map with a 4-robot ratio, in the order of the ratios."""
+
+
+def family_runs(family: Family, settings: ExecutionSettings, folder: Path = MULTI) -> FamilyRuns:
+    """Schedule every map of ``family`` (in ``folder``) on its stored plan for 1 to 4
+    robots."""
+    runs = FamilyRuns()
+    for problem, plan in family_instances(family, folder):
+        results = plan_schedules(problem, plan, ROBOTS, settings)
+        runs.seconds += sum(result.seconds for result in results.values())
+        makespans = {k: r.schedule.makespan for k, r in results.items() if r.schedule is not None}
+        runs.blocked += len(ROBOTS) - len(makespans)
+        if 1 not in makespans:
+            continue
+        for k, makespan in makespans.items():
+            runs.ratios[k].append(makespan / makespans[1])
+            bound = results[k].metrics.bound if results[k].metrics else None
+            if bound is not None and bound.value:
+                runs.bounds[k].append(makespan / bound.value)
+        runs.slower += sum(
+            any(makespans[j] < makespan for j in makespans if j < k)
+            for k, makespan in makespans.items()
+        )
+        if 4 in makespans:
+            runs.tiles.append(problem.n)
+        four = results[max(makespans)].schedule
+        if four is not None:
+            workspace = problem.workspace
+            tiles = [workspace.cell(cell) for cell in problem.start]
+            runs.waits += waits_of(four, tiles, settings.durations)
+    return runs
+
+
+def families_table(settings: ExecutionSettings) -> None:
+    """The families' table (module docstring)."""
+    off = f", without {','.join(sorted(settings.without))}" if settings.without else ""
+    print(
+        f"  families of maps/bench/multi, best plans stored beside the maps{off}: "
+        "K/1 median (worst), makespan over its lower bound (median), runs slower than with "
+        "fewer robots, and where the 4 robots' ticks went (share of robot-ticks; narrow: "
+        "waits on a tile with at most 2 tile neighbours)"
+    )
+    print(
+        "  family     tiles    K=2          K=3          K=4          K=4 n>=100  goal 2/4     "
+        "x bound 2/3/4    slower  scheduling  4 robots: "
+        + " ".join(f"{kind:>9}" for kind in KINDS)
+        + "    narrow"
+    )
+    for family in FAMILIES:
+        runs = family_runs(family, settings)
+        tiles = [n for n, _ in family.sizes]
+        four = OPEN_OR_APART_GOAL if family.open_or_apart else FAMILY_GOALS[4]
+        cells = "  ".join(
+            f"{statistics.median(runs.ratios[k]):.2f} ({max(runs.ratios[k]):.2f})"
+            if runs.ratios[k]
+            else "   blocked  "
+            for k in (2, 3, 4)
+        )
+        large = [
+            ratio for ratio, n in zip(runs.ratios[4], runs.tiles, strict=False) if n >= GOAL_TILES
+        ]
+        large_cell = f"{statistics.median(large):.2f}" if large else "-"
+        against = "/".join(
+            f"{statistics.median(runs.bounds[k]):.1f}" if runs.bounds[k] else "-" for k in (2, 3, 4)
+        )
+        note = f"  ({runs.blocked} blocked)" if runs.blocked else ""
+        print(
+            f"  {family.name:<10} {min(tiles):3d}-{max(tiles):<3d}  {cells}  {large_cell:>10}  "
+            f"{FAMILY_GOALS[2]:.2f}/{four:.2f}  {against:>14}  {runs.slower:7d}  "
+            f"{runs.seconds:8.1f} s            "
+            + " ".join(f"{runs.waits.share(kind):9.0%}" for kind in KINDS)
+            + f"  {runs.waits.narrow_share:8.0%}{note}"
+        )
+    print(
+        f"  (the 4-robot goal holds for maps of at least {GOAL_TILES} tiles; the worst run's K/1 "
+        "is over all the family's maps)"
+    )
 
 
 def _children_cpu() -> float:

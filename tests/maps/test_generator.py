@@ -3,6 +3,8 @@ committed random set it made."""
 
 from __future__ import annotations
 
+import hashlib
+
 import pytest
 from tilebots.bench.paper.experiments import (
     DENSITIES,
@@ -59,3 +61,84 @@ def test_the_committed_random_set_is_what_the_generator_makes():
         assert len(tile_map.obstacles) == round(
             obstacle_map_settings(density).obstacle_density * 900
         )
+
+
+EARLIER_OUTPUTS = "37fd723811e904fec1ab6c44c875c9a3e308dd5b5709892949bf5aa11c6627a1"
+"""The SHA-256 of the maps below as the generator drew them before it had layouts and
+placements (the 40x40 bench instances, the 30x30 default, a bordered disjoint one, 90 %)."""
+
+
+def test_the_default_layout_and_placement_draw_what_they_always_drew():
+    cases = [
+        GeneratorSettings(40, 40, 150, 0.1, overlap="overlapping"),
+        GeneratorSettings(30, 30, 15, 0.3),
+        GeneratorSettings(20, 20, 10, 0.2, overlap="disjoint", border=True),
+        NINETY,
+    ]
+    digest = hashlib.sha256()
+    for settings in cases:
+        for seed in range(3):
+            digest.update(render_map(generate(settings, seed)).encode())
+    assert digest.hexdigest() == EARLIER_OUTPUTS
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_touching_blobs_are_disjoint_and_touch(seed):
+    tile_map = generate(GeneratorSettings(20, 20, 30, 0.1, placement="touching"), seed)
+    start, goal = tile_map.start, tile_map.goal
+    assert len(start) == len(goal) == 30 and not start & goal
+    assert any(
+        (r + dr, c + dc) in goal for r, c in start for dr, dc in ((0, 1), (1, 0), (0, -1), (-1, 0))
+    )
+    assert len(components(start)) == len(components(goal)) == 1
+
+
+def test_apart_blobs_grow_from_opposite_corners():
+    tile_map = generate(GeneratorSettings(30, 30, 20, 0.0, placement="apart"), 0)
+    # Seeds among the twentieth of 900 cells nearest to a corner: row + column <= 8 or >= 50.
+    assert min(r + c for r, c in tile_map.start) <= 8
+    assert max(r + c for r, c in tile_map.goal) >= 50
+    assert not tile_map.start & tile_map.goal
+
+
+def test_corridors_are_the_only_free_cells():
+    settings = GeneratorSettings(12, 10, 10, 0.0, layout="corridors", spacing=4, passage=2)
+    tile_map = generate(settings, 0)
+    free = {(r, c) for r in range(12) for c in range(10)} - tile_map.obstacles
+    corridor_rows = {0, 1, 4, 5, 8, 9}
+    # Every free cell off the corridors belongs to a connector two cells wide.
+    for r, c in free - {(r, c) for r in corridor_rows for c in range(10)}:
+        assert (r, c - 1) in free or (r, c + 1) in free
+    assert {(r, c) for r in corridor_rows for c in range(10)} <= free
+    assert len(components(free)) == 1
+
+
+def test_rooms_have_walls_on_the_multiples_and_a_door_in_every_inner_wall():
+    settings = GeneratorSettings(13, 13, 10, 0.0, layout="rooms", spacing=6, passage=2)
+    tile_map = generate(settings, 4)
+    walls = tile_map.obstacles
+    assert {(0, c) for c in range(13)} <= walls and {(r, 12) for r in range(13)} <= walls
+    for left in (0, 6):  # the wall of row 6 under each room: one door of two cells
+        gaps = [c for c in range(left + 1, left + 6) if (6, c) not in walls]
+        assert len(gaps) == 2 and gaps[1] == gaps[0] + 1
+        gaps = [r for r in range(left + 1, left + 6) if (r, 6) not in walls]
+        assert len(gaps) == 2 and gaps[1] == gaps[0] + 1
+    # Rows and columns 0, 6, 12 walled (69 cells) but for 4 doors of 2 cells.
+    assert len(walls) == 69 - 8
+    free = {(r, c) for r in range(13) for c in range(13)} - walls
+    assert len(components(free)) == 1
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        (GeneratorSettings(10, 10, 4, 0.0, layout="maze"), "unknown layout 'maze'"),
+        (GeneratorSettings(10, 10, 4, 0.0, placement="near"), "placement 'near'"),
+        (GeneratorSettings(12, 13, 4, 0.0, layout="rooms", spacing=6), "multiple of spacing"),
+        (GeneratorSettings(13, 13, 4, 0.0, layout="rooms", spacing=6, passage=5), "passage"),
+        (GeneratorSettings(10, 10, 4, 0.0, layout="corridors", spacing=2, passage=2), "passage"),
+    ],
+)
+def test_a_layout_or_placement_that_cannot_be_made_is_refused(settings, message):
+    with pytest.raises(GenerationError, match=message):
+        generate(settings, 0)
