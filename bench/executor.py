@@ -15,7 +15,8 @@ bound (median), the runs slower than with fewer robots, and where the 4 robots' 
 (bench/waits.py), beside the goals (K = 4 at most 0.40 on families of 100 tiles and more,
 0.35 on the open and far-apart ones; K = 2 at most 0.60). ``--families-only`` runs only them;
 ``--without`` switches executor strategies off (``executor/strategies.py``) to measure what
-they buy; ``--write-maps DIR`` writes the families' maps.
+they buy; ``--reasons`` adds what held the 4 robots where they waited (the scheduler's
+account, ``scheduler/loop.py`` ``Hold``); ``--write-maps DIR`` writes the families' maps.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import random
 import resource
 import statistics
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,9 +34,12 @@ from tilebots.bench.families import FAMILIES, MULTI, Family, family_instances, w
 from tilebots.bench.registry import benchmark
 from tilebots.bench.waits import KINDS, NO_WAITS, Waits, waits_of
 from tilebots.bridge.cli.running import strategies_argument
+from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.planning import plan_schedule, plan_schedules
+from tilebots.executor.scheduler.loop import Hold, Scheduler
 from tilebots.executor.search.walks import COMPILED
 from tilebots.executor.settings import ExecutionSettings
+from tilebots.executor.starts import choose_starts
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.maps.mapfile import read_map
 from tilebots.planner.move import Move, check_move
@@ -167,6 +172,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="only the map families of maps/bench/multi",
     )
     parser.add_argument(
+        "--reasons",
+        action="store_true",
+        help="with the families: what held the 4 robots where they waited, per family",
+    )
+    parser.add_argument(
         "--write-maps",
         type=Path,
         metavar="DIR",
@@ -197,6 +207,8 @@ def bench_executor(args: argparse.Namespace) -> int:
         return 0
     if args.families_only:
         families_table(ExecutionSettings(without=args.without))
+        if args.reasons:
+            reasons_table()
         return 0
     figures = {k: Runs() for k in ROBOTS}
     sizes, source = [], ""
@@ -224,6 +236,8 @@ def bench_executor(args: argparse.Namespace) -> int:
         long_plan_lines(first)
     if given == SHARED_DEFAULTS:
         families_table(ExecutionSettings(without=args.without))
+        if args.reasons:
+            reasons_table()
     return 0
 
 
@@ -274,7 +288,9 @@ def family_runs(family: Family, settings: ExecutionSettings, folder: Path = MULT
         if four is not None:
             workspace = problem.workspace
             tiles = [workspace.cell(cell) for cell in problem.start]
-            runs.waits += waits_of(four, tiles, settings.durations)
+            runs.waits += waits_of(
+                four, tiles, settings.durations, results[max(makespans)].assignments
+            )
     return runs
 
 
@@ -353,4 +369,32 @@ def long_plan_lines(first: Problem) -> None:
             f"{k} robot{'s' if k > 1 else ''}: scheduling {elapsed:.2f} s, CPU {cpu:.2f} s{side} "
             f"({result.attempts} attempt{'s' if result.attempts > 1 else ''}), {figures_}"
             + ("  (goal: under 2 s)" if k == 4 else "")
+        )
+
+
+def held_waits(problem: Problem, plan: Plan, robots: int) -> Counter[Hold]:
+    """What held the robots where they stood waiting, in robot-ticks, in the first attempt
+    of the front door (every robot acting, plan order, the starts it would choose), up to
+    its end or its first stall: the scheduler's own account (``Scheduler.held``)."""
+    starts = choose_starts(problem, robots, tasks_of(plan.moves))
+    scheduler = Scheduler(problem, plan.moves, starts)
+    scheduler.run()
+    return scheduler.held
+
+
+def reasons_table() -> None:
+    """Per family, the shares of the 4 robots' waits by what held them (``held_waits``)."""
+    print(
+        "  what held the 4 robots where they waited (share of the waits, first attempt: "
+        "every robot acting, plan order; scheduler/loop.py, Hold):"
+    )
+    for family in FAMILIES:
+        held: Counter[Hold] = Counter()
+        for problem, plan in family_instances(family):
+            held += held_waits(problem, plan, 4)
+        total = sum(held.values()) or 1
+        ranked = sorted(held.items(), key=lambda item: (-item[1], item[0].name))
+        print(
+            f"  {family.name:<10} "
+            + ", ".join(f"{hold.name.lower()} {count / total:.0%}" for hold, count in ranked[:5])
         )

@@ -30,6 +30,8 @@ Inside, cells are the workspace's flat indices; the actions it emits use ``(row,
 
 from __future__ import annotations
 
+import enum
+from collections import Counter
 from collections.abc import Callable, Sequence
 
 from tilebots.executor.check.pick_rules import order_allows, safe_to_pick
@@ -46,6 +48,24 @@ from tilebots.executor.scheduler.traffic import Traffic
 from tilebots.planner.move import Move
 from tilebots.planner.problem import Problem
 from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
+
+
+class Hold(enum.Enum):
+    """What keeps a robot standing without an action on a tick (``Scheduler.held``)."""
+
+    TIMED = "a wait planned into its track (letting another pass)"
+    NO_TASK = "no task for it (the next moves are taken or held back)"
+    RELAY = "relaying, or coming to take a relayed tile"
+    CARRIER_AHEAD = "a carrier still has to cross the narrow passage ahead"
+    WAY_TO_PICKUP = "robots standing still bar its way to the pickup"
+    EARLIER_MOVES = "its move may not go ahead of earlier moves not yet picked"
+    TILE_NOT_THERE = "its tile is still carried by an earlier move"
+    ROBOT_ON_PICKUP = "a robot stands on its pickup"
+    PICK_UNSAFE = "picking now would disconnect the tiles or strand a tile in flight"
+    WAY_TO_DROPOFF = "robots bar the way to its dropoff"
+    DROPOFF_TAKEN = "its dropoff still holds the tile picked from there"
+    UNDECIDED = "none of the above (its decision led to no action)"
+
 
 DEFAULT_SETTINGS = SchedulerSettings()
 """The settings of a scheduler given none."""
@@ -124,6 +144,10 @@ class Scheduler:
             self.stall_searches = attempt.searches
         self.ticks: list[tuple[Action, ...]] = []
         self.waits = [Action.wait(r.robot) for r in self.runners]  # values: one per robot
+        self.holding: list[Hold] = [Hold.UNDECIDED] * count
+        """What held each robot at its last decision (a sleeping robot's still holds)."""
+        self.held: Counter[Hold] = Counter()
+        """Robot-ticks a robot stood waiting, by what held it (where robots wait and why)."""
         self.moves_to: dict[tuple[int, int], Action] = {}  # by robot and cell, made once
         self.sleepers = Sleepers(
             self.ground,
@@ -288,6 +312,7 @@ class Scheduler:
         stands = self.ground.stands(dropoff)
         if runner.cell in stands:
             runner.blocked = 0
+            self._hold(runner, Hold.DROPOFF_TAKEN)
             if not self.ground.has_tile(dropoff):  # the tile picked from here has left
                 self.traffic.start(runner, tick, ActionKind.PLACE, dropoff, Phase.PLACING)
             return
@@ -298,6 +323,7 @@ class Scheduler:
         if self.traffic.route(runner, tick, dict.fromkeys(targets, 0)):
             runner.blocked = 0
             return
+        self._hold(runner, Hold.WAY_TO_DROPOFF)
         runner.blocked += 1
         if self.settings.relays and runner.blocked >= self.relay_patience:
             runner.relay = self.relays.plan(runner, dropoff)
@@ -323,8 +349,10 @@ class Scheduler:
             best = table.get(runner.cell, here)
         if here is None or (best is not None and best < here):
             # Not next to the pickup yet, or another stand makes walk plus carry shorter.
+            self._hold(runner, Hold.CARRIER_AHEAD)
             if not traffic.crosses_carriers(runner, tick, stands):
                 routed = traffic.route(runner, tick, costs)
+                self._hold(runner, Hold.WAY_TO_PICKUP if not routed else Hold.UNDECIDED)
                 if here is None and runner.phase is Phase.COLLECTING:
                     runner.blocked = 0 if routed else runner.blocked + 1
                     if runner.blocked >= self.relay_patience and self.relays.pass_on(
@@ -335,18 +363,25 @@ class Scheduler:
                 return  # on its way; a robot kept on its stand by the others picks from there
         if runner.phase is Phase.FETCHING:
             if task.index != book.next_pick and not book.may_jump(task, ground, self.runners):
+                self._hold(runner, Hold.EARLIER_MOVES)
                 return
             if not order_allows(task, book.done, ground.resting.values()):
+                self._hold(runner, Hold.TILE_NOT_THERE)
                 return
         on_tile = [r for r in self.runners if r.cell == task.pickup]
         if any(r.track.end >= tick and r.track.uses(task.pickup, tick - 1) for r in self.runners):
             traffic.until = tick + 1  # a robot on its way over the pickup, or off it
         if on_tile:
+            self._hold(runner, Hold.ROBOT_ON_PICKUP)
             if on_tile[0].free(tick):
                 rather = traffic.kept_clear() | set(stands)
                 traffic.step_aside(on_tile[0], tick, {task.pickup}, rather)
             return
-        if self._safe_to_pick(task) and self._may_carry(runner, task, tick):
+        if not self._safe_to_pick(task):
+            self._hold(runner, Hold.PICK_UNSAFE)
+        elif not self._may_carry(runner, task, tick):
+            self._hold(runner, Hold.WAY_TO_DROPOFF)
+        else:
             traffic.start(runner, tick, ActionKind.PICK, task.pickup, Phase.PICKING)
             ground.begin_pick(task.pickup, task.index)
             book.commit(task.index)
@@ -411,6 +446,21 @@ class Scheduler:
         runner.blocked += 1
         return False
 
+    # Where robots wait and why -------------------------------------------------------------
+
+    def _hold(self, runner: Runner, hold: Hold) -> None:
+        self.holding[runner.robot] = hold
+
+    def _held(self, runner: Runner, tick: int) -> Hold:
+        """What holds ``runner``, standing without an action on ``tick``."""
+        if runner.track.end >= tick:
+            return Hold.TIMED  # a wait planned into its track, to let another pass
+        if runner.phase is Phase.IDLE and runner.meeting is None:
+            return Hold.NO_TASK
+        if runner.phase is Phase.RELAYING or runner.meeting is not None:
+            return Hold.RELAY
+        return self.holding[runner.robot]
+
     # Output --------------------------------------------------------------------------------
 
     def _emit(self, tick: int) -> None:
@@ -438,6 +488,7 @@ class Scheduler:
                 runner.cell = here
             else:
                 actions.append(waits[runner.robot])
+                self.held[self._held(runner, tick)] += 1
         for runner in finished:
             self._finish_action(runner, tick)
         self.ticks.append(tuple(actions))

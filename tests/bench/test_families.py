@@ -4,16 +4,20 @@ plans beside them are valid, and the bench's figures per family add up."""
 from __future__ import annotations
 
 import pytest
-from tilebots.bench.executor import family_runs, glc_plan
+from tilebots.bench.executor import family_runs, glc_plan, held_waits
 from tilebots.bench.families import FAMILIES, MULTI, Family, family_instances
 from tilebots.bridge.cli import main
+from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.planning import plan_schedules
+from tilebots.executor.scheduler.loop import Hold, Scheduler
 from tilebots.executor.settings import ExecutionSettings
+from tilebots.executor.starts import choose_starts
 from tilebots.maps.generator import GeneratorSettings
 from tilebots.maps.mapfile import read_map, render_map
 from tilebots.planner.plan import PlanDocument, read_plan
 from tilebots.planner.problem import Problem
 from tilebots.planner.validator import validate_document
+from tilebots.robots.model import ActionKind
 
 from tests.executor.checker import problems_of
 
@@ -84,3 +88,15 @@ def test_an_unknown_strategy_is_one_line(capsys):
     assert status == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "unknown strategy 'teleport'" in err
+
+
+def test_held_waits_tell_every_wait_of_the_first_attempt():
+    tile_map = TINY.maps()[0]
+    problem = Problem.from_map(tile_map)
+    plan = glc_plan(problem)
+    held = held_waits(problem, plan, 2)
+    starts = choose_starts(problem, 2, tasks_of(plan.moves))
+    scheduling = Scheduler(problem, plan.moves, starts).run()
+    waits = sum(a.kind is ActionKind.WAIT for tick in scheduling.ticks for a in tick)
+    assert sum(held.values()) == waits > 0
+    assert set(held) <= set(Hold)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from tilebots.bench.waits import waits_of
+from tilebots.executor.core.records import Assignment
 from tilebots.executor.core.schedule import Schedule
 from tilebots.robots.model import UNIT_DURATIONS, Action, ActionKind, Durations
 
@@ -42,3 +43,17 @@ def test_waits_add_up():
     one = waits_of(SCHEDULE, TILES, UNIT_DURATIONS)
     both = one + one
     assert both.total == 32 and both.narrow == 8 and both.ticks["done"] == 2
+
+
+def test_assignments_tell_idle_from_fetching():
+    # Robot 0 got its first task at tick 1 and its second only at tick 6 (its 6th tick):
+    # tick 1 waits with the task (fetching), tick 5 waits without one (idle).
+    given = (Assignment(1, 0, 0, (0, 0), (0, 0)), Assignment(6, 0, 1, (0, 0), (0, 0)))
+    waits = waits_of(SCHEDULE, TILES, UNIT_DURATIONS, given)
+    assert waits.ticks["fetching"] == 1 and waits.ticks["idle"] == 1
+    assert waits.ticks["unstarted"] == 0
+    # Given at tick 2 (the pick's tick), the first wait had no task yet.
+    late = (Assignment(2, 0, 0, (0, 0), (0, 0)), Assignment(5, 0, 1, (0, 0), (0, 0)))
+    waits = waits_of(SCHEDULE, TILES, UNIT_DURATIONS, late)
+    assert waits.ticks["unstarted"] == 1 and waits.ticks["fetching"] == 1
+    assert waits.ticks["idle"] == 0
