@@ -15,8 +15,9 @@ bound (median), the runs slower than with fewer robots, and where the 4 robots' 
 (bench/waits.py), beside the goals (K = 4 at most 0.40 on families of 100 tiles and more,
 0.35 on the open and far-apart ones; K = 2 at most 0.60). ``--families-only`` runs only them;
 ``--without`` switches executor strategies off (``executor/strategies.py``) to measure what
-they buy; ``--reasons`` adds what held the 4 robots where they waited (the scheduler's
-account, ``scheduler/loop.py`` ``Hold``); ``--write-maps DIR`` writes the families' maps.
+they buy; ``--per-map`` adds each map's makespans, ``--reasons`` what held the 4 robots where
+they waited (the scheduler's account, ``scheduler/loop.py`` ``Hold``); ``--write-maps DIR``
+writes the families' maps.
 """
 
 from __future__ import annotations
@@ -172,6 +173,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="only the map families of maps/bench/multi",
     )
     parser.add_argument(
+        "--per-map",
+        action="store_true",
+        help="with the families: every map's makespans for 1 to 4 robots",
+    )
+    parser.add_argument(
         "--reasons",
         action="store_true",
         help="with the families: what held the 4 robots where they waited, per family",
@@ -206,7 +212,7 @@ def bench_executor(args: argparse.Namespace) -> int:
         long_plan_lines(Problem.from_map(generate(settings, 0)))
         return 0
     if args.families_only:
-        families_table(ExecutionSettings(without=args.without))
+        families_table(ExecutionSettings(without=args.without), args.per_map)
         if args.reasons:
             reasons_table()
         return 0
@@ -235,7 +241,7 @@ def bench_executor(args: argparse.Namespace) -> int:
     if first is not None and source == "glc":
         long_plan_lines(first)
     if given == SHARED_DEFAULTS:
-        families_table(ExecutionSettings(without=args.without))
+        families_table(ExecutionSettings(without=args.without), args.per_map)
         if args.reasons:
             reasons_table()
     return 0
@@ -260,6 +266,8 @@ class FamilyRuns:
     seconds: float = 0.0
     tiles: list[int] = field(default_factory=list)
     """The tile count of each map with a 4-robot ratio, in the order of the ratios."""
+    makespans: list[tuple[str, int, dict[int, int]]] = field(default_factory=list)
+    """Per map: its name, its plan's moves and the makespan by robot count."""
 
 
 def family_runs(family: Family, settings: ExecutionSettings, folder: Path = MULTI) -> FamilyRuns:
@@ -271,6 +279,7 @@ def family_runs(family: Family, settings: ExecutionSettings, folder: Path = MULT
         runs.seconds += sum(result.seconds for result in results.values())
         makespans = {k: r.schedule.makespan for k, r in results.items() if r.schedule is not None}
         runs.blocked += len(ROBOTS) - len(makespans)
+        runs.makespans.append((problem.name, len(plan.moves), makespans))
         if 1 not in makespans:
             continue
         for k, makespan in makespans.items():
@@ -294,8 +303,8 @@ def family_runs(family: Family, settings: ExecutionSettings, folder: Path = MULT
     return runs
 
 
-def families_table(settings: ExecutionSettings) -> None:
-    """The families' table (module docstring)."""
+def families_table(settings: ExecutionSettings, per_map: bool = False) -> None:
+    """The families' table (module docstring); ``per_map``: each map's makespans too."""
     off = f", without {','.join(sorted(settings.without))}" if settings.without else ""
     print(
         f"  families of maps/bench/multi, best plans stored beside the maps{off}: "
@@ -334,6 +343,9 @@ def families_table(settings: ExecutionSettings) -> None:
             + " ".join(f"{runs.waits.share(kind):9.0%}" for kind in KINDS)
             + f"  {runs.waits.narrow_share:8.0%}{note}"
         )
+        for name, moves, makespans in runs.makespans if per_map else ():
+            figures = " / ".join(str(makespans.get(k, "blocked")) for k in ROBOTS)
+            print(f"    {name}: {moves} moves, makespan for 1 / 2 / 3 / 4 robots {figures}")
     print(
         f"  (the 4-robot goal holds for maps of at least {GOAL_TILES} tiles; the worst run's K/1 "
         "is over all the family's maps)"

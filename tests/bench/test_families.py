@@ -70,6 +70,7 @@ def test_family_runs_are_the_schedules_of_every_robot_count(tmp_path):
     robot_ticks = 0
     for problem, plan in family_instances(TINY, tmp_path):
         results = plan_schedules(problem, plan, (1, 2, 3, 4), ExecutionSettings())
+        makespans = {k: result.schedule.makespan for k, result in results.items()}
         one = results[1].schedule.makespan
         for k, result in results.items():
             assert problems_of(problem, result.schedule) == []
@@ -77,6 +78,7 @@ def test_family_runs_are_the_schedules_of_every_robot_count(tmp_path):
         robot_ticks += 4 * results[4].schedule.makespan
     assert runs.ratios == expected and runs.ratios[1] == [1.0]
     assert runs.waits.total == robot_ticks and runs.tiles == [8]
+    assert runs.makespans == [(problem.name, len(plan.moves), makespans)]
     assert all(ratio >= 1.0 for k in (2, 3, 4) for ratio in runs.bounds[k])
 
 
