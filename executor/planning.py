@@ -316,7 +316,17 @@ def _result(call: Call, candidate: Candidate, seconds: float) -> ExecutionResult
         return ExecutionResult(status=ExecutionStatus.BLOCKED, message=scheduling.message, **work)
     schedule = Schedule(problem.name, cells, scheduling.ticks)
     metrics = measure(schedule, settings.durations, len(plan.moves))
-    bound = makespan_bound(workspace, candidate.executed.moves, settings.robots, settings.durations)
+    # The executed order is the order of the picks, from these starts (any start tiles when
+    # they were chosen).
+    bound = makespan_bound(
+        workspace,
+        candidate.executed.moves,
+        settings.robots,
+        settings.durations,
+        starts=() if call.chosen else candidate.starts,
+        start_tiles=problem.start.cells,
+        ordered=True,
+    )
     metrics = metrics.with_bound(bound)
     if settings.compare_single and settings.robots > 1:
         # The baseline is what `--robots 1` itself gives (its own start choice, its schedule

@@ -130,7 +130,11 @@ class Search:
         known = self.floors.get(key)
         if known is None or known[0] is not plan:
             if robots:
-                bound = makespan_bound(problem.workspace, plan.moves, robots, durations).value
+                # Any starts and any order of the picks: the attempts may reorder the moves.
+                bound = makespan_bound(
+                    problem.workspace, plan.moves, robots, durations,
+                    start_tiles=problem.start.cells,
+                ).value  # fmt: skip
             else:
                 bound = single_robot_bound(problem.workspace, plan.moves, durations)
             known = self.floors[key] = (plan, bound)
