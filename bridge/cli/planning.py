@@ -12,6 +12,7 @@ import time
 from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli import viewing
+from tilebots.bridge.cli.choosing import add_objective_argument, objective_of
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.progress import PlanningProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
@@ -100,6 +101,13 @@ def register(commands: argparse._SubParsersAction) -> None:
     plan = commands.add_parser("plan", help="plan a reconfiguration and write a plan file")
     plan.add_argument("map", help="a .map file")
     add_planner_arguments(plan)
+    plan.add_argument(
+        "--robots",
+        type=int,
+        default=1,
+        help="robots the plan is for (more than one: chosen by its schedule, --objective)",
+    )
+    add_objective_argument(plan)
     plan.add_argument(
         "-o", "--output", default=None, help="plan file to write (- for standard output)"
     )
@@ -258,14 +266,19 @@ def run_plan(args: argparse.Namespace) -> int:
         planned = plan_for_command(args, problem, progress=progress)
     if planned is None:
         return 1
-    _, document, elapsed = planned
+    result, document, elapsed = planned
     line = summary(args.planner, document, elapsed)
+    chosen = for_robots(args, problem, result.plan, document)
     # With the plan on standard output, the summary is a diagnostic.
     to_stdout = args.output is not None and is_stdout(args.output)
+    if chosen is not None:
+        document, lines = chosen
     if args.output is not None:
         write_plan(document, args.output, [args.map])
         if not to_stdout:
             line += f" -> {args.output}"
+    if chosen is not None:
+        line = "\n".join([line, *lines])
     print(line, file=sys.stderr if to_stdout else sys.stdout, flush=True)
     if document.stats.get("interrupted"):
         stop = Stopped(requested_signal() or 2)
@@ -273,3 +286,24 @@ def run_plan(args: argparse.Namespace) -> int:
         print(f"tilebots: {stop.describe()}: the best plan so far is {where}", file=sys.stderr)
         return stop.status
     return 0
+
+
+def for_robots(
+    args: argparse.Namespace, problem: Problem, plan, document: PlanDocument
+) -> tuple[PlanDocument, list[str]] | None:
+    """`plan --robots K` by the objective (bridge/cli/choosing.py): the document to write and
+    the lines that say how it was chosen; ``None`` where the planner's plan stays as it is
+    (the total cost objective)."""
+    from tilebots.bridge.cli.choosing import choose
+    from tilebots.bridge.cli.running import SCHEDULE_BUDGET
+    from tilebots.executor.objective import Objective
+    from tilebots.executor.results import ExecutionStatus
+    from tilebots.executor.settings import ExecutionSettings
+
+    if objective_of(args, args.robots) is Objective.TOTAL:
+        return None
+    settings = ExecutionSettings(args.robots, time_budget=SCHEDULE_BUDGET)
+    _, document, result, lines = choose(args, problem, plan, document, settings)
+    if result is not None and result.status is ExecutionStatus.REFUSED:
+        raise CommandError(f"plan: {result.message}")
+    return document, lines

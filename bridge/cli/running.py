@@ -15,6 +15,7 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli import viewing
+from tilebots.bridge.cli.choosing import add_objective_argument, choose
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.inspect import warn_if_other_map
 from tilebots.bridge.cli.network import (
@@ -59,6 +60,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     run.add_argument("--plan", default=None, help="a tilebots-plan/1 file to execute")
     add_planner_arguments(run, required=False)
     run.add_argument("--robots", type=int, default=1, help="number of robots (k)")
+    add_objective_argument(run)
     run.add_argument(
         "--start",
         type=cell_argument,
@@ -255,13 +257,15 @@ def run_run(args: argparse.Namespace) -> int:
         args.durations = Durations(args.move_ticks, args.pick_ticks, args.place_ticks)
     except ValueError as error:
         raise CommandError(str(error)) from None
+    if args.plan is not None and args.objective == "makespan":
+        raise CommandError(
+            "run: --objective makespan chooses among the planners' plans, not with --plan"
+        )
     planned = plan_to_execute(args, problem)
     if isinstance(planned, int):
         return planned
     plan, document = planned
     document = replace(document, run_id=args.run_id)
-    if args.plan_out is not None:
-        write_plan(document, args.plan_out, inputs)
     starts = tuple(args.start) if args.start else None
     settings = ExecutionSettings(
         args.robots,
@@ -273,7 +277,15 @@ def run_run(args: argparse.Namespace) -> int:
         without=args.without,
         **({} if args.segment_moves is None else {"segment_moves": args.segment_moves}),
     )
-    result = plan_schedule(problem, plan, settings)
+    result = None
+    if args.plan is None:
+        plan, document, result, lines = choose(args, problem, plan, document, settings)
+        if lines and not args.json:
+            print("\n".join(lines), file=report_stream(args))
+    if args.plan_out is not None:
+        write_plan(document, args.plan_out, inputs)
+    if result is None:
+        result = plan_schedule(problem, plan, settings)
     if result.status is ExecutionStatus.REFUSED or result.status is ExecutionStatus.INVALID_PLAN:
         raise CommandError(f"run: {result.message}")
     if result.status is ExecutionStatus.BLOCKED:
