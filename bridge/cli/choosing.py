@@ -61,7 +61,8 @@ def candidate_offers(
     from tilebots.planner.termination import Never, TimeLimit
 
     offers = [Offer(args.planner, plan, int((document.cost or {})["total"]))]
-    options = options_from(args)
+    # The others as they come: `--improve` is the named planner's (its time is spent).
+    options = replace(options_from(args), improve=None)
     runs = [("glc", "glc", options, Never()), ("mwpm", "mwpm", options, Never())]
     if args.planner in ("rrt*", "best"):
         seconds = (options.time_limit or DEFAULT_SECONDS) * RRT_SHARE

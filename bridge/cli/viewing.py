@@ -117,7 +117,9 @@ def planning_progress(
 ) -> Callable[[Progress], None] | None:
     """``progress`` with the planning logger of the run's recording (if any) called after it."""
     session = getattr(args, "rerun_session", None)
-    logger = None if session is None else session.planning_progress(_run_id(args), problem, planner)
+    # A planner followed by the improver (`--improve`) draws the tree of the planner it wraps.
+    traced = getattr(planner, "planner", planner)
+    logger = None if session is None else session.planning_progress(_run_id(args), problem, traced)
     if logger is None or progress is None:
         return logger or progress
 

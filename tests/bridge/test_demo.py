@@ -31,6 +31,11 @@ def test_the_demo_plans_executes_over_zenoh_and_records(tmp_path):
     for needle in ("lower bound", "total bound", "makespan", "speed-up", "journal ->",
                    "recording ->"):  # fmt: skip
         assert needle in out, needle
+    # RRT* and then the improver: cheaper than the 3,000-node tree's own plan (58 on map1);
+    # for 3 robots the plan whose schedule is shortest is run, and the output says which.
+    planned = out.splitlines()[0]
+    assert planned.startswith("rrt*: total ") and int(planned.split()[2]) < 58, planned
+    assert "objective makespan, 3 robots: " in out
     recording = tmp_path / f"demo-{run_id}.rrd"
     verify(recording)
     entities = chunks(recording)
@@ -45,3 +50,15 @@ def test_the_demo_plans_executes_over_zenoh_and_records(tmp_path):
     # The bridges were reaped: no process of this run is left.
     left = subprocess.run(["pgrep", "-f", f"bridge --run {run_id}"], capture_output=True)
     assert left.returncode == 1, left.stdout
+
+
+def test_the_demo_asks_for_the_improver_and_passes_the_objective_on():
+    from tilebots.bridge.cli import build_parser
+    from tilebots.bridge.cli.demo import demo_argv
+
+    args = build_parser().parse_args(["demo", "--objective", "total", "--out", "."])
+    argv = demo_argv(args, "R1")
+    assert argv[argv.index("--planner") + 1] == "rrt*" and "--init-solution" in argv
+    assert argv[argv.index("--nodes") + 1] == "3000" and argv[argv.index("--improve") + 1] == "10"
+    assert argv[argv.index("--objective") + 1] == "total"
+    assert "--objective" not in demo_argv(build_parser().parse_args(["demo"]), "R1")
