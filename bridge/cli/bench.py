@@ -14,6 +14,7 @@ BENCHMARK_MODULES: tuple[str, ...] = (
     "tilebots.bench.optimality",
     "tilebots.bench.quality",
     "tilebots.bench.executor",
+    "tilebots.bench.bounds",
     "tilebots.bench.rerun",
     "tilebots.bench.scale",
     "tilebots.bench.zenoh",

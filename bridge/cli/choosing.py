@@ -2,9 +2,11 @@
 the plan whose schedule is shortest among the planners' candidates (executor/objective.py).
 
 The candidates are the named planner's plan, then GLC's and MWPMexpand's (global, seconds on
-large maps) and, after an RRT* or `best` planner, seeded RRT* runs with the next seeds, each
-given a quarter of ``--time-limit`` (5 s without one). Every candidate is scheduled as `run`
-would schedule it; the plan file says which won, with every candidate's makespan and total.
+large maps), after an RRT* or `best` planner seeded RRT* runs with the next seeds, each given
+a quarter of ``--time-limit`` (5 s without one), and last GLC's and MWPMexpand's plans of the
+problem backwards (``G -> S0``), reversed: their moves taken from the other end. Every
+candidate is scheduled as `run` would schedule it; the plan file says which won, with every
+candidate's makespan and total.
 
 The planner and executor modules are imported when a command runs, not when the parser is
 built, so that ``tilebots --help`` starts fast.
@@ -58,6 +60,7 @@ def candidate_offers(
     from tilebots.bridge.cli.planning import options_from
     from tilebots.executor.objective import Offer
     from tilebots.planner.registry import make_planner
+    from tilebots.planner.reversal import backwards, reversed_plan
     from tilebots.planner.termination import Never, TimeLimit
 
     offers = [Offer(args.planner, plan, int((document.cost or {})["total"]))]
@@ -75,6 +78,13 @@ def candidate_offers(
         result = make_planner(name, planner_options).solve(problem, termination)
         if result.plan is not None and result.cost is not None:
             offers.append(Offer(label, result.plan, int(result.cost.total)))
+    # The same global planners backwards (planner/reversal.py): their moves from the other end.
+    back = backwards(problem)
+    for name in ("glc", "mwpm"):
+        result = make_planner(name, options).solve(back, Never())
+        if result.plan is not None:
+            forward = reversed_plan(result.plan)
+            offers.append(Offer(f"{name} backwards", forward, forward.cost(problem).total))
     return offers
 
 

@@ -45,6 +45,7 @@ def test_plan_for_two_robots_writes_the_shorter_schedules_plan(map_file, tmp_pat
         "optimal": 9,
         "glc": 7,
         "mwpm": 10,
+        "glc backwards": 11,
     }
     problem = Problem.from_map(read_map(map_file))
     assert validate_document(problem, read_plan(out)).valid

@@ -6,13 +6,13 @@ from __future__ import annotations
 
 from math import comb
 
+from tilebots.bench.bounds import former_bound
 from tilebots.executor.core.bounds import (
     makespan_bound,
     move_work,
     relayed_span,
     single_robot_bound,
 )
-from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.joint.search import JointStatus, joint_search, start_situation
 from tilebots.executor.planning import plan_schedule
 from tilebots.executor.settings import ExecutionSettings
@@ -132,17 +132,11 @@ def test_the_exact_joint_search_never_beats_the_bound_and_meets_it_where_tight()
     # ticks (the tiles being identical, a carrier may place on any dropoff in flight).
     problem, plan = corridor_instance(19, moves=5)
     assert optimum(problem, plan, 2)[0] == 13
-    works = [move_work(problem.workspace, m, Durations()) for m in plan.moves]
-    chains: list[int] = []
-    for task in tasks_of(plan.moves):
-        chains.append(works[task.index] + (0 if task.waits_for is None else chains[task.waits_for]))
-    assert (
-        max(chains) == 24
-        and makespan_bound(
-            problem.workspace, plan.moves, 2, Durations(), start_tiles=problem.start.cells
-        ).value
-        <= 13
+    assert former_bound(problem.workspace, plan.moves, 2) == 24
+    now = makespan_bound(
+        problem.workspace, plan.moves, 2, Durations(), start_tiles=problem.start.cells
     )
+    assert now.value <= 13
 
 
 def test_no_schedule_beats_the_bound():
