@@ -110,7 +110,7 @@ def choose(
     choice = choose_plan(problem, offers, settings, objective)
     if choice.status is not ChoiceStatus.CHOSEN or choice.best is None:
         # Nothing to choose from: the planner's plan goes on, and its own result says why.
-        return plan, document, choice.scored[0].result, report(choice, settings.robots)
+        return plan, document, choice.scored[0].result, []
     best = choice.best
     if best.offer.plan is not plan:
         check = validate_plan(problem, best.offer.plan)
@@ -148,8 +148,7 @@ def report(choice: Choice, robots: int) -> list[str]:
         for s in choice.scored
     )
     best = choice.best
-    if best is None:
-        return [f"objective makespan, {robots} robots: no candidate could be scheduled: {shown}"]
+    assert best is not None
     lines = [
         f"objective makespan, {robots} robots: {best.offer.name} chosen, {best.makespan} ticks, "
         f"total {best.offer.total} (candidates: {shown})"

@@ -41,6 +41,13 @@ def register(commands: argparse._SubParsersAction) -> None:
     demo.add_argument("--out", default=".", help="folder for the recording and files")
     demo.add_argument("--spawn", action="store_true", help="also open a Rerun viewer")
     demo.add_argument("--quiet", action="store_true", help="no progress on the terminal")
+    demo.add_argument(
+        "--improve",
+        type=float,
+        default=DEMO_IMPROVE,
+        metavar="SECONDS",
+        help=f"seconds of the improver after RRT* (default {DEMO_IMPROVE})",
+    )
     add_objective_argument(demo)
     demo.set_defaults(run=run_demo)
 
@@ -60,7 +67,7 @@ def demo_argv(args: argparse.Namespace, run_id: str) -> list[str]:
     argv = [
         "run", str(bundled_map(args.map)), "--robots", str(args.robots), "--zenoh",
         "--planner", "rrt*", "--init-solution", "--nodes", str(DEMO_NODES),
-        "--improve", str(DEMO_IMPROVE), "--time-limit", str(DEMO_TIME_LIMIT),
+        "--improve", f"{args.improve:g}", "--time-limit", str(DEMO_TIME_LIMIT),
         "--run-id", run_id, "--plan-out", f"{stem}.plan.json",
         "--schedule-out", f"{stem}.schedule.json", "--journal", f"{stem}.journal",
         "--save", f"{stem}.rrd",

@@ -22,7 +22,7 @@ PAPER = Path(__file__).resolve().parents[2] / "maps" / "paper"
 
 def test_the_demo_plans_executes_over_zenoh_and_records(tmp_path):
     done = subprocess.run(
-        [sys.executable, "-m", "tilebots.bridge.cli", "demo", "--robots", "3"],
+        [sys.executable, "-m", "tilebots.bridge.cli", "demo", "--robots", "3", "--improve", "3"],
         cwd=tmp_path, capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
@@ -60,5 +60,7 @@ def test_the_demo_asks_for_the_improver_and_passes_the_objective_on():
     argv = demo_argv(args, "R1")
     assert argv[argv.index("--planner") + 1] == "rrt*" and "--init-solution" in argv
     assert argv[argv.index("--nodes") + 1] == "3000" and argv[argv.index("--improve") + 1] == "10"
+    shorter = demo_argv(build_parser().parse_args(["demo", "--improve", "2.5"]), "R1")
+    assert shorter[shorter.index("--improve") + 1] == "2.5"
     assert argv[argv.index("--objective") + 1] == "total"
     assert "--objective" not in demo_argv(build_parser().parse_args(["demo"]), "R1")
