@@ -312,12 +312,17 @@ def run_run(args: argparse.Namespace) -> int:
         )  # fmt: skip
     else:
         result = drive(problem, plan, result, args.durations, observers, run_id=args.run_id)
-    return report_run(args, result, len(plan.moves), journal)
+    return report_run(args, result, len(plan.moves), journal, document.stats.get("objective"))
 
 
 def report_run(
-    args: argparse.Namespace, result: ExecutionResult, moves: int, journal: str | None
+    args: argparse.Namespace,
+    result: ExecutionResult,
+    moves: int,
+    journal: str | None,
+    objective: dict | None = None,
 ) -> int:
+    """The run's report (``objective``: how the plan was chosen, for ``--json``)."""
     from tilebots.executor.results import ExecutionStatus
 
     if result.status is ExecutionStatus.ROBOT_FAILED:
@@ -333,7 +338,8 @@ def report_run(
     }
     files = {name: path for name, path in files.items() if path}
     if args.json:
-        print(json.dumps(report_json(result, moves) | {"run_id": args.run_id} | files),
+        chosen = {} if objective is None else {"objective": objective}
+        print(json.dumps(report_json(result, moves) | {"run_id": args.run_id} | files | chosen),
               file=report_stream(args))  # fmt: skip
     else:
         lines = report_lines(result, moves, args.schedule_out, args.run_id)

@@ -8,10 +8,13 @@ import json
 
 import pytest
 from tilebots.bridge.cli import main
+from tilebots.executor.core.schedule import read_schedule
 from tilebots.maps.mapfile import read_map
 from tilebots.planner.plan import read_plan
 from tilebots.planner.problem import Problem
 from tilebots.planner.validator import validate_document
+
+from tests.executor.checker import problems_of
 
 # The optimal plan costs 10 and takes 2 robots 9 ticks; GLC's costs 11 and takes them 7
 # (tests/executor/test_objective.py).
@@ -63,14 +66,25 @@ def test_the_total_objective_and_one_robot_keep_the_planners_plan(map_file, tmp_
 
 
 def test_run_for_two_robots_runs_the_chosen_plan(map_file, tmp_path, capsys):
-    plan_out = tmp_path / "run-plan.json"
+    plan_out, schedule_out = tmp_path / "run-plan.json", tmp_path / "schedule.json"
     argv = ["run", str(map_file), "--planner", "optimal", "--robots", "2", "--plan-out",
-            str(plan_out), "--schedule-budget", "none"]  # fmt: skip
+            str(plan_out), "--schedule-out", str(schedule_out),
+            "--schedule-budget", "none"]  # fmt: skip
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "objective makespan, 2 robots: glc chosen, 7 ticks" in out
     assert "makespan 7 ticks" in out
     assert json.loads(plan_out.read_text())["planner"]["name"] == "glc"
+    problem = Problem.from_map(read_map(map_file))
+    assert validate_document(problem, read_plan(plan_out)).valid
+    schedule = read_schedule(schedule_out)
+    assert schedule.makespan == 7 and problems_of(problem, schedule) == []
+    argv += ["--json"]
+    plan_out.unlink()
+    schedule_out.unlink()
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["makespan"] == 7 and report["objective"]["chosen"] == "glc"
 
 
 def test_refusals_are_one_line(map_file, tmp_path, capsys):
