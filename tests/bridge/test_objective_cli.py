@@ -108,3 +108,18 @@ def test_refusals_are_one_line(map_file, tmp_path, capsys):
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and needle in err, err
     assert not (tmp_path / "six.json").exists()
+
+
+def test_the_same_seed_gives_the_same_plan_for_the_robots(map_file, tmp_path, capsys):
+    files = []
+    for name in ("a.json", "b.json"):
+        out = tmp_path / name
+        argv = ["plan", str(map_file), "--planner", "rrt*", "--nodes", "200", "--seed", "3",
+                "--robots", "2", "--run-id", "R1", "-o", str(out)]  # fmt: skip
+        assert main(argv) == 0
+        document = json.loads(out.read_text())
+        files.append((document["moves"], document["stats"]["objective"]))
+    capsys.readouterr()
+    assert files[0] == files[1]
+    names = [c["planner"] for c in files[0][1]["candidates"]]
+    assert names[0] == "rrt*" and len(names) >= 2
