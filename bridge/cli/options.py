@@ -74,6 +74,7 @@ RANGES: dict[str, Range] = {
     "place_ticks": TICKS,
     "schedule_budget": Range(0.0, 86_400.0, integer=False, open_low=True),
     "segment_moves": Range(0, 1_000_000),
+    "delay_seed": Range(0, 2**63 - 1),
     # benchmarks
     "seeds": Range(1, 1_000),
     "size": Range(2, MAX_SIDE),

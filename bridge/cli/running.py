@@ -15,6 +15,13 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli import viewing
+from tilebots.bridge.cli.dispatching import (
+    add_dispatch_arguments,
+    dispatch_line,
+    dispatch_outputs,
+    dispatch_wanted,
+    drive_dispatched,
+)
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.inspect import warn_if_other_map
 from tilebots.bridge.cli.network import (
@@ -123,6 +130,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     shaping["run_id"] = (None, ("--run-id",))
     add_quiet_argument(run)
     add_zenoh_arguments(run)
+    add_dispatch_arguments(run)
     # How the run is networked is the journal's too (a resume listens and connects as the run
     # did); --bridges may still say how its robots are driven now.
     for action in run._actions:
@@ -206,7 +214,7 @@ def check_run_outputs(args: argparse.Namespace) -> None:
             ("--plan-out", args.plan_out),
             ("--executed-plan-out", args.executed_plan_out),
         )
-    ]
+    ] + dispatch_outputs(args)
     journal = None
     if wants_zenoh(args) or args.journal is not None:
         journal = args.journal if args.journal is not None else default_journal(args)
@@ -292,19 +300,25 @@ def run_run(args: argparse.Namespace) -> int:
         # Written before the first tick: whatever happens to the robots, the schedule is kept.
         schedule = replace(result.schedule, run_id=args.run_id)
         write_schedule(schedule, args.schedule_out, inputs)
-    journal = None
+    journal, figures = None, None
     if wants_zenoh(args) or args.journal:
         result, journal = drive_over_zenoh(
             args, problem, plan, result, render_map(tile_map), document.to_json(), observers,
             network=network,
         )  # fmt: skip
+    elif dispatch_wanted(args):
+        result, figures = drive_dispatched(args, problem, plan, result, observers, inputs)
     else:
         result = drive(problem, plan, result, args.durations, observers, run_id=args.run_id)
-    return report_run(args, result, len(plan.moves), journal)
+    return report_run(args, result, len(plan.moves), journal, figures)
 
 
 def report_run(
-    args: argparse.Namespace, result: ExecutionResult, moves: int, journal: str | None
+    args: argparse.Namespace,
+    result: ExecutionResult,
+    moves: int,
+    journal: str | None,
+    dispatched: dict | None = None,
 ) -> int:
     from tilebots.executor.results import ExecutionStatus
 
@@ -320,11 +334,13 @@ def report_run(
         "recording": getattr(args, "rerun_save", None),
     }
     files = {name: path for name, path in files.items() if path}
+    extra = {} if dispatched is None else {"dispatch": dispatched}
     if args.json:
-        print(json.dumps(report_json(result, moves) | {"run_id": args.run_id} | files),
+        print(json.dumps(report_json(result, moves) | {"run_id": args.run_id} | files | extra),
               file=report_stream(args))  # fmt: skip
     else:
         lines = report_lines(result, moves, args.schedule_out, args.run_id)
+        lines += [] if dispatched is None else [dispatch_line(dispatched)]
         lines += [f"{name} -> {path}" for name, path in files.items()]
         print("\n".join(lines), file=report_stream(args))
     return 0
