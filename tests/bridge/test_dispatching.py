@@ -9,12 +9,12 @@ import json
 import pytest
 import tilebots.executor.planning as planning
 from tilebots.bridge.cli import main
+from tilebots.executor.check.instants import check_action_log
 from tilebots.executor.core.schedule import Schedule, read_schedule
 from tilebots.executor.results import ExecutionResult, ExecutionStatus
 from tilebots.robots.model import Action, ActionKind
 
 from tests.bridge.helpers import PLAN
-from tests.executor.log_replay import replay_log
 
 WIDE_MAP = "; name: wide\ngsbbsg\nbbbbbb\n"
 WIDE_MOVES = [{"pickup": [0, 1], "dropoff": [0, 0]}, {"pickup": [0, 4], "dropoff": [0, 5]}]
@@ -58,7 +58,7 @@ def test_a_dispatched_run_reports_its_clock_and_logs_every_action(wide, capsys):
     steps = sum(a.kind is not ActionKind.WAIT for tick in schedule.ticks for a in tick)
     text = log.read_text()
     assert len(text.splitlines()) == steps
-    assert replay_log(text, schedule.starts, WIDE_TILES, WIDE_GOAL) == []
+    assert check_action_log(text, schedule.starts, WIDE_TILES, WIDE_GOAL) == []
     (line,) = [line for line in out.splitlines() if line.startswith("dispatch: ")]
     assert line.startswith("dispatch: adg, delays slow:1:2 (seed 0): ")
     # The two robots' jobs are apart: the run lasts as long as the slow robot's actions.

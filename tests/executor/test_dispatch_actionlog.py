@@ -4,6 +4,7 @@ that does not parse refused with one error naming the file and line."""
 from __future__ import annotations
 
 import pytest
+from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.dispatch.actionlog import (
     ActionLog,
     ActionLogError,
@@ -14,8 +15,18 @@ from tilebots.executor.dispatch.actionlog import (
 from tilebots.executor.dispatch.dispatcher import dispatch
 from tilebots.executor.dispatch.graph import build_graph
 from tilebots.executor.dispatch.simulation import SimulatedFleet
+from tilebots.robots.model import Action, ActionKind
 
-from tests.executor.test_dispatcher import ROW
+# Robot 0 walks along a row of tiles; robot 1 steps aside.
+ROW = Schedule(
+    "row",
+    ((0, 0), (0, 3)),
+    tuple(
+        (Action(0, ActionKind.MOVE, (0, c)), Action(1, ActionKind.MOVE, (0, 4)) if c == 1
+         else Action.wait(1))
+        for c in (1, 2, 3)
+    ),
+)  # fmt: skip
 
 GOOD = '{"robot":0,"action":"move","cell":[0,1],"sent":1,"done":3,"sent_at":0,"done_at":1.5}'
 

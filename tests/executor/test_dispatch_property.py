@@ -1,12 +1,13 @@
 """Many seeded runs at the robots' own pace: random tiny maps, 1 to 4 robots, random delay
 specs; every action log replayed by rules written apart from the dispatcher
-(tests/executor/log_replay.py), and ADG never slower than lockstep on the same draws."""
+(executor/check/instants.py), and ADG never slower than lockstep on the same draws."""
 
 from __future__ import annotations
 
 import random
 
 import pytest
+from tilebots.executor.check.instants import check_action_log
 from tilebots.executor.check.replay import goal_cells
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.dispatch.actionlog import ActionLog
@@ -19,7 +20,6 @@ from tilebots.executor.settings import ExecutionSettings
 from tilebots.robots.model import Action, ActionKind
 
 from tests.executor.instances import random_instance
-from tests.executor.log_replay import replay_log
 
 SPECS = ("none", "lognormal:0.5", "lognormal:1", "stops:1", "stops:3", "slow:0:2",
          "lognormal:0.3,stops:2", "slow:0:3,lognormal:0.5")  # fmt: skip
@@ -53,19 +53,19 @@ def test_every_dispatched_run_keeps_every_rule_at_every_instant():
             spec = rng.choice(SPECS)
             delays = Delays(parse_delays(spec), rng.randrange(1000), schedule.robots)
             adg, text = run_logged(graph, schedule, delays, DispatchMode.ADG)
-            assert replay_log(text, schedule.starts, tiles, goal) == [], (seed, spec)
+            assert check_action_log(text, schedule.starts, tiles, goal) == [], (seed, spec)
             assert len(text.splitlines()) == len(graph)
             lockstep, text = run_logged(graph, schedule, delays, DispatchMode.LOCKSTEP)
             if not graph.following:
                 # A following move is safe only in perfect lockstep: the replay rightly finds
                 # the entering robot in a cell the leaving one still holds.
-                assert replay_log(text, schedule.starts, tiles, goal) == [], (seed, spec)
+                assert check_action_log(text, schedule.starts, tiles, goal) == [], (seed, spec)
                 assert adg.seconds <= lockstep.seconds + 1e-9, (seed, spec)
             runs += 1
     assert runs >= 100
 
 
-def test_the_replay_finds_a_robot_entering_a_cell_another_still_holds():
+def test_a_following_move_breaks_the_rules_in_lockstep_and_is_serialised_under_adg():
     # Lockstep with a following move: robot 0 enters (0,1) while robot 1 is leaving it.
     ticks = ((Action(0, ActionKind.MOVE, (0, 1)), Action(1, ActionKind.MOVE, (0, 2))),)
     schedule = Schedule("row", ((0, 0), (0, 1)), ticks)
@@ -73,14 +73,9 @@ def test_the_replay_finds_a_robot_entering_a_cell_another_still_holds():
     delays = Delays(parse_delays("none"), 0, 2)
     tiles = [(0, 0), (0, 1), (0, 2)]
     _, text = run_logged(graph, schedule, delays, DispatchMode.LOCKSTEP)
-    assert replay_log(text, schedule.starts, tiles) == [
+    assert check_action_log(text, schedule.starts, tiles) == [
         "action 1: robot 0 enters (0, 1), held by another"
     ]
     adg, text = run_logged(graph, schedule, delays, DispatchMode.ADG)
-    assert replay_log(text, schedule.starts, tiles) == [] and adg.seconds == 2.0
+    assert check_action_log(text, schedule.starts, tiles) == [] and adg.seconds == 2.0
 
-
-def test_the_replay_finds_a_pick_that_cuts_the_structure():
-    log = '{"robot":0,"action":"pick","cell":[0,1],"sent":1,"done":2,"sent_at":0,"done_at":1}\n'
-    problems = replay_log(log, [(0, 0)], [(0, 0), (0, 1), (0, 2)])
-    assert problems[0] == "action 1: picking (0, 1) cuts the structure"

@@ -1,30 +1,44 @@
-"""A replay of an action log by rules written apart from the dispatcher (docs/formats.md,
-"Action log"), on plain sets: an action lasts from when it was sent, or its robot's previous
-action was done if that is later, until it was done; a moving robot holds both its cells all
-that time. At every instant no robot enters a cell another holds, a step lands on a resting
-tile, no tile is picked under a robot or out of the structure's connectivity, and the tiles
-stay one piece.
+"""The rules of an asynchronous run at every instant, replayed from its action log
+(docs/formats.md, "Action log") by rules written apart from the dispatcher, on plain sets:
+an action lasts from when it was sent, or its robot's previous action was done if that is
+later, until it was done; a moving robot holds both its cells all that time. At every
+instant no robot enters a cell another holds, a step lands on a resting tile, no tile is
+picked under a robot or out of the structure's connectivity, and the tiles stay one piece.
 
-It shares no code with the executor (only the independent schedule checker's flood fill):
-the log is read as JSON lines, the map as cell sets.
+It shares nothing with the dispatcher or the dependency graph (the check stage cannot import
+them): the log is read as JSON lines, the map as cell sets. The tests replay every log of
+their runs through it, and ``tilebots bench dispatch`` counts the violations it finds.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 
-from tests.executor.checker import component_of
+from tilebots.maps.tilemap import Cell
 
 
-def _adjacent(a, b) -> bool:
+def _adjacent(a: Cell, b: Cell) -> bool:
     return abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1
 
 
 def _connected(cells: set) -> bool:
-    return not cells or len(component_of(cells, next(iter(cells)))) == len(cells)
+    if not cells:
+        return True
+    root = next(iter(cells))
+    seen, stack = {root}, [root]
+    while stack:
+        r, c = stack.pop()
+        for near in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+            if near in cells and near not in seen:
+                seen.add(near)
+                stack.append(near)
+    return len(seen) == len(cells)
 
 
-def replay_log(text: str, starts, tiles, goal=None) -> list[str]:
+def check_action_log(
+    text: str, starts: Iterable[Cell], tiles: Iterable[Cell], goal: Iterable[Cell] | None = None
+) -> list[str]:
     """Every rule the log ``text`` breaks, robots on ``starts`` and ``tiles`` the start
     structure (``goal``: the tiles it must end as). Empty when it holds."""
     entries = [json.loads(line) for line in text.splitlines() if line.strip()]
