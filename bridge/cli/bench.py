@@ -17,6 +17,7 @@ BENCHMARK_MODULES: tuple[str, ...] = (
     "tilebots.bench.rerun",
     "tilebots.bench.scale",
     "tilebots.bench.zenoh",
+    "tilebots.bench.dispatch",
 )
 
 

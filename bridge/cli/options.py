@@ -81,6 +81,8 @@ RANGES: dict[str, Range] = {
     "n": Range(2, MAX_CELLS),
     "obstacles": Range(0.0, 0.95, integer=False),
     "runs": Range(1, 1_000),
+    "violation_runs": Range(1, 1_000_000),
+    "large_maps": Range(0, 100),
     "maps_per_density": Range(1, 1_000),
     "checkpoint_every": Range(1, 10_000_000),
     "per_density": Range(1, 1_000),

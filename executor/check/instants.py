@@ -71,7 +71,9 @@ def check_action_log(
     carrying = dict.fromkeys(cells, False)
     tiles = set(map(tuple, tiles))
     busy: set = set()
-    """Cells a pick or a place is working on (the tile is neither there nor gone)."""
+    """Cells a pick or a place is working on (the tile is neither there nor gone). The resting
+    tiles (``tiles - busy``) change only when a pick starts or a place ends: the two points
+    their connectivity is checked."""
     for _, starting, robot, entry in events:
         kind, cell, where = entry["action"], tuple(entry["cell"]), f"action {entry['sent']}"
         here = cells[robot]
@@ -109,8 +111,6 @@ def check_action_log(
                 busy.discard(cell)
                 if not _connected(tiles - busy):
                     problems.append(f"{where}: the tiles are apart after the place on {cell}")
-        if not _connected(tiles - busy):
-            problems.append(f"{where}: the resting tiles are apart")
     if goal is not None and tiles != set(map(tuple, goal)):
         problems.append("the tiles do not end as the goal")
     if any(carrying.values()):

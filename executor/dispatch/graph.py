@@ -30,7 +30,7 @@ Built in one sweep over the schedule with a per-cell index of the last exit, pic
 from __future__ import annotations
 
 import enum
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from tilebots.executor.core.schedule import Schedule
@@ -134,6 +134,7 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
     places_since: list[int] = []
     """The places from the tick of ``last_picks`` on (later picks wait for them too)."""
     following = 0
+    following_ticks: list[int] = []
     for index, actions in enumerate(schedule.ticks):
         tick = index + 1
         first = len(steps)
@@ -170,6 +171,8 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
                     needs.append(Dependency(left, DependencyKind.CELL))
                     if steps[left].tick == tick:
                         following += 1
+                        if following_ticks[-1:] != [tick]:
+                            following_ticks.append(tick)
                 elif placed is not None:
                     needs.append(Dependency(placed, DependencyKind.TILE))
                 if kind is ActionKind.MOVE:
@@ -196,7 +199,7 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
         makespan=schedule.makespan,
     )
     if following:
-        check_acyclic(graph)
+        check_acyclic(graph, following_ticks)
     return graph
 
 
@@ -211,12 +214,14 @@ def _others(steps: Sequence[Step], robot: int, needs: list[Dependency]) -> tuple
     return tuple(kept)
 
 
-def check_acyclic(graph: ActionGraph) -> None:
-    """Raise :class:`DependencyCycle` when the graph's dependencies form a cycle."""
+def check_acyclic(graph: ActionGraph, ticks: Iterable[int] | None = None) -> None:
+    """Raise :class:`DependencyCycle` when the graph's dependencies form a cycle (``ticks``:
+    the only ticks with following moves, when the caller knows them)."""
     # Only following moves point within a tick, so a cycle lies among the moves of one tick.
+    wanted = None if ticks is None else set(ticks)
     by_tick: dict[int, list[Step]] = {}
     for step in graph.steps:
-        if step.action.kind is ActionKind.MOVE:
+        if step.action.kind is ActionKind.MOVE and (wanted is None or step.tick in wanted):
             by_tick.setdefault(step.tick, []).append(step)
     for tick, moves in sorted(by_tick.items()):
         inside = {s.node for s in moves}
