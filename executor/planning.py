@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
 
-from tilebots.executor.check.replay import accepted
+from tilebots.executor.check.replay import accepted, world_of
 from tilebots.executor.compaction import compacted
 from tilebots.executor.core.bounds import makespan_bound
 from tilebots.executor.core.metrics import measure
@@ -22,6 +22,7 @@ from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.descent import own_scheduling
 from tilebots.executor.fewer import with_fewer_acting
+from tilebots.executor.handover import without_following
 from tilebots.executor.joint.rescue import jointly
 from tilebots.executor.portfolio import Search
 from tilebots.executor.results import ExecutionResult, ExecutionStatus
@@ -131,30 +132,46 @@ def _plan_schedule(
     key = (settings.robots, settings.starts)
     known = search.results
     if key not in known:
-        known[key] = _planned(problem, plan, settings, search)
+        known[key], search.built[key] = _planned(problem, plan, settings, search)
     return known[key]
+
+
+def _built_schedule(
+    problem: Problem, plan: Plan, settings: ExecutionSettings, search: Search
+) -> ExecutionResult:
+    """:func:`_plan_schedule` as the stages before the hand-over left it."""
+    _plan_schedule(problem, plan, settings, search)
+    return search.built[(settings.robots, settings.starts)]
 
 
 def _planned(
     problem: Problem, plan: Plan, settings: ExecutionSettings, search: Search
-) -> ExecutionResult:
-    """The inputs checked, then the stages in order, then the result."""
+) -> tuple[ExecutionResult, ExecutionResult]:
+    """The inputs checked, then the stages in order, then the result; also the result as
+    the stages before the hand-over left it."""
     validation = search.validation(problem, plan)
     if not validation.valid:
-        return ExecutionResult(
+        invalid = ExecutionResult(
             status=ExecutionStatus.INVALID_PLAN, message=f"invalid plan: {validation.message}"
         )
+        return invalid, invalid
     try:
         starts = _starts(problem, plan, settings)
     except StartError as error:
-        return ExecutionResult(status=ExecutionStatus.REFUSED, message=str(error))
+        refused = ExecutionResult(status=ExecutionStatus.REFUSED, message=str(error))
+        return refused, refused
     call = Call(problem, plan, settings, search, starts, settings.starts is None)
     began = time.perf_counter()
     candidate: Candidate | None = None
-    for _, stage in STAGES:
+    built: Candidate | None = None
+    for name, stage in STAGES:
+        if name == "handover":
+            built = candidate
         candidate = stage(call, candidate)
-    assert candidate is not None
-    return _result(call, candidate, time.perf_counter() - began)
+    assert candidate is not None and built is not None
+    seconds = time.perf_counter() - began
+    result = _result(call, candidate, seconds)
+    return result, (result if built is candidate else _result(call, built, seconds))
 
 
 def _starts(problem: Problem, plan: Plan, settings: ExecutionSettings) -> tuple[int, ...]:
@@ -220,7 +237,7 @@ def _park_stage(call: Call, candidate: Candidate | None) -> Candidate:
         candidate.starts,
         search,
         bar,
-        lambda alone: _plan_schedule(problem, plan, alone, search),
+        lambda alone: _built_schedule(problem, plan, alone, search),
     )
     candidate = replace(candidate, attempts=candidate.attempts + more, quickest=quickest)
     if fewer is None:
@@ -283,11 +300,28 @@ def _joint_stage(call: Call, candidate: Candidate | None) -> Candidate:
     return candidate
 
 
+def _handover_stage(call: Call, candidate: Candidate | None) -> Candidate:
+    """Following moves put off where that costs no tick (handover.py): the schedule
+    then runs at the robots' own pace with fewer actions serialised."""
+    assert candidate is not None
+    problem, settings, scheduling = call.problem, call.settings, candidate.scheduling
+    if scheduling.status is not SchedulingStatus.FINISHED or not settings.uses("following"):
+        return candidate
+    cells = tuple(problem.workspace.cell(c) for c in candidate.starts)
+    handed, before, after = without_following(
+        world_of(problem, cells), scheduling, settings.durations
+    )
+    if after == before or not accepted(problem, candidate.starts, handed):
+        return candidate
+    return replace(candidate, scheduling=handed)
+
+
 STAGES: tuple[tuple[str, Stage], ...] = (
     ("schedule", _schedule_stage),
     ("compact", _compact_stage),
     ("park", _park_stage),
     ("joint", _joint_stage),
+    ("handover", _handover_stage),
 )
 """The stages in order, each passing the candidate on (strategies.py lists the strategies
 each may try and what gates them; docs/executor.md, "Stages")."""

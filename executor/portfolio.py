@@ -51,6 +51,11 @@ class Search:
     results: dict[tuple[int, tuple[Cell, ...] | None], ExecutionResult] = field(
         default_factory=dict
     )
+    built: dict[tuple[int, tuple[Cell, ...] | None], ExecutionResult] = field(
+        default_factory=dict
+    )
+    """The results as the stages before the hand-over built them (planning.py): what the
+    schedules for more robots build on, so the hand-over changes no other robot count's."""
     last_attempt: float = 0.0
     """Seconds (on the termination's clock) the last schedule took to build: the next one
     takes about as long (the attempts differ in how many robots act at once, not in the

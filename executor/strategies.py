@@ -26,7 +26,7 @@ class Strategy:
     summary: str
 
 
-STAGE_NAMES = ("schedule", "compact", "park", "joint")
+STAGE_NAMES = ("schedule", "compact", "park", "joint", "handover")
 """The stages of the front door in the order they pass the candidate schedule on."""
 
 STRATEGIES: dict[str, Strategy] = {
@@ -104,6 +104,13 @@ STRATEGIES: dict[str, Strategy] = {
         "tilebots.executor.joint.rescue:jointly",
         ("joint_budget",),
         "where the scheduler blocked or needed the stall search, a joint search over the plan",
+    ),
+    "following": Strategy(
+        "handover",
+        "tilebots.executor.handover:without_following",
+        ("handover.REACH",),
+        "a robot that enters a cell on the tick another leaves it put off to its next idle "
+        "wait, where that costs no tick (asynchronous execution serialises such moves)",
     ),
 }
 

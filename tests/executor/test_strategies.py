@@ -110,7 +110,8 @@ def test_each_strategy_takes_effect_and_without_it_the_schedule_is_still_checked
 
 
 def test_every_strategy_has_an_instance_where_it_takes_effect():
-    assert set(EFFECTS) | {"parking-into-own"} == set(strategy_names())  # that one: below
+    # parking-into-own: below; following (the same makespan, other ticks): test_handover.py
+    assert set(EFFECTS) | {"parking-into-own", "following"} == set(strategy_names())
 
 
 def test_without_every_strategy_the_schedule_is_still_checked_and_valid():
