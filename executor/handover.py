@@ -10,7 +10,7 @@ actions put off hold no pick (so the order the tiles are first picked in, the sc
 ``order``, stays). The shifted ticks are replayed by the tick rules from the world before
 them and the change kept only where they hold and have fewer following moves; after the
 robot's wait the world is the same as before, so the rest of the schedule holds as it did.
-The makespan never changes.
+The makespan never changes. Schedules of more than :data:`LONGEST` ticks are left alone.
 """
 
 from __future__ import annotations
@@ -24,16 +24,23 @@ from tilebots.robots.model import Action, ActionKind, Durations
 
 REACH = 8
 """How many ticks on the entering robot's idle wait may be."""
+LONGEST = 5_000
+"""Schedules of more ticks are left as they are: the pass replays every tick (about 20 us a
+tick), and on the longest plans the scheduling time is what counts."""
 
 
 def following_entries(world: World, actions: Sequence[Action]) -> list[int]:
-    """The robots of ``actions`` that enter a cell another robot leaves on this tick."""
+    """The robots of ``actions`` that step onto, or pick, a cell another robot leaves on
+    this tick (what the dependency graph counts as following moves)."""
     leaving = {world.robots[a.robot].cell for a in actions if a.kind is ActionKind.MOVE}
     return [
         a.robot
         for a in actions
-        if a.kind is ActionKind.MOVE and a.cell in leaving and a.cell != world.robots[a.robot].cell
+        if a.kind in _ENTERING and a.cell in leaving and a.cell != world.robots[a.robot].cell
     ]
+
+
+_ENTERING = (ActionKind.MOVE, ActionKind.PICK)
 
 
 def without_following(
@@ -41,13 +48,13 @@ def without_following(
 ) -> tuple[Scheduling, int, int]:
     """``scheduling`` (robots in ``world`` before its first tick) with following moves put
     off where that costs nothing; also the following moves before and after."""
+    before = count_following(world, scheduling.ticks)
+    if not before:
+        return scheduling, 0, 0
     handover = _Handover([list(tick) for tick in scheduling.ticks], [world], durations, reach)
     ticks, worlds = handover.ticks, handover.worlds
-    before = 0
     for index in range(len(ticks)):
-        entering = following_entries(worlds[index], ticks[index])
-        before += len(entering)
-        for robot in entering:
+        for robot in following_entries(worlds[index], ticks[index]):
             if robot not in following_entries(worlds[index], ticks[index]):
                 continue  # an earlier change of this tick took care of it
             if not handover.put_off(index, robot):
@@ -57,6 +64,15 @@ def without_following(
     if after >= before:
         return scheduling, before, before
     return replace(scheduling, ticks=tuple(tuple(t) for t in ticks)), before, after
+
+
+def count_following(world: World, ticks: Sequence[Sequence[Action]]) -> int:
+    """The following moves of ``ticks`` from ``world`` on."""
+    count = 0
+    for index, actions in enumerate(ticks):
+        count += len(following_entries(world, actions))
+        world = step(world, index + 1, actions, connected=True)
+    return count
 
 
 @dataclass

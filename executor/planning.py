@@ -22,6 +22,7 @@ from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.executor.descent import own_scheduling
 from tilebots.executor.fewer import with_fewer_acting
+from tilebots.executor.handover import LONGEST as HANDOVER_LONGEST
 from tilebots.executor.handover import without_following
 from tilebots.executor.joint.rescue import jointly
 from tilebots.executor.portfolio import Search
@@ -306,6 +307,8 @@ def _handover_stage(call: Call, candidate: Candidate | None) -> Candidate:
     assert candidate is not None
     problem, settings, scheduling = call.problem, call.settings, candidate.scheduling
     if scheduling.status is not SchedulingStatus.FINISHED or not settings.uses("following"):
+        return candidate
+    if len(scheduling.ticks) > HANDOVER_LONGEST:
         return candidate
     cells = tuple(problem.workspace.cell(c) for c in candidate.starts)
     handed, before, after = without_following(

@@ -108,7 +108,7 @@ STRATEGIES: dict[str, Strategy] = {
     "following": Strategy(
         "handover",
         "tilebots.executor.handover:without_following",
-        ("handover.REACH",),
+        ("handover.REACH", "handover.LONGEST"),
         "a robot that enters a cell on the tick another leaves it put off to its next idle "
         "wait, where that costs no tick (asynchronous execution serialises such moves)",
     ),
