@@ -58,6 +58,8 @@ class Case:
     graph: ActionGraph
     tiles: tuple[tuple[int, int], ...]
     goal: frozenset[tuple[int, int]]
+    unhanded: Schedule | None = None
+    """The schedule without the hand-over stage (``--without following``)."""
 
 
 @dataclass
@@ -87,12 +89,14 @@ def cases(large_maps: int) -> list[Case]:
         ws = problem.workspace
         tiles = tuple(ws.cell(i) for i in problem.start.cells)
         results = plan_schedules(problem, plan, ROBOTS, ExecutionSettings())
+        plain = ExecutionSettings(without=frozenset({"following"}))
+        unhanded = plan_schedules(problem, plan, ROBOTS, plain)
         for k, result in results.items():
             if result.schedule is None:
                 continue
             graph = build_graph(result.schedule)
             found.append(Case(family, problem.name, k, result.schedule, graph, tiles,
-                              goal_cells(problem)))  # fmt: skip
+                              goal_cells(problem), unhanded[k].schedule))  # fmt: skip
     return found
 
 
@@ -125,15 +129,21 @@ def bench_dispatch(args: argparse.Namespace) -> int:
 
 
 def print_following(found: list[Case]) -> None:
-    print("  following moves (an entry on the tick of the exit; serialised by the graph):")
+    print("  following moves (an entry on the tick of the exit; serialised by the graph), "
+          "without the hand-over stage -> with it; makespans:")  # fmt: skip
     for family in ("40x40", "paper"):
         for k in ROBOTS:
             mine = [c for c in found if c.family == family and c.robots == k]
             if mine:
                 counts = [c.graph.following for c in mine]
+                plain = [build_graph(c.unhanded).following if c.unhanded else 0 for c in mine]
+                spans = [c.schedule.makespan for c in mine]
+                plain_spans = [c.unhanded.makespan if c.unhanded else 0 for c in mine]
                 steps = sum(len(c.graph) for c in mine)
-                print(f"    {family:5s} {k} robots: {sum(counts)} in {steps} steps "
-                      f"(per map {', '.join(map(str, counts))})")  # fmt: skip
+                pairs = ", ".join(f"{a}->{b}" for a, b in zip(plain, counts, strict=True))
+                print(f"    {family:5s} {k} robots: {sum(plain)} -> {sum(counts)} in {steps} "
+                      f"steps (per map {pairs}); "
+                      f"makespan {sum(plain_spans)} -> {sum(spans)}")  # fmt: skip
 
 
 def print_ratios(found: list[Case], runs: int) -> None:

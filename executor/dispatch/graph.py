@@ -181,7 +181,7 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
                     needs += [Dependency(n, DependencyKind.CONNECTED) for n in last_picks]
                     needs += [Dependency(n, DependencyKind.CONNECTED) for n in places_since]
                     picks.append(step.node)
-            waits.append(_others(steps, step.robot, needs))
+            waits.append(_others(steps, step.robot, needs) if needs else ())
         for node in picks:
             pick_of[steps[node].cell] = node
         for node in places:
@@ -205,6 +205,8 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
 
 def _others(steps: Sequence[Step], robot: int, needs: list[Dependency]) -> tuple[Dependency, ...]:
     """``needs`` without repeats and without the robot's own steps (robot order has them)."""
+    if len(needs) == 1:
+        return () if steps[needs[0].node].robot == robot else (needs[0],)
     seen: set[int] = set()
     kept = []
     for need in needs:
