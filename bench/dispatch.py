@@ -100,10 +100,18 @@ def cases(large_maps: int) -> list[Case]:
     return found
 
 
-def run_once(case: Case, spec: str, seed: int, mode: DispatchMode, log: ActionLog | None = None):
+def run_once(
+    case: Case,
+    spec: str,
+    seed: int,
+    mode: DispatchMode,
+    log: ActionLog | None = None,
+    reorder: bool = False,
+) -> float:
     delays = Delays(parse_delays(spec), seed, case.robots)
     fleet = SimulatedFleet(case.schedule.starts, delays.seconds)
-    result = dispatch(case.graph, fleet, [] if log is None else [log], DispatchSettings(mode))
+    settings = DispatchSettings(mode, reorder=reorder)
+    result = dispatch(case.graph, fleet, [] if log is None else [log], settings)
     if not result.finished:
         raise RuntimeError(f"{case.name}, {case.robots} robots, {spec}: {result.message}")
     return result.seconds
@@ -123,6 +131,7 @@ def bench_dispatch(args: argparse.Namespace) -> int:
           f"schedule); {args.runs} delay seeds per case")  # fmt: skip
     print_following(found)
     print_ratios(found, args.runs)
+    print_reordering(found, args.runs)
     print_violations(found, args.violation_runs)
     print_construction()
     return 0
@@ -168,6 +177,21 @@ def print_ratios(found: list[Case], runs: int) -> None:
                       f"{statistics.median(figures.lockstep):10.0f}")  # fmt: skip
 
 
+def print_reordering(found: list[Case], runs: int) -> None:
+    """Reordering at run time against plain ADG on the same draws (aimed at: 10 % below at
+    k >= 10)."""
+    for spec in ("stops:10", "stops:25", "lognormal:0.5"):
+        ratios = [
+            run_once(case, spec, seed, DispatchMode.ADG, reorder=True)
+            / run_once(case, spec, seed, DispatchMode.ADG)
+            for case in found
+            for seed in range(runs)
+        ]
+        print(f"  reordering at run time, {spec}: time / plain ADG median "
+              f"{statistics.median(ratios):.3f}, best {min(ratios):.3f}, worst {max(ratios):.3f} "
+              f"over {len(ratios)} runs (aimed at: <= 0.90 at k >= 10)")  # fmt: skip
+
+
 def print_violations(found: list[Case], runs: int) -> None:
     rng = random.Random(1)
     violations = 0
@@ -180,17 +204,19 @@ def print_violations(found: list[Case], runs: int) -> None:
                            rng.randint(1, 3))  # fmt: skip
         spec, seed = ",".join(parts), rng.randrange(2**31)
         log = ActionLog()
-        adg = run_once(case, spec, seed, DispatchMode.ADG, log)
+        reorder = rng.random() < 0.5
+        adg = run_once(case, spec, seed, DispatchMode.ADG, log, reorder)
         problems = check_action_log(log.text(), case.schedule.starts, case.tiles, case.goal)
         if problems:
             violations += 1
             print(f"    VIOLATION {case.name} {case.robots} robots {spec} seed {seed}: "
                   f"{problems[0]}")  # fmt: skip
-        if adg > run_once(case, spec, seed, DispatchMode.LOCKSTEP) + 1e-9:
+        if not reorder and adg > run_once(case, spec, seed, DispatchMode.LOCKSTEP) + 1e-9:
             slower += 1
-    print(f"  {runs} randomized runs (random schedule of those, delay mix and seed), every ADG "
-          f"action log replayed: {violations} with a violation (goal: 0); ADG slower than "
-          f"lockstep in {slower}; {time.process_time() - began:.1f} s CPU")  # fmt: skip
+    print(f"  {runs} randomized runs (random schedule of those, delay mix, seed, reordering on "
+          f"or off), every ADG "
+          f"action log replayed: {violations} with a violation (goal: 0); plain ADG slower "
+          f"than lockstep in {slower}; {time.process_time() - began:.1f} s CPU")  # fmt: skip
 
 
 def print_construction() -> None:

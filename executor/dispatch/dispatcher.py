@@ -44,6 +44,7 @@ from tilebots.executor.core.events import (
 from tilebots.executor.core.observers import Observers
 from tilebots.executor.core.records import Assignment
 from tilebots.executor.dispatch.graph import ActionGraph
+from tilebots.executor.dispatch.switching import Switches
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import ActionKind
 from tilebots.robots.port import ActionFleet, Completion, Order, RobotError
@@ -69,6 +70,9 @@ class DispatchSettings:
     queue: int = 2
     tick_seconds: float = 1.0
     timeout: float | None = None
+    reorder: bool = False
+    """ADG: let a ready robot pass a cell before a late one where the graph stays acyclic
+    (switching.py)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.queue, int) or isinstance(self.queue, bool) or self.queue < 1:
@@ -105,6 +109,8 @@ class DispatchResult:
     """Orders sent."""
     waits: int = 0
     """:class:`DependencyWaited` events told."""
+    switches: int = 0
+    """Cells a ready robot passed before a late one (``reorder``)."""
     idle_lost: tuple[int, ...] = ()
     """Robots lost with no step left: the run went on without them."""
     last_tick: int = 0
@@ -179,6 +185,8 @@ class _Dispatch:
         self.lost: int | None = None
         self.idle_lost: list[int] = []
         self.expected, self.after = _outcomes(graph, assignments)
+        self.switches = Switches(graph) if settings.reorder else None
+        self.sent_nodes: set[int] = set()
 
     def emit(self, event: Event) -> None:
         self.audience.emit(event)
@@ -217,6 +225,7 @@ class _Dispatch:
             waits=self.waits,
             idle_lost=tuple(self.idle_lost),
             last_tick=tick,
+            switches=0 if self.switches is None else self.switches.made,
         )
 
     def last_tick(self) -> int:
@@ -242,13 +251,21 @@ class _Dispatch:
             nodes = self.graph.of_robot[robot]
             while self.next[robot] < len(nodes) and len(self.flying[robot]) < self.settings.queue:
                 node = nodes[self.next[robot]]
-                if self.missing[node]:
+                if self.missing[node] and not self.switched(node):
                     self.tell_waiting(node)
                     break
                 orders.append(node)
+                self.sent_nodes.add(node)  # in this batch: a switch must see it as sent
                 self.next[robot] += 1
                 self.flying[robot].append(node)
         self.send(orders)
+
+    def switched(self, node: int) -> bool:
+        """Whether ``node`` may go now after all, passing a late robot (``reorder``)."""
+        switches = self.switches
+        return switches is not None and switches.switch(
+            node, self.done, self.sent_nodes, self.missing, self.dependents
+        )
 
     def lockstep(self, stop: Callable[[], BaseException | None] | None) -> None:
         starting: dict[int, list[int]] = {}
@@ -283,6 +300,7 @@ class _Dispatch:
             self.number += 1
             self.sent += 1
             self.sent_number[node] = (self.number, at)
+            self.sent_nodes.add(node)
             self.emit(ActionSent(step.tick, step.robot, step.index, step.action.kind.value,
                                  step.cell, self.number, at))  # fmt: skip
 

@@ -1,6 +1,7 @@
 """Many seeded runs at the robots' own pace: random tiny maps, 1 to 4 robots, random delay
-specs; every action log replayed by rules written apart from the dispatcher
-(executor/check/instants.py), and ADG never slower than lockstep on the same draws."""
+specs, with and without reordering at run time; every action log replayed by rules written
+apart from the dispatcher (executor/check/instants.py), and ADG never slower than lockstep on
+the same draws."""
 
 from __future__ import annotations
 
@@ -25,10 +26,10 @@ SPECS = ("none", "lognormal:0.5", "lognormal:1", "stops:1", "stops:3", "slow:0:2
          "lognormal:0.3,stops:2", "slow:0:3,lognormal:0.5")  # fmt: skip
 
 
-def run_logged(graph, schedule, delays, mode):
+def run_logged(graph, schedule, delays, mode, reorder=False):
     log = ActionLog()
     fleet = SimulatedFleet(schedule.starts, delays.seconds)
-    result = dispatch(graph, fleet, [log], DispatchSettings(mode=mode))
+    result = dispatch(graph, fleet, [log], DispatchSettings(mode=mode, reorder=reorder))
     assert result.finished, result.message
     return result, log.text()
 
@@ -55,6 +56,8 @@ def test_every_dispatched_run_keeps_every_rule_at_every_instant():
             adg, text = run_logged(graph, schedule, delays, DispatchMode.ADG)
             assert check_action_log(text, schedule.starts, tiles, goal) == [], (seed, spec)
             assert len(text.splitlines()) == len(graph)
+            _, text = run_logged(graph, schedule, delays, DispatchMode.ADG, reorder=True)
+            assert check_action_log(text, schedule.starts, tiles, goal) == [], (seed, spec)
             lockstep, text = run_logged(graph, schedule, delays, DispatchMode.LOCKSTEP)
             if not graph.following:
                 # A following move is safe only in perfect lockstep: the replay rightly finds

@@ -5,6 +5,7 @@ acknowledgements (one line each)."""
 from __future__ import annotations
 
 import pytest
+from tilebots.executor.check.instants import check_action_log
 from tilebots.executor.core.events import (
     ActionDone,
     ActionSent,
@@ -15,6 +16,7 @@ from tilebots.executor.core.events import (
     TilePicked,
 )
 from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.dispatch.actionlog import ActionLog
 from tilebots.executor.dispatch.delays import Delays, parse_delays
 from tilebots.executor.dispatch.dispatcher import (
     DispatchMode,
@@ -224,3 +226,35 @@ def test_tile_events_name_the_task_and_a_pick_after_the_robot_on_it_left():
     picked = [e for e in events if isinstance(e, TilePicked)]
     assert picked == [TilePicked(2, 0, (0, 2), None, False)]
     assert fleet.robots[0].state() == RobotState(0, (0, 1), False)
+
+
+# A cross: robot 0 walks (0,0) -> (1,0) -> (1,1) -> (1,2); robot 1 then crosses (1,1) from
+# (0,1) down to (2,1).
+CROSS = Schedule(
+    "cross",
+    ((0, 0), (0, 1)),
+    (
+        (move(0, 1, 0), Action.wait(1)),
+        (move(0, 1, 1), Action.wait(1)),
+        (move(0, 1, 2), Action.wait(1)),
+        (Action.wait(0), move(1, 1, 1)),
+        (Action.wait(0), move(1, 2, 1)),
+    ),
+)
+CROSS_TILES = [(0, 0), (0, 1), (1, 0), (1, 1), (1, 2), (2, 1)]
+
+
+def test_with_reordering_a_ready_robot_crosses_before_a_late_one():
+    # Robot 0 takes 10 s an action. Plain ADG: robot 1 waits for robot 0 to leave (1,1) at
+    # 30 s and is done at 32 s. Reordering: robot 1 crosses first (done at 2 s), robot 0 steps
+    # onto (1,1) after it has left: done at 30 s.
+    plain, _, _ = run(CROSS, "slow:0:10", DispatchSettings(queue=1))
+    log = ActionLog()
+    delays = Delays(parse_delays("slow:0:10"), 0, 2)
+    fleet = SimulatedFleet(CROSS.starts, delays.seconds)
+    switched = dispatch(build_graph(CROSS), fleet, [log], DispatchSettings(queue=1, reorder=True))
+    assert (plain.seconds, plain.switches) == (32.0, 0)
+    assert (switched.seconds, switched.switches) == (30.0, 1)
+    assert check_action_log(log.text(), CROSS.starts, CROSS_TILES) == []
+    order = [(a.robot, a.sequence) for a in sorted(log.actions, key=lambda a: a.done)]
+    assert order == [(1, 0), (1, 1), (0, 0), (0, 1), (0, 2)]
