@@ -56,6 +56,12 @@ def add_dispatch_arguments(parser: argparse.ArgumentParser) -> None:
         help="the seed of the delay draws; the same seed gives the same draws in both modes",
     )
     group.add_argument(
+        "--reorder",
+        action="store_true",
+        help="adg: a robot ready to step onto a cell passes a late robot scheduled there "
+        "before it, where that keeps the dependencies acyclic",
+    )
+    group.add_argument(
         "--action-log",
         default=None,
         metavar="FILE",
@@ -74,8 +80,8 @@ def delays_argument(text: str) -> DelaySpec:
 
 def dispatch_wanted(args: argparse.Namespace) -> bool:
     """Whether the run is dispatched (any of the options given)."""
-    return any(getattr(args, name, None) is not None for name in ("dispatch", "delays",
-                                                                    "action_log"))  # fmt: skip
+    given = ("dispatch", "delays", "action_log")
+    return getattr(args, "reorder", False) or any(getattr(args, n, None) is not None for n in given)
 
 
 def dispatch_outputs(args: argparse.Namespace) -> list[Output]:
@@ -136,7 +142,7 @@ def drive_dispatched(
         graph,
         SimulatedFleet(schedule.starts, delays.seconds),
         audience,
-        DispatchSettings(mode=mode),
+        DispatchSettings(mode=mode, reorder=args.reorder),
         assignments=result.assignments,
     )
     if args.action_log is not None:
@@ -151,6 +157,7 @@ def drive_dispatched(
         "actions": len(outcome.done),
         "dependency_waits": outcome.waits,
         "following_moves": graph.following,
+        "switches": outcome.switches,
     }
     dropped = tuple(audience.dropped)
     if outcome.status is DispatchStatus.FINISHED:
@@ -166,4 +173,5 @@ def dispatch_line(figures: dict) -> str:
         f"{figures['seconds']:.2f} s on the virtual clock for {figures['planned_seconds']:g} s "
         f"planned; {figures['actions']} actions, {figures['dependency_waits']} dependency waits, "
         f"{figures['following_moves']} following moves serialised"
+        + (f", {figures['switches']} cells passed first" if figures["switches"] else "")
     )

@@ -120,3 +120,14 @@ def test_a_schedule_whose_graph_cycles_is_one_line_naming_the_robots_and_no_log(
     assert code == 2 and len(err.strip().splitlines()) == 1 and not log.exists()
     assert "the schedule cannot run at the robots' own pace: tick 1: the robots rotate" in err
     assert "robot 0 from [0, 0] to [0, 1]" in err
+
+
+def test_reordering_at_run_time_keeps_every_rule(wide, capsys):
+    log, schedule_file = wide / "actions.jsonl", wide / "schedule.json"
+    assert run(wide, "--dispatch", "adg", "--reorder", "--delays", "slow:0:5,stops:1",
+               "--action-log", str(log), "--schedule-out", str(schedule_file),
+               "--json") == 0  # fmt: skip
+    figures = json.loads(capsys.readouterr().out)["dispatch"]
+    assert figures["status"] == "finished" and isinstance(figures["switches"], int)
+    starts = read_schedule(schedule_file).starts
+    assert check_action_log(log.read_text(), starts, WIDE_TILES, WIDE_GOAL) == []
