@@ -135,24 +135,25 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
     """The places from the tick of ``last_picks`` on (later picks wait for them too)."""
     following = 0
     following_ticks: list[int] = []
+    ticks_of = {kind: durations.of(kind) for kind in ActionKind}
+    wait, move = ActionKind.WAIT, ActionKind.MOVE
     for index, actions in enumerate(schedule.ticks):
         tick = index + 1
-        first = len(steps)
+        made: list[Step] = []
         for action in actions:
-            if action.kind is ActionKind.WAIT:
+            kind = action.kind
+            if kind is wait:
                 continue
             robot = action.robot
             node = len(steps)
-            kind_ticks = durations.of(action.kind)
-            steps.append(
-                Step(node, robot, len(of_robot[robot]), tick, action, kind_ticks, cells[robot])
-            )
+            step = Step(node, robot, len(of_robot[robot]), tick, action, ticks_of[kind],
+                        cells[robot])  # fmt: skip
+            steps.append(step)
+            made.append(step)
             of_robot[robot].append(node)
-        made = steps[first:]
-        # Exits first: an entry on the tick of an exit waits for it (a following move).
-        for step in made:
-            if step.action.kind is ActionKind.MOVE:
-                exit_of[step.origin] = step.node
+            # Exits first: an entry on the tick of an exit waits for it (a following move).
+            if kind is move:
+                exit_of[step.origin] = node
         picks: list[int] = []
         places: list[int] = []
         for step in made:
