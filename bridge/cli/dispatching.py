@@ -113,6 +113,7 @@ def drive_dispatched(
     as the report shows it and the dispatch's own figures (``dispatch`` in the report)."""
     from dataclasses import replace
 
+    from tilebots.executor.core.events import Finished, RunStatus
     from tilebots.executor.core.observers import Observers
     from tilebots.executor.dispatch.actionlog import ActionLog
     from tilebots.executor.dispatch.delays import NO_DELAYS, Delays, DelaySpecError
@@ -145,6 +146,9 @@ def drive_dispatched(
         DispatchSettings(mode=mode, reorder=args.reorder),
         assignments=result.assignments,
     )
+    if outcome.status is DispatchStatus.ROBOT_LOST:
+        # No take-over here: the run ends, and the observers are told so.
+        audience.emit(Finished(outcome.last_tick, RunStatus.ROBOT_FAILED, outcome.message))
     if args.action_log is not None:
         log.write(args.action_log, inputs)
     figures = {
