@@ -11,6 +11,8 @@ randomized runs (a random map of those, robot count, scenario and seed), every A
 replayed by executor/check/instants.py, the violations counted (aimed at: none); the
 following moves the schedules have (serialised by the graph); and the time to build the graph
 of the 1,060-move, 4-robot schedule (bench/executor.py's long plan; aimed at: under 0.2 s).
+The shared bench options (``--seeds``, ``--size``, ``--n``, ``--obstacles``) are not used:
+``--large-maps`` says how many 40x40 maps.
 """
 
 from __future__ import annotations
