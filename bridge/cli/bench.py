@@ -18,6 +18,7 @@ BENCHMARK_MODULES: tuple[str, ...] = (
     "tilebots.bench.rerun",
     "tilebots.bench.scale",
     "tilebots.bench.zenoh",
+    "tilebots.bench.dispatch",
 )
 
 

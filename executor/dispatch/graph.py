@@ -97,7 +97,9 @@ class ActionGraph:
     of_robot: tuple[tuple[int, ...], ...]
     """Every robot's steps in its order (the robot-order dependencies)."""
     following: int
-    """Following moves the graph serialises (an entry on the tick of the exit before it)."""
+    """Steps the graph serialises that the schedule overlaps: following moves (an entry on the
+    tick of the exit it waits for) and, with actions longer than a tick, steps the schedule
+    starts while a step they wait for is still under way. Lockstep is safe for none of them."""
     makespan: int
     """The schedule's makespan (ticks)."""
 
@@ -134,16 +136,16 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
     places_since: list[int] = []
     """The places from the tick of ``last_picks`` on (later picks wait for them too)."""
     following = 0
+    ticks_of = {kind: durations.of(kind) for kind in ActionKind}
     for index, actions in enumerate(schedule.ticks):
         tick = index + 1
         first = len(steps)
         for action in _exits_first(tick, actions, cells):
             robot = action.robot
             node = len(steps)
-            kind_ticks = durations.of(action.kind)
-            steps.append(
-                Step(node, robot, len(of_robot[robot]), tick, action, kind_ticks, cells[robot])
-            )
+            ticks = ticks_of[action.kind]
+            step = Step(node, robot, len(of_robot[robot]), tick, action, ticks, cells[robot])
+            steps.append(step)
             of_robot[robot].append(node)
         made = steps[first:]
         # Exits first: an entry on the tick of an exit waits for it (a following move).
@@ -166,8 +168,6 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
                 left, placed = exit_of.get(cell), place_of.get(cell)
                 if left is not None and (placed is None or left > placed):
                     needs.append(Dependency(left, DependencyKind.CELL))
-                    if steps[left].tick == tick:
-                        following += 1
                 elif placed is not None:
                     needs.append(Dependency(placed, DependencyKind.TILE))
                 if kind is ActionKind.MOVE:
@@ -176,7 +176,12 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
                     needs += [Dependency(n, DependencyKind.CONNECTED) for n in last_picks]
                     needs += [Dependency(n, DependencyKind.CONNECTED) for n in places_since]
                     picks.append(step.node)
-            waits.append(_others(steps, step.robot, needs))
+            kept = _others(steps, step.robot, needs) if needs else ()
+            # The schedule starts this step before a step it waits for is done: on the exit's
+            # tick (a following move) or, with longer actions, while that step is under way.
+            start = step.planned_start
+            following += any(steps[d.node].tick >= start for d in kept)
+            waits.append(kept)
         for node in picks:
             pick_of[steps[node].cell] = node
         for node in places:
@@ -198,6 +203,8 @@ def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> Ac
 
 def _others(steps: Sequence[Step], robot: int, needs: list[Dependency]) -> tuple[Dependency, ...]:
     """``needs`` without repeats and without the robot's own steps (robot order has them)."""
+    if len(needs) == 1:
+        return () if steps[needs[0].node].robot == robot else (needs[0],)
     seen: set[int] = set()
     kept = []
     for need in needs:
