@@ -19,6 +19,13 @@ and the rows up to that mark are sent with ``send_columns`` every ``batch_ticks`
 least every ``live_seconds`` seconds (a live viewer stays current on a slow run), and at the
 end. A run that stops early (a failed robot) is drawn up to its last tick and no further. What
 never changes (colours, labels, sizes) is logged static once.
+
+An asynchronous run (its robots at their own pace: the first
+:class:`~tilebots.executor.core.events.ActionSent` tells) is drawn on the ``time`` timeline as
+well, where the robots really are, with each robot's lag behind the plan
+(:mod:`~tilebots.bridge.rerun_adapter.asynchronous`); the ``tick`` timeline keeps the planned
+schedule, carried out up to the last tick whose every step is done. The text log's rows are
+then on both timelines, and the blueprint is sent again to open on ``time``.
 """
 
 from __future__ import annotations
@@ -28,9 +35,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import rerun as rr
-from tilebots.bridge.rerun_adapter import layout, scene
+from tilebots.bridge.rerun_adapter import asynchronous, layout, scene
+from tilebots.bridge.rerun_adapter.asynchronous import PacedRun
 from tilebots.bridge.rerun_adapter.columns import Rows
 from tilebots.executor.core.events import (
+    ActionDone,
+    ActionSent,
+    DependencyWaited,
     Event,
     Finished,
     RunStarted,
@@ -43,9 +54,6 @@ from tilebots.executor.core.events import (
 from tilebots.executor.core.records import busy_ticks
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import ActionKind, Durations
-
-CARRIED_OFFSET = np.float32([0.28, -0.28])
-"""The carried tile rides at the robot's upper right, so the tile under the robot shows."""
 
 
 @dataclass(frozen=True)
@@ -158,6 +166,9 @@ class ExecutionLogger:
         self._relays: set[Cell] = set()
         self._rows: dict[str, Rows] = {}
         self._sent_at = time.monotonic()
+        self.paced: PacedRun | None = None
+        """The run on the ``time`` timeline, once it shows itself asynchronous."""
+        self._steps_left: list[int] = []  # per planned tick, its steps not done yet
 
     def __call__(self, event: Event) -> None:
         if isinstance(event, RunStarted):
@@ -166,12 +177,10 @@ class ExecutionLogger:
         if self.film is None:
             return  # joined mid-run without the static part: nothing to draw on
         if isinstance(event, TickEnded):
-            self.done = event.tick
-            if (
-                self.done - self._sent >= self.settings.batch_ticks
-                or time.monotonic() - self._sent_at >= self.settings.live_seconds
-            ):
-                self.send()
+            self.done = max(self.done, event.tick)
+            self._send_soon()
+        elif isinstance(event, ActionSent | ActionDone | DependencyWaited):
+            self._dispatched(event)
         elif isinstance(event, TilePicked | TilePlaced):
             self._tile_event(event)
         elif isinstance(event, TaskAssigned):
@@ -182,6 +191,15 @@ class ExecutionLogger:
             )
         elif isinstance(event, Finished):
             self._finish(event)
+
+    def _send_soon(self) -> None:
+        paced = self.paced
+        if (
+            self.done - self._sent >= self.settings.batch_ticks
+            or (paced is not None and len(paced.rows[scene.ROBOTS]) >= self.settings.batch_ticks)
+            or time.monotonic() - self._sent_at >= self.settings.live_seconds
+        ):
+            self.send()
 
     # -- events ---------------------------------------------------------------------------
 
@@ -249,6 +267,10 @@ class ExecutionLogger:
             for changes in (self.film.tiles, *self.film.walks)
         ]
         self._relays = set()
+        self.paced = None
+        self._steps_left = [
+            sum(a.kind is not ActionKind.WAIT for a in actions) for actions in started.ticks
+        ]
         self._rows = {
             path: Rows(path, kind, scene.TICK)
             for path, kind in ((scene.RELAYS, rr.Boxes2D), (scene.LOG, rr.TextLog))
@@ -260,6 +282,44 @@ class ExecutionLogger:
             f"{len(started.moves)} moves, makespan {started.makespan} ticks",
         )
         self.send()
+
+    def _dispatched(self, event: ActionSent | ActionDone | DependencyWaited) -> None:
+        paced = self.paced
+        if paced is None:
+            paced = self._go_asynchronous()
+        if isinstance(event, ActionSent):
+            paced.sent(event)
+            return
+        if isinstance(event, DependencyWaited):
+            self._text(event.tick, paced.waited(event), "DEBUG")
+            return
+        paced.done(event)
+        # The planned tick timeline: carried out up to the last tick whose steps are all done.
+        if 1 <= event.tick <= len(self._steps_left):
+            self._steps_left[event.tick - 1] -= 1
+        while self.done < len(self._steps_left) and self._steps_left[self.done] <= 0:
+            self.done += 1
+        self._send_soon()
+
+    def _go_asynchronous(self) -> PacedRun:
+        started = self.started
+        assert started is not None  # only called once a run has started
+        self.paced = PacedRun(started)
+        asynchronous.log_static(self.recording, started.robots)
+        if self.settings.blueprint:
+            self.recording.send_blueprint(
+                layout.default_blueprint(
+                    self.settings.planning_plots, True, started.height, started.width,
+                    asynchronous=True,
+                )
+            )
+        self._rows[scene.LOG].seconds = scene.TIME
+        self._text(
+            started.first_tick - 1,
+            "the robots go at their own pace: the time timeline shows where they are, the "
+            "tick timeline the planned schedule",
+        )
+        return self.paced
 
     def _tile_event(self, event: TilePicked | TilePlaced) -> None:
         placed = isinstance(event, TilePlaced)
@@ -295,7 +355,8 @@ class ExecutionLogger:
         self.send()
 
     def _text(self, tick: int, text: str, level: str = "INFO") -> None:
-        self._rows[scene.LOG].add(tick, text=[text], level=[level])
+        now = 0.0 if self.paced is None else self.paced.now
+        self._rows[scene.LOG].add(tick, at=now, text=[text], level=[level])
 
     # -- sending ----------------------------------------------------------------------------
 
@@ -311,6 +372,9 @@ class ExecutionLogger:
             self._sent = last
         for rows in self._rows.values():
             rows.send(self.recording)
+        if self.paced is not None:
+            for rows in self.paced.rows.values():
+                rows.send(self.recording)
         self._sent_at = time.monotonic()
 
     def _send_ticks(self, film: Film, first: int, last: int) -> None:
@@ -337,7 +401,7 @@ class ExecutionLogger:
                 ),
             )
             held = carrying[changed]
-            boxes = moved[held] + CARRIED_OFFSET
+            boxes = moved[held] + scene.CARRIED_OFFSET
             rec.send_columns(
                 scene.CARRIED,
                 indexes=index,

@@ -5,7 +5,9 @@ view's y axis points down, so the picture reads like the ``.map`` file). A confi
 centre of mass is then drawn at ``(mean col, mean row)`` with no conversion, which is how the
 RRT* tree sits over the map.
 
-Timelines: ``node`` (tree size, during planning) and ``tick`` (during execution).
+Timelines: ``node`` (tree size, during planning), ``tick`` (during execution: the planned
+schedule) and ``time`` (an asynchronous run: seconds since it started, where the robots really
+are).
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ TREE_NODES = "world/tree/nodes"
 BEST_PATH = "world/tree/best"
 ROBOTS = "world/robots"
 CARRIED = "world/robots/carried"
+WORKING = "world/robots/working"
+"""Time timeline: the cells of the picks and places under way, outlined in the robot's colour."""
 PATHS = "world/robots/paths"
 RELAYS = "world/relays"
 
@@ -43,10 +47,13 @@ BIAS = "plots/bias"
 BUSY = "plots/busy"
 WAITING = "plots/waiting"
 PLACED = "plots/placed"
+LAG = "plots/lag"
+"""Time timeline: each robot's lag behind the planned schedule (``plots/lag/R<i>``)."""
 LOG = "log"
 
 NODE = "node"
 TICK = "tick"
+TIME = "time"
 
 # -- palette ----------------------------------------------------------------------------------
 
@@ -83,6 +90,8 @@ _RAMP = np.array(
 TILE_SIDE = 0.8
 CARRIED_SIDE = 0.5
 ROBOT_RADIUS = 0.3
+CARRIED_OFFSET = np.float32([0.28, -0.28])
+"""The carried tile rides at the robot's upper right, so the tile under the robot shows."""
 
 
 def robot_colour(robot: int) -> tuple[int, int, int]:
@@ -96,6 +105,11 @@ def robot_label(robot: int) -> str:
 def path_of(robot: int) -> str:
     """The entity of the walk ``robot`` is on (one per robot: a row only when it changes)."""
     return f"{PATHS}/{robot_label(robot)}"
+
+
+def lag_of(robot: int) -> str:
+    """The entity of ``robot``'s lag plot (one series per robot, each on its own times)."""
+    return f"{LAG}/{robot_label(robot)}"
 
 
 def ramp(values: np.ndarray) -> np.ndarray:

@@ -1,5 +1,6 @@
 """Reading `.rrd` files back for the tests: the entities a recording holds, their rows on a
-timeline, the value a component has at the end of a timeline; and `rerun rrd verify`."""
+timeline (a sequence, or seconds), the value a component has at the end of a timeline; and
+`rerun rrd verify`."""
 
 from __future__ import annotations
 
@@ -35,12 +36,32 @@ def last(entity_chunks: list[Any], timeline: str, column: str) -> Any:
         batch: pa.RecordBatch = chunk.to_record_batch()
         if column not in batch.schema.names:
             continue
-        times = batch.column(timeline).to_pylist()
+        times = times_of(batch.column(timeline))
         values = batch.column(column).to_pylist()
         for time, value in zip(times, values, strict=True):
             if value is not None and (best_time is None or time >= best_time):
                 best_time, best_value = time, value
     return best_value
+
+
+def times_of(column: pa.Array) -> list:
+    """A timeline's column as numbers: sequences as they are, durations in seconds."""
+    if pa.types.is_duration(column.type):
+        return [None if v is None else v / 1e9 for v in column.cast(pa.int64()).to_pylist()]
+    return column.to_pylist()
+
+
+def table(entity_chunks: list[Any], timeline: str, column: str) -> list[tuple]:
+    """Every ``(time, value)`` row of ``column`` on ``timeline``, in time order."""
+    found: list[tuple] = []
+    for chunk in entity_chunks:
+        if timeline not in chunk.timeline_names:
+            continue
+        batch: pa.RecordBatch = chunk.to_record_batch()
+        if column in batch.schema.names:
+            times = times_of(batch.column(timeline))
+            found += zip(times, batch.column(column).to_pylist(), strict=True)
+    return sorted(found, key=lambda row: row[0])
 
 
 def static(entity_chunks: list[Any], column: str) -> Any:

@@ -1,0 +1,216 @@
+"""An asynchronous run on the ``time`` timeline: where the robots really are.
+
+Under asynchronous dispatch (docs/executor.md, "Asynchronous execution") every robot goes at its
+own pace, so the planned schedule, which the execution logger draws on the ``tick`` timeline,
+no longer says where a robot is at a given moment. The dispatch events do:
+:class:`~tilebots.executor.core.events.ActionSent` (a robot is sent a step; it begins at once
+if the robot is idle, else when its previous step is done, since a robot carries its queue out
+in order), :class:`~tilebots.executor.core.events.ActionDone` (the step took effect) and
+:class:`~tilebots.executor.core.events.DependencyWaited` (a robot ready for a step waits for
+another robot's).
+
+On the ``time`` timeline (seconds since the run started; virtual seconds in simulation), with a
+row at every event that changes something:
+
+- the robots: on their cell at rest; while a move is under way halfway between its two cells
+  (it holds both until the move is done); the tile a robot carries at its upper right;
+- the tiles on the ground, and the cells of the picks and places under way outlined in the
+  robot's colour (such a tile is neither surely there nor surely gone until it is done);
+- ``plots/lag/R<i>``: each robot's lag behind the planned schedule at every step it is done
+  with (its done time less the planned one, seconds), one series per robot;
+- ``plots/placed``: the tiles placed so far.
+
+The execution logger owns this drawing's rows with its own and sends them with its batches.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import rerun as rr
+from tilebots.bridge.rerun_adapter import scene
+from tilebots.bridge.rerun_adapter.columns import Rows
+from tilebots.executor.core.events import (
+    ActionDone,
+    ActionSent,
+    DependencyWaited,
+    RunStarted,
+    start_view,
+)
+from tilebots.maps.tilemap import Cell
+from tilebots.robots.model import ActionKind
+
+WORKING_HALF = 0.42
+"""Half the side of the outline around a tile being picked or placed."""
+
+_WHY = {"cell": "cell hand-over", "tile": "tile presence", "connected": "the tiles stay connected"}
+
+
+def planned_steps(started: RunStarted) -> list[list[tuple[str, Cell, Cell]]]:
+    """Each robot's steps in the schedule (waits left out), as ``(action, from, cell)``: the
+    ``sequence`` of the dispatch events counts them from 0."""
+    cells = list(started.robot_starts)
+    steps: list[list[tuple[str, Cell, Cell]]] = [[] for _ in cells]
+    for actions in started.ticks:
+        for action in actions:
+            if action.kind is ActionKind.WAIT or action.cell is None:
+                continue
+            steps[action.robot].append((action.kind.value, cells[action.robot], action.cell))
+            if action.kind is ActionKind.MOVE:
+                cells[action.robot] = action.cell
+    return steps
+
+
+def log_static(recording: rr.RecordingStream, robots: int) -> None:
+    """What never changes on the time timeline: each robot's lag series and the outlines."""
+    for r in range(robots):
+        recording.log(
+            scene.lag_of(r),
+            rr.SeriesLines(colors=scene.robot_colour(r), names=scene.robot_label(r), widths=2.0),
+            static=True,
+        )
+    recording.log(scene.WORKING, rr.Boxes2D.from_fields(radii=0.05, draw_order=46.0), static=True)
+
+
+class PacedRun:
+    """The state of an asynchronous run along its dispatch events, and the rows that draw it on
+    the ``time`` timeline (:attr:`rows`, sent by the execution logger)."""
+
+    def __init__(self, started: RunStarted) -> None:
+        view = start_view(started)
+        robots = started.robots
+        self.cells: list[Cell] = list(view.robots)
+        self.moving: list[Cell | None] = [None] * robots
+        self.carrying: list[bool] = list(view.carrying)
+        self.tiles: set[Cell] = set(view.tiles)
+        self.placed = view.placed
+        self.working: dict[Cell, int] = {}
+        """The cells of the picks and places under way, and whose they are."""
+        self.queues: list[deque[ActionSent]] = [deque() for _ in range(robots)]
+        self.steps = planned_steps(started)
+        self.now = 0.0
+        """The latest time an event told, seconds."""
+        self.rows: dict[str, Rows] = {
+            path: Rows(path, kind, scene.TIME)
+            for path, kind in (
+                (scene.ROBOTS, rr.Points2D),
+                (scene.CARRIED, rr.Boxes2D),
+                (scene.TILES, rr.Boxes2D),
+                (scene.WORKING, rr.Boxes2D),
+                (scene.PLACED, rr.Scalars),
+            )
+        }
+        for r in range(robots):
+            self.rows[scene.lag_of(r)] = Rows(scene.lag_of(r), rr.Scalars, scene.TIME)
+        self._draw_robots(0.0)
+        self._draw_tiles(0.0)
+        self._draw_working(0.0)
+
+    # -- events -------------------------------------------------------------------------------
+
+    def sent(self, event: ActionSent) -> None:
+        self.now = max(self.now, event.at)
+        queue = self.queues[event.robot]
+        queue.append(event)
+        if len(queue) == 1:
+            self._begin(event, event.at)
+
+    def done(self, event: ActionDone) -> None:
+        at = event.done_at
+        self.now = max(self.now, at)
+        queue = self.queues[event.robot]
+        for sent in list(queue):
+            if sent.sequence == event.sequence:
+                queue.remove(sent)
+                break
+        self._end(event, at)
+        self.rows[scene.lag_of(event.robot)].add(at, scalars=[event.lag])
+        if queue:
+            self._begin(queue[0], at)
+
+    def waited(self, event: DependencyWaited) -> str:
+        """The text log's line of a wait: who waits to do what, for whose step, and why."""
+        self.now = max(self.now, event.at)
+        own = self._step(event.robot, event.sequence)
+        other = self._step(event.on_robot, event.on_sequence)
+        mine = "" if own is None else f" to {_own_words(own)}"
+        theirs = f"step {event.on_sequence}" if other is None else _their_words(other)
+        return (
+            f"{scene.robot_label(event.robot)} waits{mine} for "
+            f"{scene.robot_label(event.on_robot)}'s {theirs} ({_WHY.get(event.why, event.why)})"
+        )
+
+    # -- drawing ------------------------------------------------------------------------------
+
+    def _step(self, robot: int, sequence: int) -> tuple[str, Cell, Cell] | None:
+        steps = self.steps[robot] if 0 <= robot < len(self.steps) else []
+        return steps[sequence] if 0 <= sequence < len(steps) else None
+
+    def _begin(self, event: ActionSent, at: float) -> None:
+        if event.action == "move":
+            self.moving[event.robot] = event.cell
+            self._draw_robots(at)
+        else:
+            self.working[event.cell] = event.robot
+            self._draw_working(at)
+
+    def _end(self, event: ActionDone, at: float) -> None:
+        robot = event.robot
+        if event.action == "move":
+            self.cells[robot], self.moving[robot] = event.cell, None
+            self._draw_robots(at)
+            return
+        self.working.pop(event.cell, None)
+        if event.action == "pick":
+            self.tiles.discard(event.cell)
+            self.carrying[robot] = True
+        else:
+            self.tiles.add(event.cell)
+            self.carrying[robot] = False
+            self.placed += 1
+            self.rows[scene.PLACED].add(at, scalars=[float(self.placed)])
+        self._draw_robots(at)
+        self._draw_tiles(at)
+        self._draw_working(at)
+
+    def _draw_robots(self, at: float) -> None:
+        # A moving robot sits halfway: it holds both cells until the move is done.
+        targets = [c if m is None else m for c, m in zip(self.cells, self.moving, strict=True)]
+        ends = scene.points(targets)
+        positions = (scene.points(self.cells) + ends) / 2
+        self.rows[scene.ROBOTS].add(at, positions=positions)
+        boxes = positions[np.array(self.carrying, dtype=bool)] + scene.CARRIED_OFFSET
+        self.rows[scene.CARRIED].add(
+            at, centers=boxes, half_sizes=np.full_like(boxes, scene.CARRIED_SIDE / 4)
+        )
+
+    def _draw_tiles(self, at: float) -> None:
+        centres = scene.points(sorted(self.tiles))
+        self.rows[scene.TILES].add(
+            at, centers=centres, half_sizes=np.full_like(centres, scene.TILE_SIDE / 4)
+        )
+
+    def _draw_working(self, at: float) -> None:
+        cells = sorted(self.working)
+        centres = scene.points(cells)
+        colours = np.array(
+            [scene.robot_colour(self.working[c]) for c in cells], dtype=np.uint8
+        ).reshape(-1, 3)
+        self.rows[scene.WORKING].add(
+            at, centers=centres, half_sizes=np.full_like(centres, WORKING_HALF), colors=colours
+        )
+
+
+def _own_words(step: tuple[str, Cell, Cell]) -> str:
+    action, _, cell = step
+    if action == "move":
+        return f"move into {list(cell)}"
+    return f"pick {list(cell)}" if action == "pick" else f"place on {list(cell)}"
+
+
+def _their_words(step: tuple[str, Cell, Cell]) -> str:
+    action, origin, cell = step
+    if action == "move":
+        return f"move {list(origin)} -> {list(cell)}"
+    return f"pick of {list(cell)}" if action == "pick" else f"place on {list(cell)}"

@@ -1,0 +1,140 @@
+"""An asynchronous run drawn on the `time` timeline (robots where they really are, between
+their cells while they move; each robot's lag behind the plan; the waits in the text log) and
+its planned schedule on `tick`: saved to `.rrd`, read back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import rerun.blueprint as rrb
+from tilebots.bridge.rerun_adapter import scene
+from tilebots.bridge.rerun_adapter.execution import ExecutionLogger
+from tilebots.bridge.rerun_adapter.layout import default_blueprint
+from tilebots.executor.core.events import (
+    ActionDone,
+    DependencyWaited,
+    Finished,
+    RunStarted,
+    RunStatus,
+    event_from_json,
+    event_to_json,
+)
+from tilebots.executor.driving import execute
+from tilebots.executor.settings import ExecutionSettings
+from tilebots.planner.registry import make_planner
+from tilebots.planner.termination import Never
+
+from tests.bridge.rerun_adapter.paced import paced_events
+from tests.bridge.rerun_adapter.recordings import (
+    chunks,
+    file_recording,
+    finish,
+    last,
+    rows,
+    table,
+    verify,
+)
+from tests.conftest import make_problem
+
+# Two robots share a short job: they wait for each other now and then.
+MAP = """
+    .......
+    .ss....
+    .sss.gg
+    ....ggg
+    .......
+    """
+
+
+def paced_run(tmp_path: Path, seed: int = 3):
+    """A run at random paces, logged to a file: the file, the events and the RunStarted."""
+    problem = make_problem(MAP)
+    plan = make_planner("glc").solve(problem, Never()).plan
+    seen: list = []
+    result = execute(problem, plan, ExecutionSettings(robots=2), [seen.append], run_id="paced")
+    started = seen[0]
+    assert isinstance(started, RunStarted)
+    events = [started, *paced_events(started, result.schedule, seed)]
+    events.append(Finished(started.makespan, RunStatus.FINISHED, ""))
+    path = tmp_path / "paced.rrd"
+    recording = file_recording(path, "paced")
+    logger = ExecutionLogger(recording)
+    for event in events:
+        logger(event_from_json(event_to_json(event)))  # as a viewer elsewhere gets them
+    finish(recording)
+    return path, events, started
+
+
+def cells_of(points) -> list[tuple[int, int]]:
+    return [(round(y), round(x)) for x, y in points]
+
+
+def test_an_asynchronous_run_is_drawn_on_the_time_timeline_where_the_robots_are(tmp_path):
+    path, events, started = paced_run(tmp_path)
+    verify(path)
+    found = chunks(path)
+    done = [e for e in events if isinstance(e, ActionDone)]
+    # The robots end where the schedule leaves them, on both timelines.
+    final = list(started.robot_starts)
+    for actions in started.ticks:
+        for action in actions:
+            if action.kind.value == "move":
+                final[action.robot] = action.cell
+    for timeline in (scene.TIME, scene.TICK):
+        drawn = last(found[scene.ROBOTS], timeline, "Points2D:positions")
+        assert cells_of(drawn) == final, timeline
+        tiles = last(found[scene.TILES], timeline, "Boxes2D:centers")
+        assert set(cells_of(tiles)) == set(started.goal_tiles), timeline
+    # A moving robot is drawn halfway between its cells: some rows have a half coordinate.
+    positions = table(found[scene.ROBOTS], scene.TIME, "Points2D:positions")
+    halves = [p for _, row in positions for point in row for p in point if abs(p % 1 - 0.5) < 1e-6]
+    assert halves
+    # The time timeline counts seconds: the last robot row is at the last step's done time.
+    last_time = positions[-1][0]
+    assert abs(last_time - max(e.done_at for e in done)) < 1e-6
+    # Picks and places under way are outlined, and none is left at the end.
+    assert last(found[scene.WORKING], scene.TIME, "Boxes2D:centers") == []
+    assert rows(found[scene.WORKING], scene.TIME) > 1
+    placed = sum(e.action == "place" for e in done)
+    assert last(found[scene.PLACED], scene.TIME, "Scalars:scalars") == [float(placed)]
+
+
+def test_each_robots_lag_is_a_series_of_its_own(tmp_path):
+    path, events, started = paced_run(tmp_path)
+    found = chunks(path)
+    for robot in range(started.robots):
+        mine = [e for e in events if isinstance(e, ActionDone) and e.robot == robot]
+        series = table(found[scene.lag_of(robot)], scene.TIME, "Scalars:scalars")
+        assert [round(value[0], 6) for _, value in series] == [round(e.lag, 6) for e in mine]
+        assert [round(t, 6) for t, _ in series] == [round(e.done_at, 6) for e in mine]
+
+
+def test_the_waits_are_in_the_log_on_both_timelines(tmp_path):
+    path, events, _ = paced_run(tmp_path)
+    found = chunks(path)
+    waits = [e for e in events if isinstance(e, DependencyWaited)]
+    assert waits, "the seeded run has robots waiting for each other"
+    texts = [text for _, row in table(found[scene.LOG], scene.TIME, "TextLog:text") for text in row]
+    ticks = [text for _, row in table(found[scene.LOG], scene.TICK, "TextLog:text") for text in row]
+    waited = [t for t in texts if " waits " in t]
+    assert len(waited) == len(waits) and set(waited) <= set(ticks)
+    first = waits[0]
+    assert any(
+        t.startswith(f"R{first.robot} waits to ") and f" for R{first.on_robot}'s " in t
+        for t in waited
+    )
+    assert any("own pace" in t for t in texts)
+
+
+def test_the_asynchronous_blueprint_puts_the_run_plots_in_front_and_keeps_the_planned_ones():
+    blueprint = default_blueprint(False, True, 4, 6, asynchronous=True)
+    tabs, log = list(blueprint.root_container.contents[0].contents)
+    assert isinstance(tabs, rrb.Tabs) and tabs.active_tab == 0
+    run, planned = tabs.contents
+    assert "time timeline" in str(run.name) and "tick timeline" in str(planned.name)
+    assert [str(v.origin) for v in run.contents] == [scene.LAG, scene.PLACED]
+    assert [str(v.origin) for v in planned.contents] == [scene.BUSY, scene.WAITING, scene.PLACED]
+    assert isinstance(log, rrb.TextLogView)
+    both = default_blueprint(True, True, 4, 6, asynchronous=True)
+    names = [str(tab.name) for tab in both.root_container.contents[0].contents[0].contents]
+    assert len(names) == 3 and "node timeline" in names[2]
