@@ -1,15 +1,22 @@
 """The independent action-log checker (timeline_checker.py) on hand-made logs, good and broken,
-and on the logs of schedules carried out in lockstep: it accepts every good one and rejects
-every broken one with the rule, the event, its time and the robot."""
+on the logs of schedules carried out in perfect lockstep, and on the dispatcher's own logs under
+seeded delays: it accepts every good one and rejects every broken one with the rule, the event,
+its time and the robot."""
 
 from __future__ import annotations
 
 import json
 
 import pytest
+from tilebots.executor.dispatch.actionlog import ActionLog
+from tilebots.executor.dispatch.delays import Delays, parse_delays
+from tilebots.executor.dispatch.dispatcher import DispatchMode, DispatchSettings, dispatch
+from tilebots.executor.dispatch.graph import build_graph
+from tilebots.executor.dispatch.simulation import SimulatedFleet
 from tilebots.executor.planning import plan_schedule
 from tilebots.executor.results import ExecutionStatus
 from tilebots.executor.settings import ExecutionSettings
+from tilebots.robots.model import Durations
 
 from tests.executor.checker import check_schedule, problems_of
 from tests.executor.instances import FAMILIES
@@ -442,3 +449,46 @@ def test_a_move_of_two_ticks_into_a_cell_still_being_left_fails_in_lockstep():
     assert check_log(lockstep_log(document, (1, 1, 1)), board) == []
     problems = check_log(lockstep_log(document, (2, 1, 1)), board)
     assert [(p.rule, p.robot, p.at) for p in problems] == [("cell held", 0, 1.0)]
+
+
+# -- logs of the dispatcher ------------------------------------------------------------------------
+
+
+def test_every_log_of_the_dispatcher_passes_under_adg_and_in_lockstep_without_following_moves():
+    # The dispatcher's own logs (the --action-log text) on seeded delays, both modes on the
+    # same draws: ADG keeps every rule at every instant, moves of 2 ticks too. Lockstep does
+    # with unit durations unless the schedule has a following move; with moves of 2 ticks it
+    # breaks "cell held" also without one (an entry starts while the exit before it still runs;
+    # measured: 9 of 15 such runs).
+    seen: dict[tuple, int] = {}
+    for durations in ((1, 1, 1), (2, 1, 1)):
+        for family in sorted(FAMILIES):
+            for seed in range(3):
+                problem, plan = FAMILIES[family](seed, moves=6)
+                settings = ExecutionSettings(robots=2 + seed % 2, durations=Durations(*durations))
+                result = plan_schedule(problem, plan, settings)
+                if result.status is not ExecutionStatus.FINISHED:
+                    continue
+                schedule = result.schedule
+                assert problems_of(problem, schedule) == []
+                document = json.loads(schedule.dumps())
+                board = schedule_world(problem, document)
+                graph = build_graph(schedule, Durations(*durations))
+                spec = ("lognormal:0.5", "stops:2", "slow:0:2")[seed]
+                delays = Delays(parse_delays(spec), seed, schedule.robots)
+                for mode in DispatchMode:
+                    log = ActionLog()
+                    fleet = SimulatedFleet(schedule.starts, delays.seconds)
+                    outcome = dispatch(graph, fleet, [log], DispatchSettings(mode=mode))
+                    assert outcome.finished, outcome.message
+                    problems = check_text(log.text(), board, planned_steps(document))
+                    case = (family, seed, durations, mode.value, [str(p) for p in problems[:1]])
+                    following = following_moves(document) > 0
+                    if mode is DispatchMode.ADG or (durations == (1, 1, 1) and not following):
+                        assert problems == [], case
+                    elif following:
+                        assert problems and problems[0].rule == "cell held", case
+                    key = (durations, mode.value, following, bool(problems))
+                    seen[key] = seen.get(key, 0) + 1
+    assert seen[((1, 1, 1), "adg", False, False)] and seen[((1, 1, 1), "adg", True, False)]
+    assert seen[((1, 1, 1), "lockstep", True, True)], seen

@@ -14,17 +14,19 @@ from tilebots.executor.core.events import (
     ActionDone,
     DependencyWaited,
     Finished,
-    RunStarted,
-    RunStatus,
     event_from_json,
     event_to_json,
 )
-from tilebots.executor.driving import execute
+from tilebots.executor.dispatch.delays import Delays, parse_delays
+from tilebots.executor.dispatch.dispatcher import dispatch
+from tilebots.executor.dispatch.graph import build_graph
+from tilebots.executor.dispatch.simulation import SimulatedFleet
+from tilebots.executor.driving import run_started
+from tilebots.executor.planning import plan_schedule
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
 
-from tests.bridge.rerun_adapter.paced import paced_events
 from tests.bridge.rerun_adapter.recordings import (
     chunks,
     file_recording,
@@ -47,15 +49,19 @@ MAP = """
 
 
 def paced_run(tmp_path: Path, seed: int = 3):
-    """A run at random paces, logged to a file: the file, the events and the RunStarted."""
+    """A run dispatched (ADG) to simulated robots at seeded paces, logged to a file: the
+    file, the events and the RunStarted."""
     problem = make_problem(MAP)
     plan = make_planner("glc").solve(problem, Never()).plan
-    seen: list = []
-    result = execute(problem, plan, ExecutionSettings(robots=2), [seen.append], run_id="paced")
-    started = seen[0]
-    assert isinstance(started, RunStarted)
-    events = [started, *paced_events(started, result.schedule, seed)]
-    events.append(Finished(started.makespan, RunStatus.FINISHED, ""))
+    settings = ExecutionSettings(robots=2)
+    schedule = plan_schedule(problem, plan, settings).schedule
+    started = run_started(problem, plan, schedule, settings.durations, "paced")
+    events: list = [started]
+    delays = Delays(parse_delays("lognormal:0.5"), seed, schedule.robots)
+    outcome = dispatch(
+        build_graph(schedule), SimulatedFleet(schedule.starts, delays.seconds), [events.append]
+    )
+    assert outcome.finished and isinstance(events[-1], Finished)
     path = tmp_path / "paced.rrd"
     recording = file_recording(path, "paced")
     logger = ExecutionLogger(recording)
