@@ -10,7 +10,10 @@ file sink, closed and renamed, so the flush to disk is counted), alternately, me
   back on the executor benchmark's 40x40, n = 150 map), the execution logger attached. The
   schedule is built once (it is the same with and without logging); the overhead is given
   against the whole execution (scheduling and driving) and against driving alone, where every
-  event is logged.
+  event is logged;
+- the same schedule dispatched at the robots' own pace (ADG on simulated robots, per-action
+  lognormal factors of sigma 0.5, seed 0), drawn on the ``time`` timeline as well: the
+  overhead against the dispatch alone.
 
 The target is an overhead of at most 10 %.
 """
@@ -26,7 +29,11 @@ from pathlib import Path
 
 from tilebots.bench.executor import OWN_INSTANCES, long_plan
 from tilebots.bench.registry import benchmark, instances
-from tilebots.executor.driving import drive
+from tilebots.executor.dispatch.delays import Delays, parse_delays
+from tilebots.executor.dispatch.dispatcher import dispatch
+from tilebots.executor.dispatch.graph import build_graph
+from tilebots.executor.dispatch.simulation import SimulatedFleet
+from tilebots.executor.driving import drive, run_started
 from tilebots.executor.planning import plan_schedule
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.maps.generator import GeneratorSettings, generate
@@ -125,6 +132,21 @@ def bench_rerun(args: argparse.Namespace) -> int:
             observer = session.execution_observer("bench")
             drive(long_problem, plan, scheduled, execution.durations, [observer], run_id="bench")
 
+    schedule = scheduled.schedule
+    graph = build_graph(schedule, execution.durations)
+    delays = Delays(parse_delays("lognormal:0.5"), 0, schedule.robots)
+    started = run_started(long_problem, plan, schedule, execution.durations, "bench")
+
+    def dispatched(observers: list) -> None:
+        for observer in observers:
+            observer(started)
+        fleet = SimulatedFleet(schedule.starts, delays.seconds)
+        dispatch(graph, fleet, observers, assignments=scheduled.assignments)
+
+    def dispatch_saved(path: Path) -> None:
+        with RecordingSession(SinkOptions(save=str(path)), _silent, _silent) as session:
+            dispatched([session.execution_observer("bench")])
+
     print(
         f"bench rerun: RRT* {args.nodes} nodes on {problem.name} ({args.size}x{args.size}, "
         f"n={args.n}); {args.robots} robots, {len(plan.moves)} moves on {size}x{size}, n={n}, "
@@ -136,4 +158,6 @@ def bench_rerun(args: argparse.Namespace) -> int:
         report(f"execution (scheduling {scheduling:.2f} s + driving)", without, with_save, rrd,
                scheduling)  # fmt: skip
         report("  driving alone", without, with_save, rrd)
+        paced = compare(args.repeat, lambda: dispatched([]), dispatch_saved, Path(folder))
+        report("ADG dispatch (lognormal 0.5), the time timeline too", *paced)
     return 0

@@ -30,7 +30,7 @@ from collections import deque
 import numpy as np
 import rerun as rr
 from tilebots.bridge.rerun_adapter import scene
-from tilebots.bridge.rerun_adapter.columns import Rows
+from tilebots.bridge.rerun_adapter.columns import Rows, time_column
 from tilebots.executor.core.events import (
     ActionDone,
     ActionSent,
@@ -75,14 +75,18 @@ def log_static(recording: rr.RecordingStream, robots: int) -> None:
 
 class PacedRun:
     """The state of an asynchronous run along its dispatch events, and the rows that draw it on
-    the ``time`` timeline (:attr:`rows`, sent by the execution logger)."""
+    the ``time`` timeline (sent by :meth:`send`, which the execution logger calls with its
+    batches).
+
+    Speed: a run has several dispatch events per action, so each one only updates a robot's
+    drawn position in place and copies the few numbers of the robots' row (rows at one instant
+    are merged into one); the columns are built at :meth:`send`."""
 
     def __init__(self, started: RunStarted) -> None:
         view = start_view(started)
         robots = started.robots
         self.cells: list[Cell] = list(view.robots)
-        self.moving: list[Cell | None] = [None] * robots
-        self.carrying: list[bool] = list(view.carrying)
+        self.carrying = np.array(view.carrying, dtype=bool)
         self.tiles: set[Cell] = set(view.tiles)
         self.placed = view.placed
         self.working: dict[Cell, int] = {}
@@ -91,21 +95,27 @@ class PacedRun:
         self.steps = planned_steps(started)
         self.now = 0.0
         """The latest time an event told, seconds."""
+        self.xy = scene.points(self.cells)
+        """Where each robot is drawn now (``x, y``)."""
+        self._times: list[float] = []
+        self._xy: list[np.ndarray] = []
+        self._carried: list[np.ndarray] = []
+        self._lags: list[tuple[list[float], list[float]]] = [([], []) for _ in range(robots)]
         self.rows: dict[str, Rows] = {
             path: Rows(path, kind, scene.TIME)
             for path, kind in (
-                (scene.ROBOTS, rr.Points2D),
-                (scene.CARRIED, rr.Boxes2D),
                 (scene.TILES, rr.Boxes2D),
                 (scene.WORKING, rr.Boxes2D),
                 (scene.PLACED, rr.Scalars),
             )
         }
-        for r in range(robots):
-            self.rows[scene.lag_of(r)] = Rows(scene.lag_of(r), rr.Scalars, scene.TIME)
         self._draw_robots(0.0)
         self._draw_tiles(0.0)
         self._draw_working(0.0)
+
+    def pending(self) -> int:
+        """Rows of the robots not sent yet."""
+        return len(self._times)
 
     # -- events -------------------------------------------------------------------------------
 
@@ -120,14 +130,19 @@ class PacedRun:
         at = event.done_at
         self.now = max(self.now, at)
         queue = self.queues[event.robot]
-        for sent in list(queue):
-            if sent.sequence == event.sequence:
-                queue.remove(sent)
-                break
+        if queue and queue[0].sequence == event.sequence:
+            queue.popleft()
+        else:  # not the step the robot was on: drop it wherever it is
+            for sent in list(queue):
+                if sent.sequence == event.sequence:
+                    queue.remove(sent)
         self._end(event, at)
-        self.rows[scene.lag_of(event.robot)].add(at, scalars=[event.lag])
+        times, values = self._lags[event.robot]
+        times.append(at)
+        values.append(event.lag)
         if queue:
             self._begin(queue[0], at)
+        self._draw_robots(at)
 
     def waited(self, event: DependencyWaited) -> str:
         """The text log's line of a wait: who waits to do what, for whose step, and why."""
@@ -149,17 +164,19 @@ class PacedRun:
 
     def _begin(self, event: ActionSent, at: float) -> None:
         if event.action == "move":
-            self.moving[event.robot] = event.cell
+            # Halfway: a moving robot holds both its cells until the move is done.
+            (r0, c0), (r1, c1) = self.cells[event.robot], event.cell
+            self.xy[event.robot] = ((c0 + c1) / 2, (r0 + r1) / 2)
             self._draw_robots(at)
         else:
             self.working[event.cell] = event.robot
             self._draw_working(at)
 
     def _end(self, event: ActionDone, at: float) -> None:
-        robot = event.robot
+        robot, (row, col) = event.robot, event.cell
         if event.action == "move":
-            self.cells[robot], self.moving[robot] = event.cell, None
-            self._draw_robots(at)
+            self.cells[robot] = event.cell
+            self.xy[robot] = (col, row)
             return
         self.working.pop(event.cell, None)
         if event.action == "pick":
@@ -170,20 +187,16 @@ class PacedRun:
             self.carrying[robot] = False
             self.placed += 1
             self.rows[scene.PLACED].add(at, scalars=[float(self.placed)])
-        self._draw_robots(at)
         self._draw_tiles(at)
         self._draw_working(at)
 
     def _draw_robots(self, at: float) -> None:
-        # A moving robot sits halfway: it holds both cells until the move is done.
-        targets = [c if m is None else m for c, m in zip(self.cells, self.moving, strict=True)]
-        ends = scene.points(targets)
-        positions = (scene.points(self.cells) + ends) / 2
-        self.rows[scene.ROBOTS].add(at, positions=positions)
-        boxes = positions[np.array(self.carrying, dtype=bool)] + scene.CARRIED_OFFSET
-        self.rows[scene.CARRIED].add(
-            at, centers=boxes, half_sizes=np.full_like(boxes, scene.CARRIED_SIDE / 4)
-        )
+        if self._times and self._times[-1] == at:  # one instant, one row: the last state
+            self._xy[-1], self._carried[-1] = self.xy.copy(), self.carrying.copy()
+            return
+        self._times.append(at)
+        self._xy.append(self.xy.copy())
+        self._carried.append(self.carrying.copy())
 
     def _draw_tiles(self, at: float) -> None:
         centres = scene.points(sorted(self.tiles))
@@ -200,6 +213,42 @@ class PacedRun:
         self.rows[scene.WORKING].add(
             at, centers=centres, half_sizes=np.full_like(centres, WORKING_HALF), colors=colours
         )
+
+    # -- sending ------------------------------------------------------------------------------
+
+    def send(self, recording: rr.RecordingStream) -> None:
+        """Send every row not sent yet, one ``send_columns`` call per entity."""
+        if self._times:
+            index = [time_column(scene.TIME, self._times)]
+            robots = len(self.cells)
+            positions = np.concatenate(self._xy)
+            recording.send_columns(
+                scene.ROBOTS,
+                indexes=index,
+                columns=rr.Points2D.columns(positions=positions).partition(
+                    [robots] * len(self._times)
+                ),
+            )
+            held = np.concatenate(self._carried)
+            boxes = positions[held] + scene.CARRIED_OFFSET
+            recording.send_columns(
+                scene.CARRIED,
+                indexes=index,
+                columns=rr.Boxes2D.columns(
+                    centers=boxes, half_sizes=np.full_like(boxes, scene.CARRIED_SIDE / 4)
+                ).partition([int(c.sum()) for c in self._carried]),
+            )
+            self._times, self._xy, self._carried = [], [], []
+        for robot, (times, values) in enumerate(self._lags):
+            if times:
+                recording.send_columns(
+                    scene.lag_of(robot),
+                    indexes=[time_column(scene.TIME, times)],
+                    columns=rr.Scalars.columns(scalars=values),
+                )
+                self._lags[robot] = ([], [])
+        for rows in self.rows.values():
+            rows.send(recording)
 
 
 def _own_words(step: tuple[str, Cell, Cell]) -> str:

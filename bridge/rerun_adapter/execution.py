@@ -196,7 +196,7 @@ class ExecutionLogger:
         paced = self.paced
         if (
             self.done - self._sent >= self.settings.batch_ticks
-            or (paced is not None and len(paced.rows[scene.ROBOTS]) >= self.settings.batch_ticks)
+            or (paced is not None and paced.pending() >= self.settings.batch_ticks)
             or time.monotonic() - self._sent_at >= self.settings.live_seconds
         ):
             self.send()
@@ -373,8 +373,7 @@ class ExecutionLogger:
         for rows in self._rows.values():
             rows.send(self.recording)
         if self.paced is not None:
-            for rows in self.paced.rows.values():
-                rows.send(self.recording)
+            self.paced.send(self.recording)
         self._sent_at = time.monotonic()
 
     def _send_ticks(self, film: Film, first: int, last: int) -> None:
