@@ -220,24 +220,7 @@ class PacedRun:
         """Send every row not sent yet, one ``send_columns`` call per entity."""
         if self._times:
             index = [time_column(scene.TIME, self._times)]
-            robots = len(self.cells)
-            positions = np.concatenate(self._xy)
-            recording.send_columns(
-                scene.ROBOTS,
-                indexes=index,
-                columns=rr.Points2D.columns(positions=positions).partition(
-                    [robots] * len(self._times)
-                ),
-            )
-            held = np.concatenate(self._carried)
-            boxes = positions[held] + scene.CARRIED_OFFSET
-            recording.send_columns(
-                scene.CARRIED,
-                indexes=index,
-                columns=rr.Boxes2D.columns(
-                    centers=boxes, half_sizes=np.full_like(boxes, scene.CARRIED_SIDE / 4)
-                ).partition([int(c.sum()) for c in self._carried]),
-            )
+            scene.send_robots(recording, index, np.stack(self._xy), np.stack(self._carried))
             self._times, self._xy, self._carried = [], [], []
         for robot, (times, values) in enumerate(self._lags):
             if times:

@@ -391,23 +391,7 @@ class ExecutionLogger:
         robots = cells.shape[1]
         if changed.any():
             index = [rr.TimeColumn(scene.TICK, sequence=ticks[changed])]
-            moved = cells[changed]
-            rec.send_columns(
-                scene.ROBOTS,
-                indexes=index,
-                columns=rr.Points2D.columns(positions=moved.reshape(-1, 2)).partition(
-                    [robots] * len(moved)
-                ),
-            )
-            held = carrying[changed]
-            boxes = moved[held] + scene.CARRIED_OFFSET
-            rec.send_columns(
-                scene.CARRIED,
-                indexes=index,
-                columns=rr.Boxes2D.columns(
-                    centers=boxes, half_sizes=np.full_like(boxes, scene.CARRIED_SIDE / 4)
-                ).partition(held.sum(axis=1)),
-            )
+            scene.send_robots(rec, index, cells[changed], carrying[changed])
         plotted = ticks >= 1  # the plots start at tick 1: tick 0 is no tick carried out
         if plotted.any():
             index = [rr.TimeColumn(scene.TICK, sequence=ticks[plotted])]

@@ -180,5 +180,28 @@ def log_map(
     )
 
 
+def send_robots(
+    recording: rr.RecordingStream, index: list, positions: np.ndarray, carrying: np.ndarray
+) -> None:
+    """Rows of the robots and the tiles they carry: ``positions`` ``(rows, robots, 2)`` as
+    ``(x, y)``, ``carrying`` ``(rows, robots)``, one row per time of ``index``."""
+    rows, robots = carrying.shape
+    recording.send_columns(
+        ROBOTS,
+        indexes=index,
+        columns=rr.Points2D.columns(positions=positions.reshape(-1, 2)).partition(
+            [robots] * rows
+        ),
+    )
+    boxes = positions[carrying] + CARRIED_OFFSET
+    recording.send_columns(
+        CARRIED,
+        indexes=index,
+        columns=rr.Boxes2D.columns(
+            centers=boxes, half_sizes=np.full_like(boxes, CARRIED_SIDE / 4)
+        ).partition(carrying.sum(axis=1)),
+    )
+
+
 def log_text(recording: rr.RecordingStream, text: str, level: str = "INFO") -> None:
     recording.log(LOG, rr.TextLog(text, level=level))
