@@ -27,6 +27,7 @@ from tests.executor.timeline_checker import (
     following_moves,
     lockstep_log,
     planned_steps,
+    world_of_problem,
     world_of_schedule,
 )
 
@@ -378,14 +379,6 @@ def test_a_line_that_does_not_parse_is_named_by_its_number(line, says):
 # -- logs of schedules in lockstep ---------------------------------------------------------------
 
 
-def schedule_world(problem, document) -> LogWorld:
-    ws = problem.workspace
-    obstacles = [ws.cell(i) for i in range(ws.size) if not ws.free[i]]
-    start = [ws.cell(i) for i in problem.start.cells]
-    goal = [ws.cell(i) for i in problem.goal.cells]
-    return world_of_schedule(document, ws.height, ws.width, obstacles, start, goal)
-
-
 def test_a_lockstep_log_passes_exactly_when_the_schedule_has_no_following_move():
     # Lockstep is safe only where no robot enters a cell in the tick another leaves it: the
     # checker must accept every other checked schedule and refuse those.
@@ -399,7 +392,7 @@ def test_a_lockstep_log_passes_exactly_when_the_schedule_has_no_following_move()
                     continue  # blocked or too many robots: no schedule to carry out
                 assert problems_of(problem, result.schedule) == []
                 document = json.loads(result.schedule.dumps())
-                board = schedule_world(problem, document)
+                board = world_of_problem(problem, document)
                 problems = check_log(lockstep_log(document), board, planned_steps(document))
                 following = following_moves(document) > 0
                 seen[following] += 1
@@ -472,7 +465,7 @@ def test_every_log_of_the_dispatcher_passes_under_adg_and_in_lockstep_without_fo
                 schedule = result.schedule
                 assert problems_of(problem, schedule) == []
                 document = json.loads(schedule.dumps())
-                board = schedule_world(problem, document)
+                board = world_of_problem(problem, document)
                 graph = build_graph(schedule, Durations(*durations))
                 spec = ("lognormal:0.5", "stops:2", "slow:0:2")[seed]
                 delays = Delays(parse_delays(spec), seed, schedule.robots)

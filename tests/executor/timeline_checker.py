@@ -104,6 +104,15 @@ def world_of_schedule(document: dict, height: int, width: int, obstacles, start,
     )
 
 
+def world_of_problem(problem, document: dict) -> LogWorld:
+    """The world of a schedule document's robots on a problem's map (read as plain cells)."""
+    ws = problem.workspace
+    obstacles = [ws.cell(i) for i in range(ws.size) if not ws.free[i]]
+    start = [ws.cell(i) for i in problem.start.cells]
+    goal = [ws.cell(i) for i in problem.goal.cells]
+    return world_of_schedule(document, ws.height, ws.width, obstacles, start, goal)
+
+
 # -- reading -----------------------------------------------------------------------------------
 
 

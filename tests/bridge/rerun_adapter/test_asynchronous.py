@@ -4,9 +4,12 @@ its planned schedule on `tick`: saved to `.rrd`, read back."""
 
 from __future__ import annotations
 
+import json
+import textwrap
 from pathlib import Path
 
 import rerun.blueprint as rrb
+from tilebots.bridge.cli import main
 from tilebots.bridge.rerun_adapter import scene
 from tilebots.bridge.rerun_adapter.execution import ExecutionLogger
 from tilebots.bridge.rerun_adapter.layout import default_blueprint
@@ -37,6 +40,7 @@ from tests.bridge.rerun_adapter.recordings import (
     verify,
 )
 from tests.conftest import make_problem
+from tests.executor.timeline_checker import check_text, planned_steps, world_of_problem
 
 # Two robots share a short job: they wait for each other now and then.
 MAP = """
@@ -141,6 +145,33 @@ def test_the_asynchronous_blueprint_puts_the_run_plots_in_front_and_keeps_the_pl
     assert [str(v.origin) for v in run.contents] == [scene.LAG, scene.PLACED]
     assert [str(v.origin) for v in planned.contents] == [scene.BUSY, scene.WAITING, scene.PLACED]
     assert isinstance(log, rrb.TextLogView)
+    assert str(blueprint.time_panel.timeline) == scene.TIME
+    assert str(default_blueprint(False, True, 4, 6).time_panel.timeline) == scene.TICK
     both = default_blueprint(True, True, 4, 6, asynchronous=True)
     names = [str(tab.name) for tab in both.root_container.contents[0].contents[0].contents]
     assert len(names) == 3 and "node timeline" in names[2]
+
+
+def test_tilebots_run_dispatched_with_save_draws_both_timelines_and_logs_good_actions(
+    tmp_path, capsys
+):
+    # The command line end to end: the recording holds the time timeline, and the action log
+    # it wrote keeps every rule of the independent checker.
+    map_file = tmp_path / "tiny.map"
+    map_file.write_text(textwrap.dedent(MAP).strip("\n") + "\n")
+    recording, log, written = tmp_path / "run.rrd", tmp_path / "run.log", tmp_path / "s.json"
+    code = main(["run", str(map_file), "--planner", "glc", "--robots", "2", "--dispatch", "adg",
+                 "--delays", "lognormal:0.5", "--delay-seed", "5", "--save", str(recording),
+                 "--action-log", str(log), "--schedule-out", str(written)])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    verify(recording)
+    found = chunks(recording)
+    for entity in (scene.ROBOTS, scene.TILES, scene.lag_of(0), scene.lag_of(1), scene.LOG):
+        assert rows(found[entity], scene.TIME) > 0, entity
+    assert rows(found[scene.ROBOTS], scene.TICK) > 0  # the planned schedule stays
+    problem = make_problem(MAP)
+    document = json.loads(written.read_text())
+    board = world_of_problem(problem, document)
+    assert check_text(log.read_text(), board, planned_steps(document)) == []
+    drawn = last(found[scene.TILES], scene.TIME, "Boxes2D:centers")
+    assert {(round(y), round(x)) for x, y in drawn} == set(board.goal)
