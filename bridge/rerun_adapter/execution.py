@@ -345,6 +345,9 @@ class ExecutionLogger:
         )
 
     def _finish(self, event: Finished) -> None:
+        if event.status is RunStatus.FINISHED:
+            # Every step is done (a resumed asynchronous run did some before this process).
+            self.done = max(self.done, event.makespan)
         level = "INFO" if event.status is RunStatus.FINISHED else "WARN"
         message = f": {event.message}" if event.message else ""
         self._text(

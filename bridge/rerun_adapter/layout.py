@@ -73,7 +73,7 @@ def default_blueprint(
     if execution:
         legend.append("robots R0, R1, ... and the path each walks next")
     if execution and asynchronous:
-        legend.append("on the time timeline a moving robot sits between its cells")
+        legend.append("on time a moving robot sits between its cells, a pick or place is outlined")
     # Latest-at in the map view: every entity shows its last state at the time cursor, so
     # scrubbing `node` replays the tree snapshot by snapshot and `tick` the robots tick by tick.
     map_view = rrb.Spatial2DView(

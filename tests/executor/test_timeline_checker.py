@@ -39,7 +39,7 @@ TILES = frozenset({(0, 0), (0, 1), (0, 2), (0, 3), (1, 0), (1, 1)})
 
 
 def world(*starts, goal=TILES) -> LogWorld:
-    return LogWorld(3, 5, frozenset({(2, 1)}), TILES, frozenset(goal), tuple(starts))
+    return LogWorld(3, 5, frozenset({(2, 1)}), TILES, goal and frozenset(goal), tuple(starts))
 
 
 def act(robot, action, cell, sent, done, sent_at=None, done_at=None) -> dict:
@@ -342,6 +342,13 @@ def test_every_broken_log_is_rejected_naming_the_rule_the_event_and_the_robot(na
     assert text.startswith(f"{rule}: ")
     if number is not None:
         assert f"event {number} at " in text and f"robot {robot}: " in text
+
+
+def test_a_run_that_stopped_short_is_checked_without_its_goal():
+    board = world((0, 2), (1, 0), goal=None)
+    assert check_log([act(0, "pick", (0, 3), 1, 2)], board) == []
+    problems = check_log([act(0, "pick", (0, 3), 1, 2), act(0, "place", (0, 1), 3, 4)], board)
+    assert problems[0].rule == "place"
 
 
 def test_a_log_that_is_not_the_schedule_is_rejected():

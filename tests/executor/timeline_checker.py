@@ -39,13 +39,14 @@ ACTIONS = ("move", "pick", "place")
 @dataclass(frozen=True)
 class LogWorld:
     """What a log is checked against: the map (``height`` x ``width``, its obstacles), the
-    tiles and robots at the start, and the goal the last state must be."""
+    tiles and robots at the start, and the goal the last state must be (``None``: a run that
+    stopped before it, checked at every instant only)."""
 
     height: int
     width: int
     obstacles: frozenset[Cell]
     tiles: frozenset[Cell]
-    goal: frozenset[Cell]
+    goal: frozenset[Cell] | None
     starts: tuple[Cell, ...]
 
 
@@ -467,6 +468,8 @@ class Sweep:
                 )
 
     def check_goal(self) -> None:
+        if self.world.goal is None:
+            return
         if self.tiles != self.world.goal:
             extra = sorted(self.tiles - self.world.goal)
             missing = sorted(self.world.goal - self.tiles)
