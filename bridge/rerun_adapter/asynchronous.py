@@ -93,6 +93,12 @@ class PacedRun:
         """The cells of the picks and places under way, and whose they are."""
         self.queues: list[deque[ActionSent]] = [deque() for _ in range(robots)]
         self.steps = planned_steps(started)
+        self.orders: dict[tuple[int, int], tuple[str, Cell, Cell]] = {}
+        """Every step sent, by ``(robot, sequence)``: what the waits' lines name."""
+        self.off_plan = False
+        """A step was sent that the planned schedule does not have there (a lost robot's work
+        taken over goes on with a schedule of its own, numbered on): from then on only the
+        steps sent tell what a sequence is."""
         self.now = 0.0
         """The latest time an event told, seconds."""
         self.xy = scene.points(self.cells)
@@ -119,12 +125,23 @@ class PacedRun:
 
     # -- events -------------------------------------------------------------------------------
 
-    def sent(self, event: ActionSent) -> None:
+    def sent(self, event: ActionSent) -> bool:
+        """Takes a step sent in; whether the run just left the planned schedule."""
         self.now = max(self.now, event.at)
         queue = self.queues[event.robot]
+        # A move queued behind others starts where the last of them ends.
+        origin = next(
+            (q.cell for q in reversed(queue) if q.action == "move"), self.cells[event.robot]
+        )
+        order = (event.action, origin, event.cell)
+        self.orders[(event.robot, event.sequence)] = order
+        planned = self._planned(event.robot, event.sequence)
+        left = not self.off_plan and (planned is None or planned[::2] != order[::2])
+        self.off_plan = self.off_plan or left
         queue.append(event)
         if len(queue) == 1:
             self._begin(event, event.at)
+        return left
 
     def done(self, event: ActionDone) -> None:
         at = event.done_at
@@ -159,6 +176,14 @@ class PacedRun:
     # -- drawing ------------------------------------------------------------------------------
 
     def _step(self, robot: int, sequence: int) -> tuple[str, Cell, Cell] | None:
+        """What ``robot``'s step ``sequence`` is: as sent, else as planned while the run
+        keeps to the plan, else unknown."""
+        order = self.orders.get((robot, sequence))
+        if order is not None or self.off_plan:
+            return order
+        return self._planned(robot, sequence)
+
+    def _planned(self, robot: int, sequence: int) -> tuple[str, Cell, Cell] | None:
         steps = self.steps[robot] if 0 <= robot < len(self.steps) else []
         return steps[sequence] if 0 <= sequence < len(steps) else None
 

@@ -288,7 +288,14 @@ class ExecutionLogger:
         if paced is None:
             paced = self._go_asynchronous()
         if isinstance(event, ActionSent):
-            paced.sent(event)
+            if paced.sent(event):
+                self._text(
+                    event.tick,
+                    f"{scene.robot_label(event.robot)} is sent a step the planned schedule does "
+                    "not have (a robot's work taken over): the tick timeline shows the plan up "
+                    f"to tick {self.done}, the time timeline the run",
+                    "WARN",
+                )
             return
         if isinstance(event, DependencyWaited):
             self._text(event.tick, paced.waited(event), "DEBUG")
@@ -345,9 +352,10 @@ class ExecutionLogger:
         )
 
     def _finish(self, event: Finished) -> None:
-        if event.status is RunStatus.FINISHED:
-            # Every step is done (a resumed asynchronous run did some before this process).
-            self.done = max(self.done, event.makespan)
+        started, paced = self.started, self.paced
+        if event.status is RunStatus.FINISHED and started and not (paced and paced.off_plan):
+            # Every planned step is done (a resumed asynchronous run did some before).
+            self.done = max(self.done, min(event.makespan, started.makespan))
         level = "INFO" if event.status is RunStatus.FINISHED else "WARN"
         message = f": {event.message}" if event.message else ""
         self._text(

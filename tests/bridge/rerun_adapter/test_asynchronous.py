@@ -4,6 +4,7 @@ its planned schedule on `tick`: saved to `.rrd`, read back."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import textwrap
 from pathlib import Path
@@ -77,6 +78,16 @@ def paced_run(tmp_path: Path, seed: int = 3):
 
 def cells_of(points) -> list[tuple[int, int]]:
     return [(round(y), round(x)) for x, y in points]
+
+
+def last_positions(events) -> list[tuple[float, float]]:
+    """Where the robots end, from the dispatch events alone, as ``(x, y)``."""
+    started = events[0]
+    cells = list(started.robot_starts)
+    for event in events:
+        if isinstance(event, ActionDone) and event.action == "move":
+            cells[event.robot] = event.cell
+    return [(c, r) for r, c in cells]
 
 
 def test_an_asynchronous_run_is_drawn_on_the_time_timeline_where_the_robots_are(tmp_path):
@@ -175,3 +186,25 @@ def test_tilebots_run_dispatched_with_save_draws_both_timelines_and_logs_good_ac
     assert check_text(log.read_text(), board, planned_steps(document)) == []
     drawn = last(found[scene.TILES], scene.TIME, "Boxes2D:centers")
     assert {(round(y), round(x)) for x, y in drawn} == set(board.goal)
+
+
+def test_steps_off_the_planned_schedule_are_drawn_as_they_happen_and_told_once(tmp_path):
+    # As after a lost robot's work is taken over: the steps go on, numbered on, beyond the
+    # schedule that RunStarted carried (here: its first half).
+    _, events, started = paced_run(tmp_path)
+    half = dataclasses.replace(started, ticks=started.ticks[: started.makespan // 2])
+    path = tmp_path / "off.rrd"
+    recording = file_recording(path, "off")
+    logger = ExecutionLogger(recording)
+    for event in [half, *events[1:]]:
+        logger(event)
+    finish(recording)
+    found = chunks(path)
+    final = last(found[scene.ROBOTS], scene.TIME, "Points2D:positions")
+    assert cells_of(final) == cells_of(last_positions(events))
+    texts = [t for _, row in table(found[scene.LOG], scene.TIME, "TextLog:text") for t in row]
+    assert sum("the planned schedule does not have" in t for t in texts) == 1
+    # The planned timeline ends with the plan it has.
+    assert max(t for t, _ in table(found[scene.ROBOTS], scene.TICK, "Points2D:positions")) <= (
+        half.makespan
+    )
