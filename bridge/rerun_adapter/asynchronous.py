@@ -93,6 +93,14 @@ class PacedRun:
         """The cells of the picks and places under way, and whose they are."""
         self.queues: list[deque[ActionSent]] = [deque() for _ in range(robots)]
         self.steps = planned_steps(started)
+        self.applied = [
+            sum(a.robot == r and a.kind is not ActionKind.WAIT
+                for actions in started.ticks[: started.first_tick - 1] for a in actions)
+            for r in range(robots)
+        ]  # fmt: skip
+        """Every robot's steps drawn as done: the ticks before ``first_tick`` (a resumed run),
+        then each step done; a resumed run's robot that is sent step ``k`` first did the steps
+        before it in an earlier process, and those are caught up with then."""
         self.orders: dict[tuple[int, int], tuple[str, Cell, Cell]] = {}
         """Every step sent, by ``(robot, sequence)``: what the waits' lines name."""
         self.off_plan = False
@@ -128,6 +136,7 @@ class PacedRun:
     def sent(self, event: ActionSent) -> bool:
         """Takes a step sent in; whether the run just left the planned schedule."""
         self.now = max(self.now, event.at)
+        self._catch_up(event.robot, event.sequence, event.at)
         queue = self.queues[event.robot]
         # A move queued behind others starts where the last of them ends.
         origin = next(
@@ -153,13 +162,21 @@ class PacedRun:
             for sent in list(queue):
                 if sent.sequence == event.sequence:
                     queue.remove(sent)
+        self._catch_up(event.robot, event.sequence, at)
         self._end(event, at)
+        self.applied[event.robot] = max(self.applied[event.robot], event.sequence + 1)
         times, values = self._lags[event.robot]
         times.append(at)
         values.append(event.lag)
         if queue:
             self._begin(queue[0], at)
         self._draw_robots(at)
+
+    def finished(self) -> None:
+        """Every planned step is done: a robot of a resumed run that had done all of its steps
+        before is drawn where they left it."""
+        for robot, steps in enumerate(self.steps):
+            self._catch_up(robot, len(steps), self.now)
 
     def waited(self, event: DependencyWaited) -> str:
         """The text log's line of a wait: who waits to do what, for whose step, and why."""
@@ -174,6 +191,29 @@ class PacedRun:
         )
 
     # -- drawing ------------------------------------------------------------------------------
+
+    def _catch_up(self, robot: int, sequence: int, at: float) -> None:
+        """Draw ``robot``'s planned steps before ``sequence`` done, if not yet (a resumed run:
+        done in an earlier process); never once the run has left the plan."""
+        if self.off_plan or self.applied[robot] >= sequence or self.queues[robot]:
+            return
+        steps = self.steps[robot][self.applied[robot] : sequence]
+        for action, _, cell in steps:
+            if action == "move":
+                self.cells[robot] = cell
+                self.xy[robot] = (cell[1], cell[0])
+            elif action == "pick":
+                self.tiles.discard(cell)
+                self.carrying[robot] = True
+            else:
+                self.tiles.add(cell)
+                self.carrying[robot] = False
+                self.placed += 1
+        self.applied[robot] = sequence
+        if any(action != "move" for action, _, _ in steps):
+            self._draw_tiles(at)
+            self.rows[scene.PLACED].add(at, scalars=[float(self.placed)])
+        self._draw_robots(at)
 
     def _step(self, robot: int, sequence: int) -> tuple[str, Cell, Cell] | None:
         """What ``robot``'s step ``sequence`` is: as sent, else as planned while the run

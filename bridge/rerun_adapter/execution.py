@@ -356,6 +356,8 @@ class ExecutionLogger:
         if event.status is RunStatus.FINISHED and started and not (paced and paced.off_plan):
             # Every planned step is done (a resumed asynchronous run did some before).
             self.done = max(self.done, min(event.makespan, started.makespan))
+            if paced is not None:
+                paced.finished()
         level = "INFO" if event.status is RunStatus.FINISHED else "WARN"
         message = f": {event.message}" if event.message else ""
         self._text(

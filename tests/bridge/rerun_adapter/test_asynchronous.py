@@ -21,6 +21,7 @@ from tilebots.executor.core.events import (
     event_from_json,
     event_to_json,
 )
+from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.dispatch.delays import Delays, parse_delays
 from tilebots.executor.dispatch.dispatcher import dispatch
 from tilebots.executor.dispatch.graph import build_graph
@@ -207,4 +208,49 @@ def test_steps_off_the_planned_schedule_are_drawn_as_they_happen_and_told_once(t
     # The planned timeline ends with the plan it has.
     assert max(t for t, _ in table(found[scene.ROBOTS], scene.TICK, "Points2D:positions")) <= (
         half.makespan
+    )
+
+
+def test_a_resumed_run_draws_the_steps_done_before_it_from_the_first_step_it_sends(tmp_path):
+    # A run stopped with some steps done beyond its last whole tick goes on in another
+    # process, which tells only the steps it sends: the ones before are caught up with.
+    _, events, started = paced_run(tmp_path)
+    schedule = Schedule(started.map_name, started.robot_starts, started.ticks)
+    graph = build_graph(schedule)
+
+    def state_at(cut: int) -> tuple[frozenset[int], int]:
+        done = {(e.robot, e.sequence) for e in events[:cut] if isinstance(e, ActionDone)}
+        nodes = frozenset(s.node for s in graph.steps if (s.robot, s.index) in done)
+        return nodes, next(s.tick for s in graph.steps if s.node not in nodes)
+
+    def beyond(cut: int) -> list:
+        nodes, first_tick = state_at(cut)
+        return [graph.steps[n] for n in nodes if graph.steps[n].tick >= first_tick]
+
+    # A moment with a pick or place done beyond the last whole tick.
+    cut = next(c for c in range(len(events) // 3, len(events))
+               if any(s.action.kind.value != "move" for s in beyond(c)))  # fmt: skip
+    nodes, first_tick = state_at(cut)
+    cells, carrying = list(started.robot_starts), [False] * started.robots
+    for step in graph.steps:
+        if step.node in nodes and step.action.kind.value == "move":
+            cells[step.robot] = step.cell
+        elif step.node in nodes:
+            carrying[step.robot] = step.action.kind.value == "pick"
+    resumed = dataclasses.replace(started, first_tick=first_tick)
+    later: list = [resumed]
+    delays = Delays(parse_delays("lognormal:0.5"), 9, started.robots)
+    fleet = SimulatedFleet(cells, delays.seconds, carrying=carrying)
+    assert dispatch(graph, fleet, [later.append], done=nodes).finished
+    path = tmp_path / "resumed.rrd"
+    recording = file_recording(path, "resumed")
+    logger = ExecutionLogger(recording)
+    for event in later:
+        logger(event)
+    finish(recording)
+    found = chunks(path)
+    tiles = last(found[scene.TILES], scene.TIME, "Boxes2D:centers")
+    assert set(cells_of(tiles)) == set(started.goal_tiles)
+    assert cells_of(last(found[scene.ROBOTS], scene.TIME, "Points2D:positions")) == cells_of(
+        last_positions(events)
     )
