@@ -408,7 +408,8 @@ def test_a_lockstep_log_passes_exactly_when_the_schedule_has_no_following_move()
                     assert problems and problems[0].rule == "cell held", case
                 else:
                     assert problems == [], case
-    # Measured: 34 schedules with following moves, 8 without.
+    # Measured: 28 schedules with following moves, 14 without (34 and 8 before the handover
+    # stage put off the following moves that cost no tick).
     assert seen[True] >= 20 and seen[False] >= 5, seen
 
 
