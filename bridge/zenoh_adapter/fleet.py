@@ -32,6 +32,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     driver_of,
     encode,
     events_key,
+    is_count,
     robot_key,
     robot_of,
     started_key,
@@ -115,6 +116,8 @@ class ZenohFleet:
         """The (session id, epoch) of every robot's tokens that are up: a bridge that reads a
         newer epoch declares its new token before it takes the old one back."""
         self._lost: dict[int, str] = {}
+        self.protocols: dict[int, int] = {}
+        """The protocol version every robot's bridge says it speaks (its state reply)."""
         self.sent = 0
         """Commands published, retries included."""
         self.acknowledged = 0
@@ -214,12 +217,19 @@ class ZenohFleet:
                 kind = "duplicate ack" if ack.id in self._acks else "late or unknown ack"
                 self.garbage(key, PayloadError(kind, f"ack {ack.id} not awaited"))
                 return
-            self._waiting.discard(ack.id)
-            self._acks[ack.id] = ack
-            # Wake the tick up once, when its last acknowledgement is in (or one is a refusal):
-            # a wake-up per robot would make a tick with K robots cost K context switches.
-            if not self._waiting or not ack.ok:
-                self._lock.notify_all()
+            self._accept(key, ack)
+
+    def _accept(self, key: str, ack: Ack) -> None:
+        """Take ``ack`` of a command awaited, from the robot's driver (under the lock)."""
+        if ack.sequence is not None or not ack.done:
+            self.garbage(key, PayloadError("wrong sequence", f"ack {ack.id} of an order"))
+            return
+        self._waiting.discard(ack.id)
+        self._acks[ack.id] = ack
+        # Wake the tick up once, when its last acknowledgement is in (or one is a refusal):
+        # a wake-up per robot would make a tick with K robots cost K context switches.
+        if not self._waiting or not ack.ok:
+            self._lock.notify_all()
 
     # -- RobotFleet ---------------------------------------------------------------------------
 
@@ -272,6 +282,8 @@ class ZenohFleet:
                     self.garbage(key, error)
                     continue
                 if state is not None:
+                    version = data.get("protocol")
+                    self.protocols[robot] = version if is_count(version) else 2
                     return state
         raise RobotError(f"robot {robot}: its bridge does not report a state", robot)
 

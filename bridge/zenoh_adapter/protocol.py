@@ -1,4 +1,4 @@
-"""The tilebots Zenoh protocol, version 2 (docs/zenoh.md): key expressions, payloads, QoS and
+"""The tilebots Zenoh protocol, version 3 (docs/zenoh.md): key expressions, payloads, QoS and
 session configuration. Everything both sides (executor and hardware bridge) must agree on
 lives here, so a real driver can import it rather than copy it.
 
@@ -38,7 +38,12 @@ from tilebots.maps.text import one_line
 from tilebots.maps.tilemap import Cell
 from tilebots.robots.model import Action, ActionKind, RobotState
 
-PROTOCOL = "tilebots-zenoh/2"
+PROTOCOL = "tilebots-zenoh/3"
+ORDERS_VERSION = 3
+"""A bridge whose state reply says ``"protocol": 3`` (or more) takes sequenced orders (robots
+at their own pace); one that does not say takes lockstep commands only (version 2)."""
+QUEUE_LIMIT = 8
+"""Sequenced orders a bridge holds for one robot beyond the one it carries out."""
 SCHEMA = 1
 """Every payload carries ``"schema": 1``; any other version is garbage to this side."""
 ENCODING = zenoh.Encoding.APPLICATION_JSON
@@ -258,7 +263,12 @@ class PayloadError(ValueError):
 class Command:
     """``robot`` is to carry out ``action`` on ``tick``. ``id`` is ``<run>:<tick>:<robot>``:
     a retried (or, after a resume, re-sent) command has the same id, and a bridge carries
-    out an id once, acknowledging again what it did the first time."""
+    out an id once, acknowledging again what it did the first time.
+
+    A *sequenced order* (``sequence`` set: robots at their own pace) is the robot's
+    ``sequence``-th action of the run, waits not counted; its id is
+    ``<run>:s<sequence>:<robot>`` and ``tick`` the tick the schedule planned it for. A bridge
+    carries a robot's orders out in sequence order."""
 
     run: str
     tick: int
@@ -268,9 +278,13 @@ class Command:
     epoch: int = 0
     """The epoch of the executor that sent it (``RunStarted.epoch``; 0: not said): a bridge
     ignores commands of an epoch older than the run's it knows (an executor taken over)."""
+    sequence: int | None = None
+    """The robot's step this order is (sequenced orders), or ``None`` (a lockstep command)."""
 
     @property
     def id(self) -> str:
+        if self.sequence is not None:
+            return order_id(self.run, self.action.robot, self.sequence)
         return f"{self.run}:{self.tick}:{self.action.robot}"
 
     @property
@@ -288,7 +302,12 @@ class Command:
             "cell": None if self.action.cell is None else list(self.action.cell),
             "ticks": self.ticks,
             "epoch": self.epoch,
-        }
+        } | ({} if self.sequence is None else {"sequence": self.sequence})
+
+
+def order_id(run: str, robot: int, sequence: int) -> str:
+    """The id of ``robot``'s sequenced order ``sequence``: ``<run>:s<sequence>:<robot>``."""
+    return f"{run}:s{sequence}:{robot}"
 
 
 @dataclass(frozen=True)
@@ -303,6 +322,11 @@ class Ack:
     ok: bool
     state: RobotState
     error: str = ""
+    sequence: int | None = None
+    """The order's sequence number, for an answer to a sequenced order."""
+    done: bool = True
+    """``False``: a *receipt*, the answer to an order sent again while the bridge still
+    holds it (queued, or being carried out): not done yet, but not lost either."""
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -314,7 +338,9 @@ class Ack:
             "ok": self.ok,
             "state": state_json(self.state),
             "error": self.error or None,
-        }
+        } | ({} if self.sequence is None else {"sequence": self.sequence}) | (
+            {} if self.done else {"done": False}
+        )
 
 
 def state_json(state: RobotState) -> dict[str, Any]:
@@ -377,11 +403,13 @@ def command_from_json(data: dict[str, Any], run: str) -> Command:
     try:
         kind = ActionKind(data["action"])
         robot, tick, ticks = data["robot"], data["tick"], data.get("ticks", 1)
-        epoch = data.get("epoch", 0)
+        epoch, sequence = data.get("epoch", 0), data.get("sequence")
         if not all(is_count(v) for v in (robot, tick, ticks, epoch)):
             raise ValueError
+        if sequence is not None and (not is_count(sequence) or kind is ActionKind.WAIT):
+            raise ValueError  # an order is an action: waits are not sent at one's own pace
         cell = None if kind is ActionKind.WAIT else cell_of(data["cell"])
-        command = Command(run, tick, Action(robot, kind, cell), ticks, epoch)
+        command = Command(run, tick, Action(robot, kind, cell), ticks, epoch, sequence)
     except (KeyError, ValueError, TypeError):
         raise PayloadError("bad command", f"not a command: {shorten(data)}") from None
     if data.get("id") != command.id:
@@ -397,11 +425,16 @@ def ack_from_json(data: dict[str, Any], run: str) -> Ack:
             raise ValueError
         if not isinstance(data["id"], str) or not isinstance(state["carrying"], bool):
             raise ValueError
-        error = data.get("error") or ""
-        if not isinstance(error, str):
+        error, sequence = data.get("error") or "", data.get("sequence")
+        done = data.get("done", True)
+        if not isinstance(error, str) or not (sequence is None or is_count(sequence)):
+            raise ValueError
+        if not isinstance(done, bool):
             raise ValueError
         robot_state = RobotState(robot, cell_of(state["cell"]), state["carrying"])
-        return Ack(run, data["id"], data["tick"], robot, data["ok"], robot_state, error)
+        return Ack(
+            run, data["id"], data["tick"], robot, data["ok"], robot_state, error, sequence, done
+        )
     except (KeyError, ValueError, TypeError):
         raise PayloadError("bad ack", f"not an acknowledgement: {shorten(data)}") from None
 

@@ -1,14 +1,18 @@
 """The reference hardware bridge: what a real BILL-E driver does, with simulated hardware.
 
 It serves one or several robots of one run: it declares a liveliness token per robot once it
-listens to their commands, answers state queries, and for each command checks the action
-against its own copy of the world (the schedule's ticks before the command's, from the run's
-``RunStarted``, and its robots' own states), carries it out (here: waits the simulated
-latency), and acknowledges it. An id is carried out once: a retried or re-sent command is
-acknowledged again with what was done the first time, so no tick is executed twice. Garbage
-on its keys is logged once per kind and ignored; it takes the run's ``RunStarted`` and
-``Finished`` from the executor's session only (senders.py). It stops by itself: when its run
-finishes, or when no executor has been present for ``idle_timeout`` seconds.
+listens to their commands, answers state queries, and for each lockstep command checks the
+action against its own copy of the world (the schedule's ticks before the command's, from the
+run's ``RunStarted``, and its robots' own states), carries it out (here: waits the simulated
+hardware's time), and acknowledges it. Sequenced orders (robots at their own pace) go to a
+short queue per robot, carried out one after the other in sequence order by a thread of
+that robot, so each robot of a bridge keeps its own pace; an order is checked against what
+the robot alone knows (docs/zenoh.md, "At their own pace"). An id is carried out once: a
+retried or re-sent command is acknowledged again with what was done the first time, so no
+action is executed twice. Garbage on its keys is logged once per kind and ignored; it takes
+the run's ``RunStarted`` and ``Finished`` from the executor's session only (senders.py). It
+stops by itself: when its run finishes, or when no executor has been present for
+``idle_timeout`` seconds.
 
 A driver for real robots replaces :meth:`ReferenceBridge.actuate` (and, where the hardware
 knows better, :meth:`ReferenceBridge.impossible`); the rest is the protocol.
@@ -20,7 +24,9 @@ import json
 import os
 import queue
 import random
+import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import IO, Any
 
@@ -28,6 +34,8 @@ import zenoh
 from tilebots.bridge.zenoh_adapter.protocol import (
     COMMAND_QOS,
     ENCODING,
+    ORDERS_VERSION,
+    QUEUE_LIMIT,
     STREAM_QOS,
     Ack,
     Command,
@@ -58,7 +66,11 @@ from tilebots.executor.core.events import (
     advance_to,
     start_view,
 )
-from tilebots.robots.model import ActionKind, RobotState, adjacent
+from tilebots.robots.model import Action, ActionKind, RobotState, adjacent
+
+Pace = Callable[[int, int, int], float]
+"""How many ticks robot ``robot``'s action ``index`` of ``ticks`` planned ticks really takes
+(the delay model's draw, in ticks): ``pace(robot, index, ticks)``."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +92,14 @@ class BridgeSettings:
     gone before the bridge says it drives its robots, the bridge does not start, so that a
     bridge still starting when its executor was killed never becomes a second driver beside
     those the resumed run starts or reuses."""
+    pace: Pace | None = None
+    """The delay model (``--delays``): an action lasts ``pace(robot, index, ticks)`` times
+    ``latency`` ms; without one, ``ticks`` times. The same draws in lockstep and at the
+    robots' own pace (a lockstep command's index is counted from the schedule)."""
+    steps_done: tuple[int, ...] = ()
+    """For every robot of the bridge, the steps its robot has done when the bridge starts
+    (``--steps-done``: a resumed run at the robots' own pace restarts a bridge that remembers
+    nothing): the simulated robot starts where the schedule has it after them."""
 
     def __post_init__(self) -> None:
         if not (self.latency >= 0 and 0 <= self.jitter <= self.latency):
@@ -120,6 +140,14 @@ class ReferenceBridge:
         self.states: dict[int, RobotState] = {}
         self.done: dict[str, Ack] = {}
         self.executed = 0
+        self._lock = threading.RLock()
+        """The robots' states, what was done and the log: the robots' threads share them."""
+        self._next: dict[int, int] = {}
+        """Every robot's next sequence number to take (sequenced orders)."""
+        self._queued: set[str] = set()
+        self._orders: dict[int, queue.Queue[Command | None]] = {r: queue.Queue() for r in robots}
+        self._steps: dict[int, list[tuple[int, Action]]] = {}
+        """Every robot's steps in the schedule: (tick, action), waits left out."""
         self._view: RunView | None = None
         self._executor_seen = time.monotonic()
         self._executor_present = False
@@ -171,6 +199,11 @@ class ReferenceBridge:
         self._tokens: list = []
         self._token_epoch = -1
         self._refuse_orphan()  # the executor may have died while this one was setting up
+        self._hands = [
+            threading.Thread(target=self._work, args=(robot,), daemon=True) for robot in robots
+        ]
+        for hand in self._hands:
+            hand.start()
         self._declare_tokens(0)
 
     def _declare_tokens(self, epoch: int) -> None:
@@ -247,6 +280,9 @@ class ReferenceBridge:
                 continue  # a line cut short by a crash, or not ours
             self.done[ack.id] = ack
             self.states[robot] = remembered
+            sequence = line.get("sequence")
+            if isinstance(sequence, int) and not isinstance(sequence, bool):
+                self._next[robot] = max(self._next.get(robot, 0), sequence + 1)
 
     def _inbox_of(self, kind: str, robot: int | None = None):
         def put(item: Any) -> None:
@@ -289,6 +325,16 @@ class ReferenceBridge:
         """Make :meth:`serve` return after the command at hand (safe from a signal handler)."""
         self.inbox.put(("stop", (None, None)))
 
+    def _work(self, robot: int) -> None:
+        """The robot's own thread: its sequenced orders, one after the other, in order."""
+        orders = self._orders[robot]
+        while (command := orders.get()) is not None:
+            ack = self._carry_out(command)
+            with self._lock:
+                self.done[command.id] = ack
+                self._queued.discard(command.id)
+            self._acknowledge(ack)
+
     def _on_event(self, sample: zenoh.Sample) -> None:
         event = event_of(sample, self.run, self.garbage)
         if event is None or not isinstance(event, RunStarted | Finished):
@@ -310,10 +356,29 @@ class ReferenceBridge:
             return  # nothing new in the world
         self.started = started
         self._view = start_view(started)
-        for robot in self.robots:
-            if robot not in self.states and robot < started.robots:
-                cell, carrying = self._view.robots[robot], self._view.carrying[robot]
-                self.states[robot] = RobotState(robot, cell, carrying)
+        with self._lock:
+            for index, robot in enumerate(self.robots):
+                if robot >= started.robots:
+                    continue
+                steps = [
+                    (tick, action)
+                    for tick, actions in enumerate(started.ticks, start=1)
+                    for action in actions
+                    if action.robot == robot and action.kind is not ActionKind.WAIT
+                ]
+                self._steps[robot] = steps
+                if robot in self.states:
+                    continue
+                if index < len(self.settings.steps_done):
+                    done = min(self.settings.steps_done[index], len(steps))
+                    self.states[robot] = state_after(started, robot, steps[:done])
+                    self._next[robot] = done
+                else:
+                    cell, carrying = self._view.robots[robot], self._view.carrying[robot]
+                    self.states[robot] = RobotState(robot, cell, carrying)
+                    self._next.setdefault(
+                        robot, sum(1 for tick, _ in steps if tick < started.first_tick)
+                    )
         self._follow_epoch()
 
     def _follow_epoch(self) -> None:
@@ -331,7 +396,8 @@ class ReferenceBridge:
         known = self._ensure_started() and robot in self.states
         reply: dict[str, Any] = {"schema": 1, "run": self.run, "known": known}
         if known:
-            reply |= state_json(self.states[robot])
+            with self._lock:
+                reply |= state_json(self.states[robot]) | {"protocol": ORDERS_VERSION}
         try:
             query.reply(robot_key(self.run, robot, "state"), encode(reply), encoding=ENCODING)
         except zenoh.ZError:
@@ -351,13 +417,46 @@ class ReferenceBridge:
         if not self._of_this_epoch(command):
             self.garbage(key, PayloadError("stale epoch", f"{command.id} of epoch {command.epoch}"))
             return
-        ack = self.done.get(command.id)
-        if ack is None:
-            ack = self._carry_out(command)
-            self.done[command.id] = ack
-        else:
+        with self._lock:
+            ack = self.done.get(command.id)
+        if ack is not None:
             self.garbage(key, PayloadError("repeated command", f"{command.id} acknowledged again"))
+        elif command.sequence is not None:
+            ack = self._take_order(key, command)
+            if ack is None:
+                return  # queued: its own thread acknowledges it when it is done
+        else:
+            ack = self._carry_out(command)
+            with self._lock:
+                self.done[command.id] = ack
         self._acknowledge(ack)
+
+    def _take_order(self, key: str, command: Command) -> Ack | None:
+        """Queue a sequenced order at its robot (``None``), or the refusal of one that is not
+        the robot's next: a robot carries its orders out in sequence order, each once."""
+        robot, sequence = command.robot, command.sequence
+        assert sequence is not None
+        with self._lock:
+            if command.id in self._queued:  # sent again while held: a receipt, not done yet
+                return replace(self._ack(command, self.states[robot], ""), done=False)
+            if not self._ensure_started() or robot not in self.states:
+                state = self.states.get(robot, RobotState(robot, (0, 0)))
+                return self._ack(command, state, "the bridge does not know the run's world")
+            expected = self._next.get(robot, 0)
+            if sequence != expected:
+                return self._ack(
+                    command,
+                    self.states[robot],
+                    f"order {sequence} out of order: the robot's next order is {expected}",
+                )
+            if len(self._queued) >= QUEUE_LIMIT * len(self.robots):
+                return self._ack(
+                    command, self.states[robot], f"order {sequence}: the queue is full"
+                )
+            self._next[robot] = expected + 1
+            self._queued.add(command.id)
+        self._orders[robot].put(command)
+        return None
 
     def _of_this_epoch(self, command: Command) -> bool:
         """Whether ``command`` comes from the executor driving the run now: one of a newer
@@ -373,27 +472,29 @@ class ReferenceBridge:
 
     def _carry_out(self, command: Command) -> Ack:
         robot = command.robot
-        if not self._ensure_started() or robot not in self.states:
-            state = self.states.get(robot, RobotState(robot, (0, 0)))
-            return self._ack(command, state, "the bridge does not know the run's world")
-        state = self.states[robot]
-        reason = self.impossible(command, state)
+        with self._lock:
+            if not self._ensure_started() or robot not in self.states:
+                state = self.states.get(robot, RobotState(robot, (0, 0)))
+                return self._ack(command, state, "the bridge does not know the run's world")
+            state = self.states[robot]
+            reason = self.impossible(command, state)
         if reason:
             return self._ack(command, state, reason)
-        state = self.actuate(command, state)
-        self.states[robot] = state
-        self.executed += 1
-        if self._log is not None:
-            line = {
-                "id": command.id,
-                "tick": command.tick,
-                "robot": robot,
-                "action": command.action.kind.value,
-                "state": state_json(state),
-            }
-            self._log.write(json.dumps(line) + "\n")
-            self._log.flush()
-        self._state_out[robot].put(encode({"schema": 1, "run": self.run} | state_json(state)))
+        state = self.actuate(command, state)  # the hardware's time: outside the lock
+        with self._lock:
+            self.states[robot] = state
+            self.executed += 1
+            if self._log is not None:
+                line = {
+                    "id": command.id,
+                    "tick": command.tick,
+                    "robot": robot,
+                    "action": command.action.kind.value,
+                    "state": state_json(state),
+                } | ({} if command.sequence is None else {"sequence": command.sequence})
+                self._log.write(json.dumps(line) + "\n")
+                self._log.flush()
+            self._state_out[robot].put(encode({"schema": 1, "run": self.run} | state_json(state)))
         return self._ack(command, state, "")
 
     def _world_before(self, tick: int) -> RunView | None:
@@ -406,6 +507,8 @@ class ReferenceBridge:
 
     def impossible(self, command: Command, state: RobotState) -> str:
         """Why this bridge's copy of the world says the action cannot be done, or ''."""
+        if command.sequence is not None:
+            return self._impossible_order(command, state)
         action = command.action
         world = self._world_before(command.tick)
         if world is None:
@@ -414,28 +517,60 @@ class ReferenceBridge:
             return ""
         cell = action.cell
         assert cell is not None
-        if not adjacent(state.cell, cell):
-            return f"{action.kind.value} {list(cell)}: not next to the robot at {list(state.cell)}"
+        reason = robot_alone(action, state)
+        if reason:
+            return reason
         if action.kind is ActionKind.MOVE and cell not in world.tiles:
             return f"move {list(cell)}: no tile there"
-        if action.kind is ActionKind.PICK:
-            if state.carrying:
-                return f"pick {list(cell)}: the robot already carries a tile"
-            if cell not in world.tiles or cell in world.robots:
-                return f"pick {list(cell)}: no free tile there"
+        if action.kind is ActionKind.PICK and (cell not in world.tiles or cell in world.robots):
+            return f"pick {list(cell)}: no free tile there"
         if action.kind is ActionKind.PLACE:
             started = self.started
             assert started is not None
             inside = 0 <= cell[0] < started.height and 0 <= cell[1] < started.width
-            if not state.carrying:
-                return f"place {list(cell)}: the robot carries no tile"
             if not inside or cell in world.tiles or cell in set(started.obstacles):
                 return f"place {list(cell)}: the cell is not free"
         return ""
 
+    def _impossible_order(self, command: Command, state: RobotState) -> str:
+        """A sequenced order, checked against what the robot alone knows: it is the robot's
+        step of that number in the run's schedule (so no forged or shuffled order moves it),
+        next to it, and its carrying allows it. Where the other robots and the tiles are is
+        the executor's to know: its dependency graph sends an order only once every step it
+        depends on is acknowledged done (docs/zenoh.md, "At their own pace")."""
+        sequence, action = command.sequence, command.action
+        steps = self._steps.get(command.robot, [])
+        assert sequence is not None
+        if sequence >= len(steps):
+            return f"order {sequence}: the schedule has {len(steps)} steps for the robot"
+        tick, planned = steps[sequence]
+        if (planned.kind, planned.cell) != (action.kind, action.cell) or tick != command.tick:
+            cell = "" if planned.cell is None else f" {list(planned.cell)}"
+            return (
+                f"order {sequence}: {action.kind.value} is not the schedule's step "
+                f"{sequence} of the robot ({planned.kind.value}{cell} on tick {tick})"
+            )
+        return robot_alone(action, state)
+
+    def duration(self, command: Command) -> float:
+        """Milliseconds the (simulated) hardware takes for ``command``: ``latency`` per tick
+        of it, times the delay model's factor, plus or minus ``jitter`` (drawn from the seed,
+        the robot and the step alone: the same in lockstep and at the robots' own pace)."""
+        settings, robot = self.settings, command.robot
+        if command.action.kind is ActionKind.WAIT:  # a lockstep tick's wait: one tick's time
+            return max(0.0, settings.latency + self.rng.uniform(-1, 1) * settings.jitter)
+        index = command.sequence
+        if index is None:  # a lockstep command: its step's number, counted in the schedule
+            index = sum(1 for tick, _ in self._steps.get(robot, []) if tick < command.tick)
+        ticks = command.ticks
+        if settings.pace is not None:
+            ticks = settings.pace(robot, index, ticks)
+        jitter = random.Random(f"{settings.seed}:jitter:{robot}:{index}").uniform(-1, 1)
+        return max(0.0, settings.latency * ticks + jitter * settings.jitter)
+
     def actuate(self, command: Command, state: RobotState) -> RobotState:
         """Carry the action out on the (simulated) hardware; the state after it."""
-        delay = self.settings.latency + self.rng.uniform(-1, 1) * self.settings.jitter
+        delay = self.duration(command)
         if delay > 0:
             time.sleep(delay / 1000)  # the hardware's own time, not a synchronisation
         action = command.action
@@ -449,21 +584,54 @@ class ReferenceBridge:
         return state
 
     def _ack(self, command: Command, state: RobotState, error: str) -> Ack:
-        return Ack(self.run, command.id, command.tick, command.robot, not error, state, error)
+        return Ack(
+            self.run, command.id, command.tick, command.robot, not error, state, error,
+            command.sequence,
+        )  # fmt: skip
 
     def _acknowledge(self, ack: Ack) -> None:
         if self.settings.drop_rate and self.rng.random() < self.settings.drop_rate:
             return  # a lost acknowledgement: the executor will ask again
         # Stamped with this bridge's session: the executor takes a robot's acknowledgements
         # only from the session whose token drives it.
-        publisher = self._acks[ack.robot]
-        self._ack_sequence += 1
-        publisher.put(encode(ack), source_info=stamp(publisher, self._ack_sequence))
+        with self._lock:  # the robots' threads acknowledge too: one stamp sequence
+            publisher = self._acks[ack.robot]
+            self._ack_sequence += 1
+            publisher.put(encode(ack), source_info=stamp(publisher, self._ack_sequence))
 
     def close(self) -> None:
+        for robot in self.robots:
+            self._orders[robot].put(None)
+        for hand in self._hands:
+            hand.join(timeout=30)
         undeclare_all(self._tokens)
         undeclare_all(self._declared)
         self.garbage.summary()
         if self._log is not None:
             self._log.close()
             self._log = None
+
+
+def robot_alone(action: Action, state: RobotState) -> str:
+    """Why the robot itself cannot do ``action`` from ``state`` (not next to it, carrying
+    already or nothing to place), or ''."""
+    cell = action.cell
+    assert cell is not None
+    if not adjacent(state.cell, cell):
+        return f"{action.kind.value} {list(cell)}: not next to the robot at {list(state.cell)}"
+    if action.kind is ActionKind.PICK and state.carrying:
+        return f"pick {list(cell)}: the robot already carries a tile"
+    if action.kind is ActionKind.PLACE and not state.carrying:
+        return f"place {list(cell)}: the robot carries no tile"
+    return ""
+
+
+def state_after(started: RunStarted, robot: int, steps: list[tuple[int, Action]]) -> RobotState:
+    """Where ``robot`` is, and whether it carries, after ``steps`` of its schedule."""
+    cell, carrying = started.robot_starts[robot], False
+    for _, action in steps:
+        if action.kind is ActionKind.MOVE and action.cell is not None:
+            cell = action.cell
+        elif action.kind in (ActionKind.PICK, ActionKind.PLACE):
+            carrying = action.kind is ActionKind.PICK
+    return RobotState(robot, cell, carrying)

@@ -1,0 +1,217 @@
+"""The Zenoh fleet of robots at their own pace against reference bridges in this process:
+sequenced orders carried out once each and in order, receipts for an order still held,
+retries over lost acknowledgements, a lost robot told once, a bridge of lockstep commands
+only refused, orders out of sequence or not the schedule's refused, and garbage
+acknowledgements of every kind (wrong sequence, unknown robot, out of order, another
+session) ignored, counted and told in one line each. Real Zenoh sessions on 127.0.0.1."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass, replace
+
+import pytest
+from tilebots.bridge.zenoh_adapter.action_fleet import LockstepBridge, ZenohActionFleet
+from tilebots.bridge.zenoh_adapter.fleet import FleetSettings
+from tilebots.bridge.zenoh_adapter.protocol import (
+    ENCODING,
+    Ack,
+    alive_robot_key,
+    encode,
+    order_id,
+    robot_key,
+    session_id,
+)
+from tilebots.bridge.zenoh_adapter.reference import BridgeSettings, ReferenceBridge
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.dispatch.graph import ActionGraph, build_graph
+from tilebots.robots.model import Action, RobotState
+from tilebots.robots.port import Completion, Order, RobotError
+
+from tests.bridge.zenoh_adapter.harness import bridge_thread, client, executor_session, scheduled
+from tests.bridge.zenoh_adapter.test_fleet import last_cells
+
+
+@dataclass
+class Paced:
+    fleet: ZenohActionFleet
+    bridges: list[ReferenceBridge]
+    graph: ActionGraph
+    endpoint: str
+    schedule: Schedule
+
+
+@contextmanager
+def paced_rig(
+    run: str, settings: tuple[BridgeSettings, ...], fleet_settings: FleetSettings | None = None
+) -> Iterator[Paced]:
+    """The small instance for ``len(settings)`` robots: an executor session with its action
+    fleet, one bridge thread per robot (each with its own settings), the dependency graph."""
+    _, _, result, started = scheduled(len(settings), run)
+    with executor_session() as (session, endpoint), ExitStack() as stack:
+        fleet = stack.enter_context(ZenohActionFleet(session, started, fleet_settings))
+        bridges = [
+            stack.enter_context(bridge_thread(endpoint, run, (robot,), each))
+            for robot, each in enumerate(settings)
+        ]
+        fleet.wait_for_bridges()
+        yield Paced(fleet, bridges, build_graph(result.schedule), endpoint, result.schedule)
+
+
+def order_of(graph: ActionGraph, node: int) -> Order:
+    step = graph.steps[node]
+    return Order(step.robot, step.index, step.action, step.ticks)
+
+
+def carried_out(fleet: ZenohActionFleet, graph: ActionGraph, queue: int = 2) -> list[Completion]:
+    """A small dispatcher of the tests' own: every robot is sent its next steps (at most
+    ``queue`` at a time) as soon as the other robots' steps they wait for are done."""
+    done: set[int] = set()
+    sent = [0] * graph.robots
+    completions: list[Completion] = []
+    while len(done) < len(graph):
+        orders = []
+        for robot, nodes in enumerate(graph.of_robot):
+            finished = sum(1 for n in nodes if n in done)
+            while sent[robot] < len(nodes) and sent[robot] - finished < queue:
+                node = nodes[sent[robot]]
+                if not all(d.node in done for d in graph.waits[node]):
+                    break
+                orders.append(order_of(graph, node))
+                sent[robot] += 1
+        fleet.send(orders)
+        for completion in fleet.wait(30):
+            assert completion.ok, completion.error
+            done.add(graph.of_robot[completion.robot][completion.sequence])
+            completions.append(completion)
+    return completions
+
+
+def test_orders_at_their_own_pace_are_done_once_each_in_order_and_reach_the_goal():
+    slow, fast = BridgeSettings(latency=4, jitter=2, seed=1), BridgeSettings(latency=1)
+    with paced_rig("paced", (slow, fast)) as rig:
+        fleet, bridges, graph = rig.fleet, rig.bridges, rig.graph
+        completions = carried_out(fleet, graph)
+        for robot, bridge in enumerate(bridges):
+            sequences = [c.sequence for c in completions if c.robot == robot]
+            assert sequences == list(range(len(graph.of_robot[robot])))
+            assert bridge.executed == len(graph.of_robot[robot])
+        assert fleet.sent == fleet.acknowledged == len(graph)  # no retry was needed
+        times = [c.at for c in completions]
+        assert times == sorted(times) and times[0] > 0
+        final = [bridge.states[robot].cell for robot, bridge in enumerate(bridges)]
+        assert final == last_cells(rig.schedule)
+
+
+def test_lost_acknowledgements_are_retried_and_each_order_carried_out_once():
+    lossy = BridgeSettings(latency=1, drop_rate=0.3, seed=5)
+    fleet_settings = FleetSettings(timeout=0.05, retries=30)
+    with paced_rig("lossy-paced", (lossy, replace(lossy, seed=6)), fleet_settings) as rig:
+        fleet, bridges, graph = rig.fleet, rig.bridges, rig.graph
+        carried_out(fleet, graph)
+        assert fleet.sent > fleet.acknowledged == len(graph)
+        assert [b.executed for b in bridges] == [len(nodes) for nodes in graph.of_robot]
+
+
+def test_an_order_that_takes_longer_than_every_try_is_held_with_receipts_not_lost():
+    # Each action takes 120 ms; two tries of 30 ms would give the robot up without receipts.
+    slow = BridgeSettings(latency=120)
+    with paced_rig("held", (slow,), FleetSettings(timeout=0.03, retries=1)) as rig:
+        fleet, bridges, graph = rig.fleet, rig.bridges, rig.graph
+        nodes = graph.of_robot[0][:2]
+        fleet.send([order_of(graph, n) for n in nodes])
+        completions: list[Completion] = []
+        while len(completions) < 2:
+            completions += fleet.wait(30)
+        assert [c.sequence for c in completions] == [0, 1] and all(c.ok for c in completions)
+        assert fleet.receipts > 0 and bridges[0].executed == 2
+
+
+def test_a_lost_robot_is_raised_once_naming_it_and_the_others_go_on():
+    with paced_rig("lost-paced", (BridgeSettings(), BridgeSettings())) as rig:
+        fleet, bridges, graph = rig.fleet, rig.bridges, rig.graph
+        bridges[1].stop()
+        bridges[1].close()
+        bridges[1].session.close()  # its liveliness token goes with its session
+        with pytest.raises(RobotError, match=r"^robot 1: its bridge went away") as lost:
+            while True:
+                fleet.wait(30)
+        assert lost.value.robot == 1
+        first = graph.of_robot[0][0]
+        fleet.send([order_of(graph, first)])
+        (completion,) = fleet.wait(30)  # robot 1 is not raised again
+        assert completion.robot == 0 and completion.ok
+
+
+def test_a_bridge_of_lockstep_commands_only_is_refused_with_one_line():
+    run = "old-bridge"
+    _, _, _, started = scheduled(1, run)
+    with executor_session() as (session, endpoint), client(endpoint) as old:
+        fleet = ZenohActionFleet(session, started, FleetSettings(timeout=0.2, retries=2))
+        try:
+            start = started.robot_starts[0]
+            reply = {"schema": 1, "run": run, "robot": 0, "cell": list(start), "carrying": False}
+
+            def answer(query) -> None:
+                query.reply(robot_key(run, 0, "state"), encode(reply), encoding=ENCODING)
+
+            queryable = old.declare_queryable(robot_key(run, 0, "state"), answer)
+            token = old.liveliness().declare_token(alive_robot_key(run, 0, session_id(old), 0))
+            old.declare_subscriber(robot_key(run, 0, "cmd"), lambda _sample: None)
+            with pytest.raises(LockstepBridge, match=r"^robot 0: its bridge takes lockstep"):
+                fleet.states()
+            token.undeclare()
+            queryable.undeclare()
+        finally:
+            fleet.close()
+
+
+def test_orders_out_of_sequence_or_not_the_schedules_are_refused_with_the_reason():
+    with paced_rig("refused-orders", (BridgeSettings(),)) as rig:
+        fleet, graph = rig.fleet, rig.graph
+        second = order_of(graph, graph.of_robot[0][1])
+        fleet.send([second])
+        (completion,) = fleet.wait(30)
+        assert not completion.ok
+        assert "order 1 out of order: the robot's next order is 0" in completion.error
+        first = order_of(graph, graph.of_robot[0][0])
+        elsewhere = (first.action.cell[0] + 5, first.action.cell[1])
+        fleet.send([replace(first, action=Action(0, first.action.kind, elsewhere))])
+        (completion,) = fleet.wait(30)
+        assert not completion.ok and "is not the schedule's step 0" in completion.error
+
+
+def test_garbage_acknowledgements_are_ignored_counted_and_told_once_per_kind(caplog):
+    caplog.set_level(logging.WARNING, logger="tilebots.zenoh")
+    run = "bad-acks"
+    slow = BridgeSettings(latency=150)  # the orders stay in flight while the garbage comes
+    with paced_rig(run, (slow, BridgeSettings()), FleetSettings(timeout=5)) as rig:
+        fleet, bridges, graph, endpoint = rig.fleet, rig.bridges, rig.graph, rig.endpoint
+        nodes = graph.of_robot[0][:2]
+        fleet.send([order_of(graph, n) for n in nodes])
+        state = RobotState(0, graph.starts[0])
+        first, second = (order_id(run, 0, s) for s in (0, 1))
+        driver = bridges[0]
+        for _ in range(2):  # twice each: still one line per kind
+            # From the robot's own driver: the wrong sequence, and the second order's
+            # acknowledgement before the first's.
+            driver._acknowledge(Ack(run, first, 1, 0, True, state, "", sequence=7))
+            driver._acknowledge(Ack(run, second, 1, 0, True, state, "", sequence=1))
+        with client(endpoint) as vandal:
+            for _ in range(2):
+                # For another robot than the key's; and from a session that drives nothing.
+                unknown = Ack(run, order_id(run, 5, 0), 1, 5, True, state, "", sequence=0)
+                vandal.put(robot_key(run, 0, "ack"), encode(unknown))
+                forged = Ack(run, first, 1, 0, False, state, "forged", sequence=0)
+                vandal.put(robot_key(run, 0, "ack"), encode(forged))
+            kinds = {"wrong sequence", "out of order", "unknown robot", "foreign sender"}
+            completions: list[Completion] = []
+            while len(completions) < 2 or not kinds <= set(fleet.garbage.seen):
+                completions += fleet.wait(30)
+        assert [c.sequence for c in completions] == [0, 1] and all(c.ok for c in completions)
+        assert {kind: fleet.garbage.seen[kind] for kind in kinds} == dict.fromkeys(kinds, 2)
+    lines = [r.getMessage() for r in caplog.records if "executor: ignored" in r.getMessage()]
+    told = [kind for kind in kinds if sum(f"ignored {kind} on" in line for line in lines) == 1]
+    assert sorted(told) == sorted(kinds)
