@@ -59,6 +59,26 @@ def register(commands: argparse._SubParsersAction) -> None:
         "the same file, a bridge goes on from it (no command carried out twice)",
     )
     bridge.add_argument(
+        "--delays",
+        type=delays_argument,
+        default=None,
+        metavar="SPEC",
+        help="how long actions really take (the executor's delay model: lognormal:SIGMA, "
+        "stops:K, slow:ROBOT:FACTOR, comma-separated): an action of t ticks lasts "
+        "t x latency x its factor",
+    )
+    bridge.add_argument(
+        "--delay-seed", type=int, default=0, metavar="N", help="the seed of the delay draws"
+    )
+    bridge.add_argument(
+        "--steps-done",
+        type=steps_argument,
+        default=(),
+        metavar="N[,N...]",
+        help="per robot of --robots, the steps it has done (a resumed run at the robots' own "
+        "pace): a robot the bridge does not remember starts where they leave it",
+    )
+    bridge.add_argument(
         "--parent",
         type=int,
         default=None,
@@ -67,6 +87,24 @@ def register(commands: argparse._SubParsersAction) -> None:
         "bridge serves, the bridge does not start",
     )
     bridge.set_defaults(run=run_bridge)
+
+
+def delays_argument(text: str):
+    """``--delays``: the delay model's spec (executor/dispatch/delays.py)."""
+    from tilebots.executor.dispatch.delays import DelaySpecError, parse_delays
+
+    try:
+        return parse_delays(text)
+    except DelaySpecError as error:
+        raise argparse.ArgumentTypeError(str(error).removeprefix("--delays: ")) from None
+
+
+def steps_argument(text: str) -> tuple[int, ...]:
+    """``--steps-done``: counts of steps, comma-separated."""
+    parts = text.split(",")
+    if not all(part.isdigit() and len(part) <= 9 for part in parts):
+        raise argparse.ArgumentTypeError(f"expected counts of steps like 0,12, found {text!r}")
+    return tuple(int(part) for part in parts)
 
 
 class _Quit(Exception):
@@ -85,10 +123,15 @@ def run_bridge(args: argparse.Namespace) -> int:
     # Its memory is read and appended to: a regular file, never one of its own inputs.
     log = None if args.log is None else Output("--log", args.log, stream=False)
     check_outputs([log], [args.zenoh_config])
+    if args.steps_done and len(args.steps_done) != len(args.robots):
+        raise CommandError(
+            f"bridge: --steps-done: {len(args.steps_done)} counts for {len(args.robots)} robots"
+        )
     try:
         settings = BridgeSettings(
             args.latency, args.jitter, args.drop_rate, args.seed, args.idle_timeout, args.log,
-            args.parent,
+            args.parent, steps_done=args.steps_done, delay_seed=args.delay_seed,
+            **({} if args.delays is None else {"delays": args.delays}),
         )
     except ValueError as error:
         raise CommandError(str(error)) from None

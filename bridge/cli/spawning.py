@@ -14,7 +14,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 
 REJOIN_WINDOW = 2.0
 """Seconds a resumed run waits for the bridges that outlived their executor before it starts
@@ -39,15 +39,26 @@ class SpawnedBridges:
         self.grace = 0.0
 
     def start(
-        self, run: str, robots: Sequence[int], endpoint: str, args: argparse.Namespace
+        self,
+        run: str,
+        robots: Sequence[int],
+        endpoint: str,
+        args: argparse.Namespace,
+        options: Sequence[str] = (),
+        steps: Mapping[int, int] | None = None,
     ) -> None:
+        """Start a bridge per robot of ``robots``, each with ``options`` too (the delay
+        model) and, where ``steps`` names its robot, the steps it has done (a resumed run at
+        the robots' own pace: the bridge remembers nothing of them)."""
         for robot in robots:
             command = bridge_command(
                 run, (robot,), endpoint,
                 "--latency", str(args.bridge_latency), "--jitter", str(args.bridge_jitter),
                 "--drop-rate", str(args.bridge_drop_rate), "--seed", str(robot),
-                "--idle-timeout", "10", "--parent", str(os.getpid()),
+                "--idle-timeout", "10", "--parent", str(os.getpid()), *options,
             )  # fmt: skip
+            if steps and robot in steps:
+                command += ["--steps-done", str(steps[robot])]
             if args.bridge_log:
                 command += ["--log", f"{args.bridge_log}{robot}.jsonl"]
             # Own process group: a Ctrl-C at the terminal reaches us, and we stop them.

@@ -20,15 +20,30 @@ from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.network import SIMULATED, Network, open_executor_session
+from tilebots.bridge.cli.pacing import (
+    TICK_SECONDS,
+    Pacing,
+    dispatched,
+    graph_of,
+    pacing_of,
+    recorded_pacing,
+    report,
+    simulated_fleet,
+    steps_done,
+    wants_adg,
+)
 from tilebots.bridge.cli.spawning import REJOIN_WINDOW, SpawnedBridges
 from tilebots.bridge.cli.stopping import after_the_tick, terminating_on_sigterm
 from tilebots.executor.core.events import RunStarted, start_view
 from tilebots.executor.core.journal import Journal, JournalRecord, journal_header
+from tilebots.maps.text import one_line
 from tilebots.robots.simulated import SimulatedRobot
 
 if TYPE_CHECKING:  # the executor (numpy, scipy) and zenoh come when a run starts: fast --help
     import zenoh
+    from tilebots.bridge.zenoh_adapter.action_fleet import ZenohActionFleet
     from tilebots.bridge.zenoh_adapter.fleet import EventPublisher, ZenohFleet
+    from tilebots.executor.dispatch.graph import ActionGraph
     from tilebots.executor.results import ExecutionResult
 
 
@@ -71,6 +86,14 @@ def drive_over_zenoh(
         network = None
     path = journal_path or default_journal(args)
     started = run_started(problem, plan, schedule, durations, args.run_id, first_tick, epoch)
+    if resumed is not None and resumed.done is not None:
+        pacing: Pacing | None = recorded_pacing(args, resumed)
+    elif resumed is None and wants_adg(args, network is not None):
+        pacing = pacing_of(args)
+    else:
+        pacing = None
+    if pacing is not None:
+        graph = graph_of(result, durations)  # a schedule that cycles: refused before anything
     bridges = SpawnedBridges()
     with terminating_on_sigterm(), contextlib.ExitStack() as stack, _resume_hint(path):
         stack.callback(bridges.close)
@@ -84,16 +107,25 @@ def drive_over_zenoh(
                 (durations.move, durations.pick, durations.place),
                 None if network is None else network.bridge_endpoint,
             ) | {"network": (network or SIMULATED).to_json()}
+            if pacing is not None:
+                header |= pacing.header()
+            done = None if pacing is None else [0] * schedule.robots
             try:
-                journal = Journal(path, header, args.journal_sync)
+                journal = Journal(path, header, args.journal_sync, done=done)
             except FileExistsError:
                 raise CommandError(
                     f"{path}: a journal is already there (resume it with "
                     f"--resume, or name another with --journal)"
                 ) from None
         else:
-            journal = Journal(path, None, args.journal_sync, resumed)
+            assert resumed is not None
+            done = None if resumed.done is None else list(resumed.done)
+            journal = Journal(path, None, args.journal_sync, resumed, done=done)
         stack.callback(journal.close)
+        if pacing is not None:
+            run = _PacedRun(args, graph, pacing, journal, started, result, observers)
+            outcome = run.drive(network, stack, bridges)
+            return outcome, path
         if network is None:
             view = start_view(started)
             ports = [
@@ -140,12 +172,89 @@ def drive_over_zenoh(
     return outcome, path
 
 
+class _PacedRun:
+    """A run at the robots' own pace (bridge/cli/pacing.py), on simulated robots or over
+    Zenoh, journalled step by step."""
+
+    def __init__(
+        self,
+        args: argparse.Namespace,
+        graph: ActionGraph,
+        pacing: Pacing,
+        journal: Journal,
+        started: RunStarted,
+        result: ExecutionResult,
+        observers: Sequence,
+    ) -> None:
+        self.args, self.graph, self.pacing, self.journal = args, graph, pacing, journal
+        self.started, self.result, self.observers = started, result, observers
+        assert journal.done is not None
+        self.counts = journal.done
+        """Every robot's steps done: the journal's, kept up to date by it."""
+
+    def drive(
+        self, network: Network | None, stack: contextlib.ExitStack, bridges: SpawnedBridges
+    ) -> ExecutionResult:
+        from tilebots.executor.core.observers import Observers
+        from tilebots.executor.dispatch.delays import Delays, DelaySpecError
+
+        args, graph = self.args, self.graph
+        if network is None:
+            try:
+                delays = Delays(self.pacing.spec, self.pacing.seed, graph.robots, TICK_SECONDS)
+            except DelaySpecError as error:
+                raise CommandError(str(error)) from None
+            fleet = simulated_fleet(graph, self.counts, delays)
+            audience = Observers([self.journal, *self.observers])
+            tick_seconds = TICK_SECONDS
+        else:
+            fleet = self._zenoh_fleet(network, stack, bridges)
+            publisher = _publisher(fleet.session, args.run_id, stack)
+            audience = Observers([self.journal, publisher, *self.observers])
+            latency = getattr(args, "bridge_latency", 0.0)
+            tick_seconds = latency / 1000 if network.spawn and latency > 0 else 1.0
+        audience.emit(self.started)
+        with after_the_tick() as stop:  # the orders in flight end, journalled, before a stop
+            outcome, figures = dispatched(
+                graph, fleet, audience, self.result, self.counts, self.pacing, stop,
+                tick_seconds,
+            )  # fmt: skip
+        args.dispatch_report = report(figures, graph, self.pacing)
+        if outcome.finished:
+            bridges.grace = 3.0
+        return outcome
+
+    def _zenoh_fleet(
+        self, network: Network, stack: contextlib.ExitStack, bridges: SpawnedBridges
+    ) -> ZenohActionFleet:
+        from tilebots.bridge.zenoh_adapter.action_fleet import LockstepBridge
+        from tilebots.robots.port import RobotError
+
+        args = self.args
+        fleet = _open_fleet(args, network, self.started, stack, paced=True)
+        try:
+            if network.spawn:
+                options = self.pacing.bridge_options()
+                resumed = self.started.epoch > 1
+                steps = dict(enumerate(self.counts)) if resumed else {}
+                _start_missing_bridges(args, network, fleet, bridges, resumed, options, steps)
+            fleet.wait_for_bridges(lambda: bridges.check(fleet.present))
+            states = fleet.states()
+        except (ConnectionError, RobotError) as error:
+            reason = str(error) if isinstance(error, LockstepBridge) else one_line(str(error))
+            raise CommandError(f"run: {reason}") from None
+        self.counts[:] = steps_done(self.graph, self.counts, states, self.pacing.queue)
+        return fleet
+
+
 def _start_missing_bridges(
     args: argparse.Namespace,
     network: Network,
     fleet: ZenohFleet,
     bridges: SpawnedBridges,
     resumed: bool,
+    options: Sequence[str] = (),
+    steps: dict[int, int] | None = None,
 ) -> None:
     """One driver per robot: a resumed run first waits for the bridges that outlived their
     executor (they rejoin its endpoint) and starts bridges only for the robots without one."""
@@ -158,7 +267,7 @@ def _start_missing_bridges(
               f"{', '.join(map(str, missing)) or 'none'}", file=sys.stderr)  # fmt: skip
     endpoint = network.bridge_endpoint
     assert endpoint is not None
-    bridges.start(args.run_id, missing, endpoint, args)
+    bridges.start(args.run_id, missing, endpoint, args, options, steps or {})
 
 
 @contextlib.contextmanager
@@ -174,9 +283,15 @@ def _resume_hint(journal: str) -> Iterator[None]:
 
 
 def _open_fleet(
-    args: argparse.Namespace, network: Network, started: RunStarted, stack: contextlib.ExitStack
+    args: argparse.Namespace,
+    network: Network,
+    started: RunStarted,
+    stack: contextlib.ExitStack,
+    paced: bool = False,
 ) -> ZenohFleet:
+    """The fleet of the run's bridges (``paced``: robots at their own pace, taking orders)."""
     # The adapter imports zenoh: only when a run over Zenoh starts (fast --help).
+    from tilebots.bridge.zenoh_adapter.action_fleet import ZenohActionFleet
     from tilebots.bridge.zenoh_adapter.fleet import FleetSettings, ZenohFleet
 
     try:
@@ -188,8 +303,9 @@ def _open_fleet(
     except ConnectionError as error:
         raise CommandError(str(error)) from None
     stack.callback(session.close)
+    kind = ZenohActionFleet if paced else ZenohFleet
     try:
-        return stack.enter_context(ZenohFleet(session, started, settings))
+        return stack.enter_context(kind(session, started, settings))
     except ConnectionError as error:  # a second executor for the run
         raise CommandError(f"run: {error}") from None
 

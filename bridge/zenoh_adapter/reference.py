@@ -66,6 +66,7 @@ from tilebots.executor.core.events import (
     advance_to,
     start_view,
 )
+from tilebots.executor.dispatch.delays import NO_DELAYS, Delays, DelaySpec
 from tilebots.robots.model import Action, ActionKind, RobotState, adjacent
 
 Pace = Callable[[int, int, int], float]
@@ -93,9 +94,13 @@ class BridgeSettings:
     bridge still starting when its executor was killed never becomes a second driver beside
     those the resumed run starts or reuses."""
     pace: Pace | None = None
-    """The delay model (``--delays``): an action lasts ``pace(robot, index, ticks)`` times
-    ``latency`` ms; without one, ``ticks`` times. The same draws in lockstep and at the
-    robots' own pace (a lockstep command's index is counted from the schedule)."""
+    """An action lasts ``pace(robot, index, ticks)`` times ``latency`` ms; without one (and
+    without ``delays``), ``ticks`` times. The same draws in lockstep and at the robots' own
+    pace (a lockstep command's index is counted from the schedule)."""
+    delays: DelaySpec = NO_DELAYS
+    """The delay model (``--delays``, executor/dispatch/delays.py) with ``delay_seed``: the
+    pace, once the bridge knows how many robots the run has (its draws depend on it)."""
+    delay_seed: int = 0
     steps_done: tuple[int, ...] = ()
     """For every robot of the bridge, the steps its robot has done when the bridge starts
     (``--steps-done``: a resumed run at the robots' own pace restarts a bridge that remembers
@@ -146,6 +151,7 @@ class ReferenceBridge:
         """Every robot's next sequence number to take (sequenced orders)."""
         self._queued: set[str] = set()
         self._orders: dict[int, queue.Queue[Command | None]] = {r: queue.Queue() for r in robots}
+        self._pace = settings.pace
         self._steps: dict[int, list[tuple[int, Action]]] = {}
         """Every robot's steps in the schedule: (tick, action), waits left out."""
         self._view: RunView | None = None
@@ -356,6 +362,9 @@ class ReferenceBridge:
             return  # nothing new in the world
         self.started = started
         self._view = start_view(started)
+        if self.settings.pace is None and self.settings.delays.parts:
+            delays = Delays(self.settings.delays, self.settings.delay_seed, started.robots)
+            self._pace = delays.seconds  # in ticks: its tick is one second
         with self._lock:
             for index, robot in enumerate(self.robots):
                 if robot >= started.robots:
@@ -562,9 +571,7 @@ class ReferenceBridge:
         index = command.sequence
         if index is None:  # a lockstep command: its step's number, counted in the schedule
             index = sum(1 for tick, _ in self._steps.get(robot, []) if tick < command.tick)
-        ticks = command.ticks
-        if settings.pace is not None:
-            ticks = settings.pace(robot, index, ticks)
+        ticks = command.ticks if self._pace is None else self._pace(robot, index, command.ticks)
         jitter = random.Random(f"{settings.seed}:jitter:{robot}:{index}").uniform(-1, 1)
         return max(0.0, settings.latency * ticks + jitter * settings.jitter)
 

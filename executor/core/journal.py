@@ -8,6 +8,14 @@ documents, the durations, the network endpoint the executor listened on); then o
 (so it survives the process being killed; with ``sync`` it is also synced to disk, to survive
 a power cut, at a few ms a tick); then maybe ``{"finished": status, "tick": t, "message": ...}``.
 
+Format ``tilebots-journal/3`` is the journal of a run at the robots' own pace (dispatched on
+its action dependency graph, the header's ``"dispatch": "adg"``): it records the steps done,
+not ticks: ``{"epoch": e, "done": [n0, n1, ...]}`` where a process takes the run over (every
+robot's count of steps done), one ``{"robot": r, "step": s}`` per step acknowledged done (a
+robot's steps in their order, so every robot's steps done are its first ones), and
+``{"finished": status, "done": [...], "message": ...}``. A lockstep run still writes version
+2, so the tools that read version 2 read it as before.
+
 Every line ends in ``"sum"``: a SHA-256 prefix over the previous line's sum and the line's own
 text, so an edited, dropped or reordered line is found. A last line without its newline (a
 crash mid-write) is reported in :attr:`JournalRecord.cut` and truncated away when the journal
@@ -25,7 +33,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import IO, Any
 
-from tilebots.executor.core.events import Event, Finished, RunStarted, RunStatus, TickEnded
+from tilebots.executor.core.events import (
+    ActionDone,
+    Event,
+    Finished,
+    RunStarted,
+    RunStatus,
+    TickEnded,
+)
 from tilebots.executor.core.schedule import Schedule, schedule_from_json
 from tilebots.maps.documents import check_run_id, is_int, parse_document, shown
 from tilebots.maps.limits import (
@@ -35,8 +50,11 @@ from tilebots.maps.limits import (
     MAX_MAP_BYTES,
     read_input,
 )
+from tilebots.robots.model import ActionKind
 
 JOURNAL_FORMAT = "tilebots-journal/2"
+STEPS_JOURNAL_FORMAT = "tilebots-journal/3"
+"""The journal of a run at the robots' own pace: the steps done (see the module's doc)."""
 OLD_JOURNAL_FORMATS = ("tilebots-journal/1",)
 """Formats of earlier versions: without checksums, so refused rather than trusted."""
 
@@ -78,6 +96,14 @@ class JournalRecord:
     """The header's ``network``: how the robots were driven (bridge/cli/network.py reads it)."""
     epoch: int = 0
     """The epoch of the last process that drove the run (0: none said): a resume raises it."""
+    done: tuple[int, ...] | None = None
+    """A ``tilebots-journal/3`` journal's count of every robot's steps done (its first ones);
+    ``None`` for a lockstep journal, whose :attr:`last_tick` says it all."""
+
+    @property
+    def dispatch(self) -> str:
+        """How the run was dispatched: ``adg`` (at the robots' own pace) or ``lockstep``."""
+        return "lockstep" if self.done is None else "adg"
 
 
 def seal(body: str, previous: str) -> tuple[str, str]:
@@ -97,16 +123,22 @@ class Journal:
         header: dict[str, Any] | None = None,
         sync: bool = False,
         record: JournalRecord | None = None,
+        done: list[int] | None = None,
     ) -> None:
         """A new journal with ``header``, or (``None``) the existing one appended to, after
-        ``record`` (read from it when not given): a cut last line is truncated away first."""
+        ``record`` (read from it when not given): a cut last line is truncated away first.
+        ``done``: the run is at the robots' own pace (``tilebots-journal/3``) and every
+        robot has done that many steps when this process takes it over (where a resumed
+        robot's reported state says it did more than the journal holds, it did)."""
         self.path = os.fspath(path)
         self.sync = sync
         self._sum = ""
+        self.done = done
         if header is not None:
             self._file: IO[str] = open(self.path, "x", encoding="utf-8")  # noqa: SIM115
             self._lock()
-            self._write({"format": JOURNAL_FORMAT} | header)
+            steps = {"format": STEPS_JOURNAL_FORMAT, "dispatch": "adg"}
+            self._write(({"format": JOURNAL_FORMAT} if done is None else steps) | header)
             return
         record = record or read_journal(self.path)
         self._sum = record.last_sum
@@ -135,7 +167,9 @@ class Journal:
             os.fsync(self._file.fileno())
 
     def __call__(self, event: Event) -> None:
-        if isinstance(event, RunStarted):  # the tick before its first: where it took over
+        if self.done is not None:
+            self._step_line(event)
+        elif isinstance(event, RunStarted):  # the tick before its first: where it took over
             self._write({"epoch": event.epoch, "tick": event.first_tick - 1})
         elif isinstance(event, TickEnded):
             self._write({"tick": event.tick})
@@ -143,6 +177,18 @@ class Journal:
             self._write(
                 {"finished": event.status.value, "tick": event.makespan, "message": event.message}
             )
+
+    def _step_line(self, event: Event) -> None:
+        """A run at the robots' own pace: the steps done (``tilebots-journal/3``)."""
+        done = self.done
+        assert done is not None
+        if isinstance(event, RunStarted):
+            self._write({"epoch": event.epoch, "done": done})
+        elif isinstance(event, ActionDone):
+            self._write({"robot": event.robot, "step": event.sequence})
+            done[event.robot] = event.sequence + 1
+        elif isinstance(event, Finished):
+            self._write({"finished": event.status.value, "done": done, "message": event.message})
 
     def close(self) -> None:
         self._file.close()
@@ -198,6 +244,7 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
     schedule = header["schedule"]
     length = len(lines[0]) + 1
     last_tick, finished, epoch = 0, None, 0
+    steps = _Steps(schedule) if header["whole"]["format"] == STEPS_JOURNAL_FORMAT else None
     for number, text in enumerate(lines[1:], start=2):
         where = f"{source}:{number}"
         if len(text) > MAX_JOURNAL_LINE_BYTES:
@@ -206,6 +253,10 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
             raise JournalError(f"{where}: a line after the run finished")
         body, last_sum = _checked_body(text, last_sum, where)
         line = parse_document(body, where, JournalError)
+        if steps is not None:
+            finished, epoch = steps.read(line, where, finished, epoch)
+            length += len(text) + 1
+            continue
         tick = line.get("tick") if isinstance(line, dict) else None
         if not is_int(tick) or not 0 <= tick <= schedule.makespan:
             raise JournalError(f"{where}: expected {{'tick': t}} with t a tick")
@@ -224,6 +275,8 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
     if tail:
         text = shown(tail.decode("utf-8", "replace"), 40)
         cut = f"{source}:{len(lines) + 1}: a line cut short, {len(tail):,} bytes: {text}"
+    if steps is not None:
+        last_tick = steps.last_tick()
     return JournalRecord(
         run_id=header["run_id"],
         map_text=header["map_text"],
@@ -240,7 +293,79 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
         cut=cut,
         network=header["whole"].get("network"),
         epoch=epoch,
+        done=None if steps is None else tuple(steps.done),
     )
+
+
+class _Steps:
+    """The lines of a ``tilebots-journal/3`` journal, checked against its schedule: every
+    robot's steps done are its first ones, counted line by line."""
+
+    def __init__(self, schedule: Schedule) -> None:
+        self.ticks: list[list[int]] = [[] for _ in range(schedule.robots)]
+        """Every robot's steps' ticks (waits are no steps)."""
+        for tick, actions in enumerate(schedule.ticks, start=1):
+            for action in actions:
+                if action.kind is not ActionKind.WAIT:
+                    self.ticks[action.robot].append(tick)
+        self.done = [0] * schedule.robots
+        self.makespan = schedule.makespan
+
+    def read(
+        self, line: Any, where: str, finished: str | None, epoch: int
+    ) -> tuple[str | None, int]:
+        """Take one line in; the run's end status and epoch after it."""
+        if not isinstance(line, dict):
+            raise JournalError(f"{where}: expected a JSON object")
+        if "finished" in line:
+            self._counts(line.get("done"), where, exact=True)
+            status, message = line.get("finished"), line.get("message")
+            if status not in _STATUSES or not isinstance(message, str):
+                raise JournalError(
+                    f"{where}: expected {{'finished': status, 'done': [...], 'message': text}} "
+                    f"with a status of {', '.join(sorted(_STATUSES))}"
+                )
+            if status == RunStatus.FINISHED.value and self.left():
+                raise JournalError(f"{where}: finished with {self.left()} steps not done")
+            return status, epoch
+        if "epoch" in line:
+            if not is_int(line["epoch"]) or not line["epoch"] > epoch:
+                raise JournalError(f"{where}: expected an epoch greater than {epoch}")
+            self.done = self._counts(line.get("done"), where, exact=False)
+            return finished, line["epoch"]
+        robot, step = line.get("robot"), line.get("step")
+        if not (is_int(robot) and 0 <= robot < len(self.done) and is_int(step)):
+            raise JournalError(f"{where}: expected {{'robot': r, 'step': s}} with r a robot")
+        if step != self.done[robot] or step >= len(self.ticks[robot]):
+            raise JournalError(
+                f"{where}: robot {robot}'s step {step} after its {self.done[robot]} steps done "
+                f"(of {len(self.ticks[robot])})"
+            )
+        self.done[robot] += 1
+        return None, epoch
+
+    def _counts(self, value: Any, where: str, exact: bool) -> list[int]:
+        """The ``done`` counts of a line: one per robot, each at least (``exact``: just)
+        the steps done so far and at most the robot's steps."""
+        robots = len(self.done)
+        if not (isinstance(value, list) and len(value) == robots and all(map(is_int, value))):
+            raise JournalError(f"{where}: done: expected {robots} counts of steps done")
+        for robot, count in enumerate(value):
+            low, high = self.done[robot], (self.done[robot] if exact else len(self.ticks[robot]))
+            if not low <= count <= high:
+                raise JournalError(
+                    f"{where}: done: robot {robot} has {count} steps done, the journal "
+                    f"{self.done[robot]} of {len(self.ticks[robot])}"
+                )
+        return list(value)
+
+    def left(self) -> int:
+        return sum(len(t) - d for t, d in zip(self.ticks, self.done, strict=True))
+
+    def last_tick(self) -> int:
+        """The last tick whose steps, and all earlier ones, are done."""
+        ahead = [t[d] - 1 for t, d in zip(self.ticks, self.done, strict=True) if d < len(t)]
+        return min(ahead, default=self.makespan)
 
 
 def _end(line: dict[str, Any], tick: int, last_tick: int, makespan: int, where: str) -> str:
@@ -274,7 +399,8 @@ def _header(raw: bytes, source: str) -> tuple[dict[str, Any], str]:
         raise JournalError(f"{where}: not a {JOURNAL_FORMAT} file")
     body, digest = _checked_body(raw, "", where)
     data = parse_document(body, where, JournalError)
-    if not isinstance(data, dict) or data.get("format") != JOURNAL_FORMAT:
+    formats = (JOURNAL_FORMAT, STEPS_JOURNAL_FORMAT)
+    if not isinstance(data, dict) or data.get("format") not in formats:
         raise JournalError(f"{where}: not a {JOURNAL_FORMAT} file")
     for key in ("run_id", "map_name", "map_text", "plan", "schedule", "durations", "endpoint"):
         if key not in data:

@@ -24,7 +24,7 @@ from tilebots.maps.mapfile import parse_map
 from tilebots.planner.problem import Problem
 from tilebots.planner.registry import make_planner
 from tilebots.planner.termination import Never
-from tilebots.robots.model import Durations
+from tilebots.robots.model import ActionKind, Durations
 
 from tests.executor.checker import problems_of
 
@@ -47,6 +47,16 @@ def small_instance():
 
 
 UNIT = Durations()
+
+
+def last_cells(schedule) -> list:
+    """Every robot's cell at the schedule's end."""
+    cells = list(schedule.starts)
+    for tick in schedule.ticks:
+        for action in tick:
+            if action.kind is ActionKind.MOVE:
+                cells[action.robot] = action.cell
+    return cells
 
 
 def scheduled(robots: int, run: str):

@@ -30,8 +30,13 @@ from tilebots.executor.dispatch.graph import ActionGraph, build_graph
 from tilebots.robots.model import Action, RobotState
 from tilebots.robots.port import Completion, Order, RobotError
 
-from tests.bridge.zenoh_adapter.harness import bridge_thread, client, executor_session, scheduled
-from tests.bridge.zenoh_adapter.test_fleet import last_cells
+from tests.bridge.zenoh_adapter.harness import (
+    bridge_thread,
+    client,
+    executor_session,
+    last_cells,
+    scheduled,
+)
 
 
 @dataclass
@@ -116,9 +121,9 @@ def test_lost_acknowledgements_are_retried_and_each_order_carried_out_once():
 
 
 def test_an_order_that_takes_longer_than_every_try_is_held_with_receipts_not_lost():
-    # Each action takes 120 ms; two tries of 30 ms would give the robot up without receipts.
-    slow = BridgeSettings(latency=120)
-    with paced_rig("held", (slow,), FleetSettings(timeout=0.03, retries=1)) as rig:
+    # Each action takes 600 ms; two tries of 200 ms would give the robot up without receipts.
+    slow = BridgeSettings(latency=600)
+    with paced_rig("held", (slow,), FleetSettings(timeout=0.2, retries=1)) as rig:
         fleet, bridges, graph = rig.fleet, rig.bridges, rig.graph
         nodes = graph.of_robot[0][:2]
         fleet.send([order_of(graph, n) for n in nodes])

@@ -23,16 +23,7 @@ from tilebots.robots.model import Action, ActionKind
 from tilebots.robots.port import RobotError
 
 from tests.bridge.rerun_adapter.recordings import chunks
-from tests.bridge.zenoh_adapter.harness import UNIT, client, rig, scheduled
-
-
-def last_cells(schedule) -> list:
-    cells = list(schedule.starts)
-    for tick in schedule.ticks:
-        for action in tick:
-            if action.kind is ActionKind.MOVE:
-                cells[action.robot] = action.cell
-    return cells
+from tests.bridge.zenoh_adapter.harness import UNIT, client, last_cells, rig, scheduled
 
 
 def test_a_lockstep_run_acknowledges_every_command_once_and_ends_at_the_goal():

@@ -1,0 +1,251 @@
+"""`run --zenoh --dispatch adg` and `run --journal --dispatch adg` (and their `--resume`): a
+run's robots at their own pace, dispatched on the schedule's action dependency graph, every
+step done journalled (``tilebots-journal/3``, docs/formats.md "Journal").
+
+Over Zenoh the robots are reference or real bridges taking sequenced orders
+(bridge/zenoh_adapter/action_fleet.py); with ``--journal`` alone they are simulated on a
+virtual clock under the delay model. A resumed run goes on from the steps the journal holds
+done; where a robot's reported state says it did more (its acknowledgement was on its way
+when the executor died), it did. A lost robot stops the run with one line naming it, its
+cell and its next step, the journal kept for ``--resume``; Ctrl-C or SIGTERM stop the
+sending, the orders in flight are acknowledged and journalled, then the run stops.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
+
+from tilebots.bridge.cli.errors import CommandError
+from tilebots.maps.text import one_line
+
+if TYPE_CHECKING:
+    from tilebots.executor.core.journal import JournalRecord
+    from tilebots.executor.dispatch.delays import Delays, DelaySpec
+    from tilebots.executor.dispatch.dispatcher import DispatchResult
+    from tilebots.executor.dispatch.graph import ActionGraph
+    from tilebots.executor.results import ExecutionResult
+    from tilebots.robots.model import RobotState
+    from tilebots.robots.port import ActionFleet
+
+TICK_SECONDS = 1.0
+"""Seconds of a planned tick in the simulated fleet's clock (a bridge's is its latency)."""
+
+
+@dataclass(frozen=True)
+class Pacing:
+    """How a run at the robots' own pace is dispatched: the delay model's spec and seed (the
+    simulated robots' and the spawned bridges'), and how many orders a robot may hold."""
+
+    spec: DelaySpec
+    seed: int
+    queue: int = 2
+
+    def header(self) -> dict[str, Any]:
+        """What the journal's header keeps of it (a resume dispatches the same way)."""
+        return {"delays": str(self.spec), "delay_seed": self.seed}
+
+    def bridge_options(self) -> list[str]:
+        """The options a spawned reference bridge takes for it."""
+        return ["--delays", str(self.spec), "--delay-seed", str(self.seed)]
+
+
+def wants_adg(args: argparse.Namespace, over_zenoh: bool) -> bool:
+    """Whether the run is dispatched on its dependency graph: ``--dispatch``, else ``adg``
+    over Zenoh and lockstep on simulated robots."""
+    mode = getattr(args, "dispatch", None)
+    return (mode or ("adg" if over_zenoh else "lockstep")) == "adg"
+
+
+def pacing_of(args: argparse.Namespace) -> Pacing:
+    """The pacing of a new run, from its options."""
+    from tilebots.executor.dispatch.delays import NO_DELAYS
+
+    return Pacing(getattr(args, "delays", None) or NO_DELAYS, getattr(args, "delay_seed", 0))
+
+
+def recorded_pacing(args: argparse.Namespace, record: JournalRecord) -> Pacing:
+    """The pacing a journal of a run at the robots' own pace recorded; ``--dispatch`` or
+    ``--delays`` given with ``--resume`` must not contradict it (the journal decides)."""
+    from tilebots.executor.dispatch.delays import DelaySpecError, parse_delays
+
+    where = f"{args.resume}:1"
+    header = record.header
+    mode = getattr(args, "dispatch", None)
+    if mode is not None and mode != record.dispatch:
+        raise CommandError(
+            f"run: --dispatch {mode} contradicts the journal {args.resume} "
+            f"({record.dispatch}); leave it out to resume"
+        )
+    typed = getattr(args, "argv", ())
+    for option in ("--delays", "--delay-seed"):
+        if any(word == option or word.startswith(option + "=") for word in typed):
+            raise CommandError(
+                f"run: {option} is not taken with --resume (the journal {args.resume} holds "
+                "the run)"
+            )
+    spec, seed = header.get("delays", "none"), header.get("delay_seed", 0)
+    if not isinstance(spec, str) or not isinstance(seed, int) or isinstance(seed, bool):
+        raise CommandError(f"{where}: delays: expected a spec and an integer delay_seed")
+    try:
+        return Pacing(parse_delays(spec), seed)
+    except DelaySpecError as error:
+        raise CommandError(f"{where}: {error}") from None
+
+
+def graph_of(result: ExecutionResult, durations) -> ActionGraph:
+    """The dependency graph of the run's schedule, or one line saying where it cycles."""
+    from tilebots.executor.dispatch.graph import DependencyCycle, build_graph
+
+    assert result.schedule is not None
+    try:
+        return build_graph(result.schedule, durations)
+    except DependencyCycle as cycle:
+        message = f"run: the schedule cannot run at the robots' own pace: {cycle}"
+        raise CommandError(message) from None
+
+
+def states_after(graph: ActionGraph) -> list[list[tuple[tuple[int, int], bool]]]:
+    """Every robot's cell and carrying after each number of its steps (0, 1, ...)."""
+    from tilebots.robots.model import ActionKind
+
+    after = [[(cell, False)] for cell in graph.starts]
+    for step in graph.steps:
+        cell, carrying = after[step.robot][-1]
+        if step.action.kind is ActionKind.MOVE:
+            cell = step.cell
+        else:
+            carrying = step.action.kind is ActionKind.PICK
+        after[step.robot].append((cell, carrying))
+    return after
+
+
+def steps_done(
+    graph: ActionGraph, journalled: Sequence[int], states: Sequence[RobotState], queue: int
+) -> list[int]:
+    """Every robot's steps done when a resumed run takes over: what the journal holds, or
+    up to ``queue`` more where the robot's reported state is where those leave it (their
+    acknowledgements were on their way when the executor died); one line when a robot is
+    anywhere else."""
+    after = states_after(graph)
+    counts = []
+    for robot, (count, state) in enumerate(zip(journalled, states, strict=True)):
+        reachable = after[robot][count : count + queue + 1]
+        found = [k for k, seen in enumerate(reachable) if seen == (state.cell, state.carrying)]
+        if not found:
+            cell, carrying = after[robot][count]
+            raise CommandError(
+                f"run: robot {robot} reports {list(state.cell)} "
+                f"{'carrying' if state.carrying else 'carrying nothing'}, the journal has it "
+                f"on {list(cell)} {'carrying' if carrying else 'carrying nothing'} after its "
+                f"{count} steps done"
+            )
+        counts.append(count + found[0])
+    return counts
+
+
+def done_nodes(graph: ActionGraph, counts: Sequence[int]) -> frozenset[int]:
+    """The steps ``counts`` say are done: every robot's first ones."""
+    return frozenset(n for nodes, count in zip(graph.of_robot, counts, strict=True)
+                     for n in nodes[:count])  # fmt: skip
+
+
+def simulated_fleet(graph: ActionGraph, counts: Sequence[int], delays: Delays) -> ActionFleet:
+    """Simulated robots where ``counts`` steps leave them, under the delay model."""
+    from tilebots.executor.dispatch.simulation import SimulatedFleet
+
+    after = states_after(graph)
+    cells = [after[robot][count][0] for robot, count in enumerate(counts)]
+    carrying = [after[robot][count][1] for robot, count in enumerate(counts)]
+    return SimulatedFleet(cells, delays.seconds, carrying=carrying)
+
+
+def dispatched(
+    graph: ActionGraph,
+    fleet: ActionFleet,
+    audience,
+    result: ExecutionResult,
+    counts: Sequence[int],
+    pacing: Pacing,
+    stop: Callable[[], BaseException | None],
+    tick_seconds: float,
+) -> tuple[ExecutionResult, DispatchResult]:
+    """Dispatch ``graph`` on ``fleet`` from the steps ``counts`` say are done; the run's
+    result (a lost robot is a failed run here, told in one line, the journal kept) and the
+    dispatch's. An interruption (Ctrl-C, SIGTERM) is raised once the orders in flight are
+    done and journalled."""
+    from tilebots.executor.core.events import Finished, RunStatus
+    from tilebots.executor.dispatch.dispatcher import (
+        DispatchMode,
+        DispatchSettings,
+        DispatchStatus,
+        dispatch,
+    )
+    from tilebots.executor.results import ExecutionStatus
+
+    asked: list[BaseException] = []
+
+    def poll() -> BaseException | None:
+        interruption = stop()
+        if interruption is not None and not asked:
+            asked.append(interruption)
+        return interruption
+
+    settings = DispatchSettings(DispatchMode.ADG, pacing.queue, tick_seconds)
+    outcome = dispatch(
+        graph, fleet, audience, settings, done_nodes(graph, counts),
+        assignments=result.assignments, stop=poll,
+    )  # fmt: skip
+    if outcome.status is DispatchStatus.FINISHED:
+        return result, outcome
+    if outcome.status is DispatchStatus.INTERRUPTED:
+        raise asked[0]
+    message = outcome.message
+    if outcome.status is DispatchStatus.ROBOT_LOST:
+        assert outcome.lost is not None
+        message = lost_line(graph, outcome)
+        audience.emit(Finished(outcome.last_tick, RunStatus.ROBOT_FAILED, message))
+    return replace(result, status=ExecutionStatus.ROBOT_FAILED, message=message), outcome
+
+
+def lost_line(graph: ActionGraph, outcome: DispatchResult) -> str:
+    """The lost robot, its cell and why the run cannot go on without it."""
+    robot = outcome.lost
+    assert robot is not None
+    count = sum(1 for n in graph.of_robot[robot] if n in outcome.done)
+    cell, carrying = states_after(graph)[robot][count]
+    load = "carrying a tile" if carrying else "carrying nothing"
+    return (
+        f"robot {robot} is lost on {list(cell)}, {load}, with "
+        f"{len(graph.of_robot[robot]) - count} of its steps left: {one_line(outcome.message)}"
+    )
+
+
+def report(outcome: DispatchResult, graph: ActionGraph, pacing: Pacing) -> dict[str, Any]:
+    """The dispatch's figures for the run's report."""
+    return {
+        "mode": "adg",
+        "delays": str(pacing.spec),
+        "delay_seed": pacing.seed,
+        "status": outcome.status.value,
+        "seconds": round(outcome.seconds, 6),
+        "steps": len(graph),
+        "done": len(outcome.done),
+        "sent": outcome.sent,
+        "waits": outcome.waits,
+        "following": graph.following,
+    }
+
+
+def say_resuming(record: JournalRecord) -> None:
+    """The line a resume of a run at the robots' own pace starts with."""
+    assert record.done is not None
+    total = sum(1 for tick in record.schedule.ticks for a in tick if a.kind.value != "wait")
+    print(
+        f"run {record.run_id}: resuming with {sum(record.done)} of {total} steps done",
+        file=sys.stdout,
+        flush=True,
+    )
