@@ -163,7 +163,8 @@ def dispatch_line(figures: dict) -> str:
     """The report's line of a dispatched run."""
     return (
         f"dispatch: {figures['mode']}, delays {figures['delays']} (seed {figures['delay_seed']}): "
-        f"{figures['seconds']:.2f} s on the virtual clock for {figures['planned_seconds']:g} s "
+        f"{figures['seconds']:.2f} s on the {figures.get('clock', 'virtual')} clock for "
+        f"{figures['planned_seconds']:g} s "
         f"planned; {figures['actions']} actions, {figures['dependency_waits']} dependency waits, "
         f"{figures['following_moves']} following moves serialised"
     )

@@ -96,18 +96,6 @@ def recorded_pacing(args: argparse.Namespace, record: JournalRecord) -> Pacing:
         raise CommandError(f"{where}: {error}") from None
 
 
-def graph_of(result: ExecutionResult, durations) -> ActionGraph:
-    """The dependency graph of the run's schedule, or one line saying where it cycles."""
-    from tilebots.executor.dispatch.graph import DependencyCycle, build_graph
-
-    assert result.schedule is not None
-    try:
-        return build_graph(result.schedule, durations)
-    except DependencyCycle as cycle:
-        message = f"run: the schedule cannot run at the robots' own pace: {cycle}"
-        raise CommandError(message) from None
-
-
 def states_after(graph: ActionGraph) -> list[list[tuple[tuple[int, int], bool]]]:
     """Every robot's cell and carrying after each number of its steps (0, 1, ...)."""
     from tilebots.robots.model import ActionKind
@@ -224,19 +212,22 @@ def lost_line(graph: ActionGraph, outcome: DispatchResult) -> str:
     )
 
 
-def report(outcome: DispatchResult, graph: ActionGraph, pacing: Pacing) -> dict[str, Any]:
-    """The dispatch's figures for the run's report."""
+def report(
+    outcome: DispatchResult, graph: ActionGraph, pacing: Pacing, tick_seconds: float, clock: str
+) -> dict[str, Any]:
+    """The dispatch's figures for the run's report (as bridge/cli/dispatching.py's, and the
+    ``clock`` they were measured on: ``wall`` over Zenoh, ``virtual`` in simulation)."""
     return {
         "mode": "adg",
         "delays": str(pacing.spec),
         "delay_seed": pacing.seed,
         "status": outcome.status.value,
         "seconds": round(outcome.seconds, 6),
-        "steps": len(graph),
-        "done": len(outcome.done),
-        "sent": outcome.sent,
-        "waits": outcome.waits,
-        "following": graph.following,
+        "planned_seconds": graph.makespan * tick_seconds,
+        "actions": len(outcome.done),
+        "dependency_waits": outcome.waits,
+        "following_moves": graph.following,
+        "clock": clock,
     }
 
 

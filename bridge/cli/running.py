@@ -32,6 +32,7 @@ from tilebots.bridge.cli.network import (
     wants_zenoh,
 )
 from tilebots.bridge.cli.options import option_name, seconds_or_none
+from tilebots.bridge.cli.pacing import say_resuming
 from tilebots.bridge.cli.planning import (
     add_planner_arguments,
     add_quiet_argument,
@@ -310,6 +311,7 @@ def run_run(args: argparse.Namespace) -> int:
         result, figures = drive_dispatched(args, problem, plan, result, observers, inputs)
     else:
         result = drive(problem, plan, result, args.durations, observers, run_id=args.run_id)
+    figures = figures or getattr(args, "dispatch_report", None)  # at the robots' own pace
     return report_run(args, result, len(plan.moves), journal, figures)
 
 
@@ -394,7 +396,9 @@ def resume_run(args: argparse.Namespace) -> int:
     args.schedule_out = None
     # How the run was networked is checked before anything is said of resuming it.
     network = recorded_network(args, record.network, record.endpoint, args.resume)
-    if not args.json:
+    if not args.json and record.done is not None:
+        say_resuming(record)
+    elif not args.json:
         print(f"run {record.run_id}: resuming after tick {record.last_tick} of "
               f"{schedule.makespan}", flush=True)  # fmt: skip
     result, journal = drive_over_zenoh(
@@ -403,7 +407,8 @@ def resume_run(args: argparse.Namespace) -> int:
         first_tick=record.last_tick + 1, journal_path=args.resume,
         network=network, epoch=record.epoch + 1, resumed=record,
     )  # fmt: skip
-    return report_run(args, result, len(plan.moves), journal)
+    figures = getattr(args, "dispatch_report", None)  # a run at the robots' own pace
+    return report_run(args, result, len(plan.moves), journal, figures)
 
 
 RESUME_MATCHED = {

@@ -14,17 +14,19 @@ import argparse
 import contextlib
 import os
 import sys
+import time
 from collections.abc import Iterator, Sequence
+from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+from tilebots.bridge.cli.dispatching import run_graph
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.network import SIMULATED, Network, open_executor_session
 from tilebots.bridge.cli.pacing import (
     TICK_SECONDS,
     Pacing,
     dispatched,
-    graph_of,
     pacing_of,
     recorded_pacing,
     report,
@@ -34,7 +36,16 @@ from tilebots.bridge.cli.pacing import (
 )
 from tilebots.bridge.cli.spawning import REJOIN_WINDOW, SpawnedBridges
 from tilebots.bridge.cli.stopping import after_the_tick, terminating_on_sigterm
-from tilebots.executor.core.events import RunStarted, start_view
+from tilebots.executor.core.events import (
+    Event,
+    Finished,
+    RobotMoved,
+    RunStarted,
+    TickStarted,
+    TilePicked,
+    TilePlaced,
+    start_view,
+)
 from tilebots.executor.core.journal import Journal, JournalRecord, journal_header
 from tilebots.maps.text import one_line
 from tilebots.robots.simulated import SimulatedRobot
@@ -93,7 +104,7 @@ def drive_over_zenoh(
     else:
         pacing = None
     if pacing is not None:
-        graph = graph_of(result, durations)  # a schedule that cycles: refused before anything
+        graph = run_graph(schedule, durations)  # one that cycles: refused before anything
     bridges = SpawnedBridges()
     with terminating_on_sigterm(), contextlib.ExitStack() as stack, _resume_hint(path):
         stack.callback(bridges.close)
@@ -149,27 +160,68 @@ def drive_over_zenoh(
         fleet = _open_fleet(args, network, started, stack)
         try:
             if network.spawn:
-                _start_missing_bridges(args, network, fleet, bridges, first_tick > 1)
+                # The bridges' own pace: the same delay draws as a run at their own pace.
+                options = pacing_of(args).bridge_options() if resumed is None else ()
+                _start_missing_bridges(args, network, fleet, bridges, first_tick > 1, options)
             fleet.wait_for_bridges(lambda: bridges.check(fleet.present))
         except ConnectionError as error:
             raise CommandError(f"run: {error}") from None
         publisher = _publisher(fleet.session, args.run_id, stack)
+        clock = LockstepClock()
         with after_the_tick() as stop:  # the tick at hand ends, journalled, before a stop
             outcome = drive(
                 problem,
                 plan,
                 result,
                 durations,
-                [journal, publisher, *observers],
+                [journal, publisher, *observers, clock],
                 fleet=fleet,
                 run_id=args.run_id,
                 first_tick=first_tick,
                 stop=stop,
                 epoch=epoch,
             )
+        args.dispatch_report = clock.report(args, schedule.makespan - first_tick + 1)
         if outcome.finished:
             bridges.grace = 3.0
     return outcome, path
+
+
+class LockstepClock:
+    """An observer timing a lockstep run over Zenoh on the wall clock, from its first tick's
+    start to its end: the figure a run at the robots' own pace is compared with."""
+
+    name = "lockstep clock"
+
+    def __init__(self) -> None:
+        self.first: float | None = None
+        self.last: float | None = None
+        self.actions = 0
+
+    def __call__(self, event: Event) -> None:
+        if isinstance(event, TickStarted) and self.first is None:
+            self.first = time.monotonic()
+        elif isinstance(event, RobotMoved | TilePicked | TilePlaced):
+            self.actions += 1
+        elif isinstance(event, Finished):
+            self.last = time.monotonic()
+
+    def report(self, args: argparse.Namespace, ticks: int) -> dict[str, Any]:
+        """The figures of the report (as a run at the robots' own pace has them)."""
+        seconds = 0.0 if self.first is None or self.last is None else self.last - self.first
+        spec = pacing_of(args)
+        latency = getattr(args, "bridge_latency", 0.0)
+        return {
+            "mode": "lockstep",
+            "delays": str(spec.spec),
+            "delay_seed": spec.seed,
+            "seconds": round(seconds, 6),
+            "planned_seconds": ticks * (latency / 1000 if latency > 0 else 1.0),
+            "actions": self.actions,
+            "dependency_waits": 0,
+            "following_moves": 0,
+            "clock": "wall",
+        }
 
 
 class _PacedRun:
@@ -190,39 +242,48 @@ class _PacedRun:
         self.started, self.result, self.observers = started, result, observers
         assert journal.done is not None
         self.counts = journal.done
+        self.inputs = [journal.path]
+        """What the action log must not overwrite (the map and the plan were checked before)."""
         """Every robot's steps done: the journal's, kept up to date by it."""
 
     def drive(
         self, network: Network | None, stack: contextlib.ExitStack, bridges: SpawnedBridges
     ) -> ExecutionResult:
         from tilebots.executor.core.observers import Observers
+        from tilebots.executor.dispatch.actionlog import ActionLog
         from tilebots.executor.dispatch.delays import Delays, DelaySpecError
 
         args, graph = self.args, self.graph
+        try:  # checked here for the bridges too (a slow robot the run does not have)
+            delays = Delays(self.pacing.spec, self.pacing.seed, graph.robots, TICK_SECONDS)
+        except DelaySpecError as error:
+            raise CommandError(str(error)) from None
+        log = ActionLog()
         if network is None:
-            try:
-                delays = Delays(self.pacing.spec, self.pacing.seed, graph.robots, TICK_SECONDS)
-            except DelaySpecError as error:
-                raise CommandError(str(error)) from None
             fleet = simulated_fleet(graph, self.counts, delays)
-            audience = Observers([self.journal, *self.observers])
-            tick_seconds = TICK_SECONDS
+            audience = Observers([self.journal, log, *self.observers])
+            tick_seconds, clock = TICK_SECONDS, "virtual"
         else:
             fleet = self._zenoh_fleet(network, stack, bridges)
             publisher = _publisher(fleet.session, args.run_id, stack)
-            audience = Observers([self.journal, publisher, *self.observers])
+            audience = Observers([self.journal, publisher, log, *self.observers])
             latency = getattr(args, "bridge_latency", 0.0)
             tick_seconds = latency / 1000 if network.spawn and latency > 0 else 1.0
+            clock = "wall"
         audience.emit(self.started)
         with after_the_tick() as stop:  # the orders in flight end, journalled, before a stop
-            outcome, figures = dispatched(
-                graph, fleet, audience, self.result, self.counts, self.pacing, stop,
-                tick_seconds,
-            )  # fmt: skip
-        args.dispatch_report = report(figures, graph, self.pacing)
+            try:
+                outcome, figures = dispatched(
+                    graph, fleet, audience, self.result, self.counts, self.pacing, stop,
+                    tick_seconds,
+                )  # fmt: skip
+            finally:  # what was carried out, also when the run stopped
+                if getattr(args, "action_log", None) is not None:
+                    log.write(args.action_log, self.inputs)
+        args.dispatch_report = report(figures, graph, self.pacing, tick_seconds, clock)
         if outcome.finished:
             bridges.grace = 3.0
-        return outcome
+        return replace(outcome, dropped_observers=tuple(audience.dropped))
 
     def _zenoh_fleet(
         self, network: Network, stack: contextlib.ExitStack, bridges: SpawnedBridges

@@ -46,7 +46,8 @@ def start_run(folder: Path, map_path: Path, run: str):
     journal = folder / "run.journal"
     executor = subprocess.Popen(
         [*TILEBOTS, "run", str(map_path), "--planner", "glc", "--robots", "2", "--run-id", run,
-         "--zenoh-listen", endpoint, "--bridges", "external", "--journal", str(journal)],
+         "--zenoh-listen", endpoint, "--bridges", "external", "--journal", str(journal),
+         "--dispatch", "lockstep"],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     return endpoint, journal, executor

@@ -88,7 +88,9 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
     assert f"run id: {run}" in out and f"journal -> {folder / 's.journal'}" in out
     zenoh_schedule = json.loads(schedule.read_text())
     ids = executed_ids(folder / "b0.jsonl", folder / "b1.jsonl")
-    assert len(ids) == len(set(ids)) == 2 * zenoh_schedule["makespan"]
+    # At the robots' own pace (the default over Zenoh): every step once, no waits sent.
+    steps = [a for tick in zenoh_schedule["ticks"] for a in tick if a["action"] != "wait"]
+    assert len(ids) == len(set(ids)) == len(steps)
     schedule.unlink()
     assert main(["run", *args]) == 0  # the same schedule with simulated robots
     assert json.loads(schedule.read_text()) == zenoh_schedule

@@ -163,7 +163,7 @@ def test_hostile_input_at_random_ticks_changes_nothing(tmp_path, seed):
     executor = subprocess.Popen(
         [*TILEBOTS, "run", str(tmp_path / "swap.map"), "--planner", "glc", "--robots", "2",
          "--run-id", RUN, "--zenoh-listen", endpoint, "--bridges", "external",
-         "--schedule-out", str(schedule)],
+         "--schedule-out", str(schedule), "--dispatch", "lockstep"],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     processes = [executor]

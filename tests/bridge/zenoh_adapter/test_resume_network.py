@@ -57,7 +57,7 @@ def test_a_resume_after_a_sigkill_reuses_the_bridges_that_kept_running(world):
     executor = subprocess.Popen(
         [*TILEBOTS, "run", str(map_path), "--planner", "glc", "--robots", "2", "--run-id", run,
          "--zenoh-listen", endpoint, "--bridges", "spawn", "--bridge-latency", "20",
-         "--bridge-log", str(prefix), "--journal", str(journal)],
+         "--bridge-log", str(prefix), "--journal", str(journal), "--dispatch", "lockstep"],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
     try:
@@ -93,7 +93,8 @@ def test_a_zenoh_connect_run_resumes_by_connecting_again(world):
     ):
         executor = subprocess.Popen(
             [*TILEBOTS, "run", str(map_path), "--planner", "glc", "--robots", "2",
-             "--run-id", run, "--zenoh-connect", endpoint, "--journal", str(journal)],
+             "--run-id", run, "--zenoh-connect", endpoint, "--journal", str(journal),
+             "--dispatch", "lockstep"],
             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         try:
