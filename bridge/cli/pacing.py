@@ -206,10 +206,7 @@ def lost_line(graph: ActionGraph, outcome: DispatchResult) -> str:
     count = sum(1 for n in graph.of_robot[robot] if n in outcome.done)
     cell, carrying = states_after(graph)[robot][count]
     load = "carrying a tile" if carrying else "carrying nothing"
-    return (
-        f"robot {robot} is lost on {list(cell)}, {load}, with "
-        f"{len(graph.of_robot[robot]) - count} of its steps left: {one_line(outcome.message)}"
-    )
+    return f"{one_line(outcome.message)}; it stands on {list(cell)}, {load}"
 
 
 def report(
