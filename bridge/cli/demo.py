@@ -1,8 +1,8 @@
 """`tilebots demo`: the main job on embedded defaults, in under a minute.
 
 A bundled paper map is planned with seeded RRT* (its tree streamed to the recording),
-executed by several robots through reference hardware bridges over Zenoh on 127.0.0.1 in
-lockstep (tiles and robots streamed), and recorded to a Rerun ``.rrd`` file in the current
+executed by several robots through reference hardware bridges over Zenoh on 127.0.0.1, each
+robot at its own pace on the schedule's dependency graph (tiles and robots streamed), and recorded to a Rerun ``.rrd`` file in the current
 folder, beside the plan, the schedule and the run journal. Nothing to install: the Zenoh peer
 runs in this process, the bridges are subprocesses (reaped on every way out), and Rerun writes
 a file (``--spawn`` also opens a viewer on 127.0.0.1).
@@ -46,6 +46,7 @@ def demo_argv(args: argparse.Namespace, run_id: str) -> list[str]:
     # local planner (`run`'s default chain may finish before its RRT* stage, leaving no tree).
     argv = [
         "run", str(bundled_map(args.map)), "--robots", str(args.robots), "--zenoh",
+        "--dispatch", "adg",
         "--planner", "rrt*", "--init-solution", "--nodes", "3000", "--time-limit", "20",
         "--run-id", run_id, "--plan-out", f"{stem}.plan.json",
         "--schedule-out", f"{stem}.schedule.json", "--journal", f"{stem}.journal",

@@ -29,7 +29,7 @@ def test_the_demo_plans_executes_over_zenoh_and_records(tmp_path):
     out = done.stdout
     run_id = next(line.split(": ")[1] for line in out.splitlines() if line.startswith("run id:"))
     for needle in ("lower bound", "total bound", "makespan", "speed-up", "journal ->",
-                   "recording ->"):  # fmt: skip
+                   "recording ->", "dispatch: adg"):  # fmt: skip
         assert needle in out, needle
     recording = tmp_path / f"demo-{run_id}.rrd"
     verify(recording)
