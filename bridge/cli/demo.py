@@ -2,10 +2,11 @@
 
 A bundled paper map is planned with seeded RRT* (its tree streamed to the recording),
 executed by several robots through reference hardware bridges over Zenoh on 127.0.0.1, each
-robot at its own pace on the schedule's dependency graph (tiles and robots streamed), and recorded to a Rerun ``.rrd`` file in the current
-folder, beside the plan, the schedule and the run journal. Nothing to install: the Zenoh peer
-runs in this process, the bridges are subprocesses (reaped on every way out), and Rerun writes
-a file (``--spawn`` also opens a viewer on 127.0.0.1).
+robot at its own pace on the schedule's dependency graph (tiles and robots streamed), and
+recorded to a Rerun ``.rrd`` file in the current folder, beside the plan, the schedule and the
+run journal. Nothing to install: the Zenoh peer runs in this process, the bridges are
+subprocesses (reaped on every way out), and Rerun writes a file (``--spawn`` also opens a
+viewer on 127.0.0.1).
 """
 
 from __future__ import annotations

@@ -10,7 +10,12 @@ from pathlib import Path
 
 import pytest
 from tilebots.bridge.cli import main
+from tilebots.bridge.cli.errors import CommandError
+from tilebots.bridge.cli.pacing import states_after, steps_done
 from tilebots.executor.core.journal import read_journal
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.dispatch.graph import build_graph
+from tilebots.robots.model import Action, ActionKind, RobotState
 
 SWAP = "; name: swap\nsss....\nsss....\n.......\n....ggg\n....ggg\n"
 
@@ -79,3 +84,24 @@ def test_a_resume_told_another_pace_than_its_journal_is_refused(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and error in err, err
     assert cut.read_bytes() == before
+
+
+def test_a_resumed_robots_reported_state_decides_the_steps_done_in_flight():
+    move = ActionKind.MOVE
+    schedule = Schedule("m", ((0, 0), (2, 0)), (
+        (Action(0, move, (0, 1)), Action(1, move, (2, 1))),
+        (Action(0, move, (0, 2)), Action(1, move, (2, 2))),
+        (Action(0, move, (0, 3)), Action(1, ActionKind.WAIT)),
+    ))  # fmt: skip
+    graph = build_graph(schedule)
+    after = states_after(graph)
+    assert after[0] == [((0, 0), False), ((0, 1), False), ((0, 2), False), ((0, 3), False)]
+    # The journal holds one step each; robot 0 stands where two more leave it (their
+    # acknowledgements were on their way), robot 1 where the journal has it.
+    states = [RobotState(0, (0, 3)), RobotState(1, (2, 1))]
+    assert steps_done(graph, [1, 1], states, queue=2) == [3, 1]
+    with pytest.raises(CommandError, match=r"^run: robot 1 reports \[0, 3\] carrying nothing, "
+                       r"the journal has it on \[2, 1\] carrying nothing after its 1 steps done"):
+        steps_done(graph, [1, 1], [states[0], RobotState(1, (0, 3))], queue=2)
+    with pytest.raises(CommandError, match=r"^run: robot 0 reports"):  # beyond the queue
+        steps_done(graph, [0, 1], states, queue=2)

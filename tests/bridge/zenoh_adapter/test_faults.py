@@ -13,7 +13,10 @@ import subprocess
 
 import pytest
 from tilebots.bridge.cli.stopping import Stopped, after_the_tick, handling_signals
+from tilebots.executor.check.instants import check_action_log
 from tilebots.executor.core.journal import read_journal
+from tilebots.maps.mapfile import read_map
+from tilebots.planner.problem import Problem
 
 from tests.bridge.zenoh_adapter.harness import client
 from tests.bridge.zenoh_adapter.processes import (
@@ -83,7 +86,8 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
     run = f"embedded-{os.getpid()}"  # unique: another suite may run at the same time
     args = [str(map_path), "--planner", "glc", "--robots", "2", "--run-id", run,
             "--schedule-out", str(schedule), "--bridge-log", str(folder / "b")]  # fmt: skip
-    assert main(["run", *args, "--zenoh"]) == 0
+    log = folder / "actions.jsonl"
+    assert main(["run", *args, "--zenoh", "--action-log", str(log)]) == 0
     out = capsys.readouterr().out
     assert f"run id: {run}" in out and f"journal -> {folder / 's.journal'}" in out
     zenoh_schedule = json.loads(schedule.read_text())
@@ -91,6 +95,13 @@ def test_the_embedded_default_runs_bridges_as_subprocesses_and_reaps_them(world,
     # At the robots' own pace (the default over Zenoh): every step once, no waits sent.
     steps = [a for tick in zenoh_schedule["ticks"] for a in tick if a["action"] != "wait"]
     assert len(ids) == len(set(ids)) == len(steps)
+    # The actions as the bridges carried them out, replayed instant by instant: safe.
+    problem = Problem.from_map(read_map(map_path))
+    starts = [tuple(robot["start"]) for robot in zenoh_schedule["robots"]]
+    tiles = [problem.workspace.cell(i) for i in problem.start.cells]
+    goal = [problem.workspace.cell(i) for i in problem.goal.cells]
+    assert check_action_log(log.read_text(), starts, tiles, goal) == []
+    assert len(log.read_text().splitlines()) == len(steps)
     schedule.unlink()
     assert main(["run", *args]) == 0  # the same schedule with simulated robots
     assert json.loads(schedule.read_text()) == zenoh_schedule
