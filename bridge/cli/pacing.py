@@ -48,6 +48,16 @@ class Pacing:
         """What the journal's header keeps of it (a resume dispatches the same way)."""
         return {"delays": str(self.spec), "delay_seed": self.seed}
 
+    def delays(self, robots: int) -> Delays:
+        """The draws for a run of ``robots`` robots; one line when the spec names a robot the
+        run does not have."""
+        from tilebots.executor.dispatch.delays import Delays, DelaySpecError
+
+        try:
+            return Delays(self.spec, self.seed, robots, TICK_SECONDS)
+        except DelaySpecError as error:
+            raise CommandError(str(error)) from None
+
     def bridge_options(self) -> list[str]:
         """The options a spawned reference bridge takes for it."""
         return ["--delays", str(self.spec), "--delay-seed", str(self.seed)]

@@ -54,6 +54,7 @@ if TYPE_CHECKING:  # the executor (numpy, scipy) and zenoh come when a run start
     import zenoh
     from tilebots.bridge.zenoh_adapter.action_fleet import ZenohActionFleet
     from tilebots.bridge.zenoh_adapter.fleet import EventPublisher, ZenohFleet
+    from tilebots.executor.dispatch.delays import Delays
     from tilebots.executor.dispatch.graph import ActionGraph
     from tilebots.executor.results import ExecutionResult
 
@@ -103,8 +104,10 @@ def drive_over_zenoh(
         pacing = pacing_of(args)
     else:
         pacing = None
+    # Refused before anything is written: a schedule that cycles, delays for a robot not there.
+    delays = (pacing if pacing is not None else pacing_of(args)).delays(schedule.robots)
     if pacing is not None:
-        graph = run_graph(schedule, durations)  # one that cycles: refused before anything
+        graph = run_graph(schedule, durations)
     bridges = SpawnedBridges()
     with terminating_on_sigterm(), contextlib.ExitStack() as stack, _resume_hint(path):
         stack.callback(bridges.close)
@@ -134,7 +137,7 @@ def drive_over_zenoh(
             journal = Journal(path, None, args.journal_sync, resumed, done=done)
         stack.callback(journal.close)
         if pacing is not None:
-            run = _PacedRun(args, graph, pacing, journal, started, result, observers)
+            run = _PacedRun(args, graph, pacing, journal, started, result, observers, delays)
             outcome = run.drive(network, stack, bridges)
             return outcome, path
         if network is None:
@@ -237,8 +240,10 @@ class _PacedRun:
         started: RunStarted,
         result: ExecutionResult,
         observers: Sequence,
+        delays: Delays,
     ) -> None:
         self.args, self.graph, self.pacing, self.journal = args, graph, pacing, journal
+        self.delays = delays
         self.started, self.result, self.observers = started, result, observers
         assert journal.done is not None
         self.counts = journal.done
@@ -251,16 +256,11 @@ class _PacedRun:
     ) -> ExecutionResult:
         from tilebots.executor.core.observers import Observers
         from tilebots.executor.dispatch.actionlog import ActionLog
-        from tilebots.executor.dispatch.delays import Delays, DelaySpecError
 
         args, graph = self.args, self.graph
-        try:  # checked here for the bridges too (a slow robot the run does not have)
-            delays = Delays(self.pacing.spec, self.pacing.seed, graph.robots, TICK_SECONDS)
-        except DelaySpecError as error:
-            raise CommandError(str(error)) from None
         log = ActionLog()
         if network is None:
-            fleet = simulated_fleet(graph, self.counts, delays)
+            fleet = simulated_fleet(graph, self.counts, self.delays)
             audience = Observers([self.journal, log, *self.observers])
             tick_seconds, clock = TICK_SECONDS, "virtual"
         else:

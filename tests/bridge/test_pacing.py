@@ -105,3 +105,17 @@ def test_a_resumed_robots_reported_state_decides_the_steps_done_in_flight():
         steps_done(graph, [1, 1], [states[0], RobotState(1, (0, 3))], queue=2)
     with pytest.raises(CommandError, match=r"^run: robot 0 reports"):  # beyond the queue
         steps_done(graph, [0, 1], states, queue=2)
+
+
+@pytest.mark.parametrize("dispatch", ["adg", "lockstep"])
+def test_delays_for_a_robot_the_run_lacks_are_refused_before_anything_is_written(
+    tmp_path, paced_journal, capsys, dispatch
+):
+    map_path, _ = paced_journal
+    journal = tmp_path / "run.journal"
+    argv = ["run", str(map_path), "--planner", "glc", "--robots", "2", "--zenoh",
+            "--dispatch", dispatch, "--delays", "slow:5:2", "--journal", str(journal)]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--delays: slow:5: no robot 5 (the run has 2 robots" in err
+    assert not journal.exists()

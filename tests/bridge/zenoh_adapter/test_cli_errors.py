@@ -27,6 +27,12 @@ from tilebots.bridge.zenoh_adapter.protocol import free_loopback_port, loopback_
         (["run"], "run: give a map (or --resume JOURNAL)"),
         (["run", "x.map", "--zenoh-listen", "tcp/127.0.0.1"], "found 'tcp/127.0.0.1'"),
         (["run", "x.map", "--zenoh-connect", "garbage"], "expected an endpoint like"),
+        (["bridge", "--run", "r", "--robots", "0", "--delays", "fast:2"], "'fast:2': expected"),
+        (["bridge", "--run", "r", "--robots", "0", "--steps-done", "x"], "expected counts of"),
+        (
+            ["bridge", "--run", "r", "--robots", "0,1", "--steps-done", "3"],
+            "bridge: --steps-done: 1 counts for 2 robots",
+        ),
     ],
 )
 def test_bad_options_are_one_line_errors(argv, message, capsys):
