@@ -94,6 +94,8 @@ class ZenohActionFleet(ZenohFleet):
         commands = []
         with self._lock:
             for order in orders:
+                if order.robot in self._reported:
+                    continue  # a lost robot's order is never done (it was told lost)
                 tick = self._ticks[order.robot][order.sequence]
                 command = Command(
                     self.run, tick, order.action, order.ticks, self.epoch, order.sequence

@@ -47,18 +47,36 @@ class StepWatch:
             return self.done
 
 
-def test_an_interrupted_run_resumes_and_a_robot_lost_in_the_resume_stops_it_kept(world):
-    folder, map_path = world
-    run = f"paced-{os.getpid()}"
+def paced_run(folder, map_path, run: str) -> tuple[str, subprocess.Popen]:
+    """An executor of a 2-robot run at the robots' own pace on a free loopback port, its two
+    bridges spawned with logs (``b0.jsonl``, ``b1.jsonl``), journalled to ``run.journal``."""
     endpoint = loopback_endpoint(free_loopback_port())
-    journal, prefix = folder / "run.journal", folder / "b"
-    logged = ("--bridge-log", str(prefix))
     executor = subprocess.Popen(
         [*TILEBOTS, "run", str(map_path), "--planner", "glc", "--robots", "2", "--run-id", run,
          "--zenoh-listen", endpoint, "--bridges", "spawn", "--bridge-latency", "30",
-         "--delays", "lognormal:0.3", *logged, "--journal", str(journal)],
+         "--delays", "lognormal:0.3", "--bridge-log", str(folder / "b"),
+         "--journal", str(folder / "run.journal")],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
+    return endpoint, executor
+
+
+def every_order_once(folder, journal) -> None:
+    """The run finished with every step journalled once and every order carried out once."""
+    finished = read_journal(journal)
+    assert finished.finished == "finished"
+    total = sum(1 for tick in finished.schedule.ticks for a in tick if a.kind.value != "wait")
+    assert sum(finished.done) == total
+    ids = executed_ids(folder / "b0.jsonl", folder / "b1.jsonl")
+    assert len(ids) == len(set(ids)) == total
+
+
+def test_an_interrupted_run_resumes_and_a_robot_lost_in_the_resume_stops_it_kept(world):
+    folder, map_path = world
+    run = f"paced-{os.getpid()}"
+    journal = folder / "run.journal"
+    logged = ("--bridge-log", str(folder / "b"))
+    endpoint, executor = paced_run(folder, map_path, run)
     processes = [executor]
     try:
         with client(endpoint) as session:
@@ -91,11 +109,37 @@ def test_an_interrupted_run_resumes_and_a_robot_lost_in_the_resume_stops_it_kept
             stdin=subprocess.DEVNULL,
         )  # fmt: skip
         assert last.returncode == 0, last.stderr
-        finished = read_journal(journal)
-        assert finished.finished == "finished" and finished.epoch == 3
-        total = sum(1 for tick in finished.schedule.ticks for a in tick if a.kind.value != "wait")
-        assert sum(finished.done) == total
-        ids = executed_ids(folder / "b0.jsonl", folder / "b1.jsonl")
-        assert len(ids) == len(set(ids)) == total  # every order carried out once
+        assert read_journal(journal).epoch == 3
+        every_order_once(folder, journal)
     finally:
         reap(*processes)
+
+
+def test_a_killed_executor_is_resumed_with_the_bridges_that_outlived_it(world):
+    # The bridges carry on with the orders they hold while no executor is there: the resume
+    # takes the robots' states for the steps whose acknowledgements it never saw.
+    folder, map_path = world
+    run = f"killed-{os.getpid()}"
+    journal = folder / "run.journal"
+    endpoint, executor = paced_run(folder, map_path, run)
+    try:
+        with client(endpoint) as session:
+            StepWatch(session, run).wait_beyond(7)
+            executor.kill()
+            executor.wait(timeout=30)
+        before = read_journal(journal)
+        assert before.finished is None and sum(before.done) >= 8  # journalled before told
+        resumed = subprocess.run(
+            resume_command(journal, ("--bridge-log", str(folder / "b"))), capture_output=True,
+            text=True, timeout=120, stdin=subprocess.DEVNULL,
+        )  # fmt: skip
+        assert resumed.returncode == 0, resumed.stderr
+        assert "bridges still up for robots 0, 1; starting none" in resumed.stderr
+        taken = [json.loads(line) for line in journal.read_text().splitlines()
+                 if '"epoch":2' in line]  # fmt: skip
+        assert len(taken) == 1 and all(
+            now >= then for now, then in zip(taken[0]["done"], before.done, strict=True)
+        )
+        every_order_once(folder, journal)
+    finally:
+        reap(executor)
