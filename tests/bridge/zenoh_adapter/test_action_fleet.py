@@ -150,27 +150,48 @@ def test_a_lost_robot_is_raised_once_naming_it_and_the_others_go_on():
         assert completion.robot == 0 and completion.ok
 
 
-def test_a_bridge_of_lockstep_commands_only_is_refused_with_one_line():
-    run = "old-bridge"
-    _, _, _, started = scheduled(1, run)
-    with executor_session() as (session, endpoint), client(endpoint) as old:
-        fleet = ZenohActionFleet(session, started, FleetSettings(timeout=0.2, retries=2))
+@contextmanager
+def mute_bridge(run: str, protocol: dict) -> Iterator[tuple[ZenohActionFleet, ActionGraph]]:
+    """An action fleet of one robot whose "bridge" is a bare session: it holds the robot's
+    token, answers state queries (with ``protocol`` in the reply) and acknowledges nothing."""
+    _, _, result, started = scheduled(1, run)
+    with executor_session() as (session, endpoint), client(endpoint) as bare, ExitStack() as stack:
+        fleet = stack.enter_context(
+            ZenohActionFleet(session, started, FleetSettings(timeout=0.05, retries=2))
+        )
+        start = started.robot_starts[0]
+        reply = {"schema": 1, "run": run, "robot": 0, "cell": list(start), "carrying": False}
+
+        def answer(query) -> None:
+            query.reply(robot_key(run, 0, "state"), encode(reply | protocol), encoding=ENCODING)
+
+        entities = [
+            bare.declare_queryable(robot_key(run, 0, "state"), answer),
+            bare.declare_subscriber(robot_key(run, 0, "cmd"), lambda _sample: None),
+            bare.liveliness().declare_token(alive_robot_key(run, 0, session_id(bare), 0)),
+        ]
         try:
-            start = started.robot_starts[0]
-            reply = {"schema": 1, "run": run, "robot": 0, "cell": list(start), "carrying": False}
-
-            def answer(query) -> None:
-                query.reply(robot_key(run, 0, "state"), encode(reply), encoding=ENCODING)
-
-            queryable = old.declare_queryable(robot_key(run, 0, "state"), answer)
-            token = old.liveliness().declare_token(alive_robot_key(run, 0, session_id(old), 0))
-            old.declare_subscriber(robot_key(run, 0, "cmd"), lambda _sample: None)
-            with pytest.raises(LockstepBridge, match=r"^robot 0: its bridge takes lockstep"):
-                fleet.states()
-            token.undeclare()
-            queryable.undeclare()
+            yield fleet, build_graph(result.schedule)
         finally:
-            fleet.close()
+            for entity in reversed(entities):
+                entity.undeclare()
+
+
+def test_a_bridge_of_lockstep_commands_only_is_refused_with_one_line():
+    refused = pytest.raises(LockstepBridge, match=r"^robot 0: its bridge takes lockstep")
+    with mute_bridge("old-bridge", {}) as (fleet, _), refused:
+        fleet.states()
+
+
+def test_an_order_never_answered_loses_its_robot_once_its_tries_are_used_up():
+    with mute_bridge("mute", {"protocol": 3}) as (fleet, graph):
+        fleet.states()  # it says it takes orders
+        fleet.send([order_of(graph, graph.of_robot[0][0])])
+        pattern = r"^robot 0: no acknowledgement of its order 0 after 3 tries of 0.05 s"
+        with pytest.raises(RobotError, match=pattern) as lost:
+            while True:
+                fleet.wait(30)
+        assert lost.value.robot == 0 and fleet.sent == 3
 
 
 def test_orders_out_of_sequence_or_not_the_schedules_are_refused_with_the_reason():
