@@ -2,11 +2,11 @@
 
 A bundled paper map is planned with seeded RRT* (its tree streamed to the recording),
 executed by several robots through reference hardware bridges over Zenoh on 127.0.0.1, each
-robot at its own pace on the schedule's dependency graph (tiles and robots streamed), and
-recorded to a Rerun ``.rrd`` file in the current folder, beside the plan, the schedule and the
-run journal. Nothing to install: the Zenoh peer runs in this process, the bridges are
-subprocesses (reaped on every way out), and Rerun writes a file (``--spawn`` also opens a
-viewer on 127.0.0.1).
+robot at its own pace on the schedule's dependency graph (60 ms a tick under seeded lognormal
+delays; tiles and robots streamed), and recorded to a Rerun ``.rrd`` file in the current
+folder, beside the plan, the schedule and the run journal. Nothing to install: the Zenoh peer
+runs in this process, the bridges are subprocesses (reaped on every way out), and Rerun writes
+a file (``--spawn`` also opens a viewer on 127.0.0.1).
 """
 
 from __future__ import annotations
@@ -47,7 +47,8 @@ def demo_argv(args: argparse.Namespace, run_id: str) -> list[str]:
     # local planner (`run`'s default chain may finish before its RRT* stage, leaving no tree).
     argv = [
         "run", str(bundled_map(args.map)), "--robots", str(args.robots), "--zenoh",
-        "--dispatch", "adg",
+        "--dispatch", "adg", "--bridge-latency", "60", "--bridge-jitter", "20",
+        "--delays", "lognormal:0.4",
         "--planner", "rrt*", "--init-solution", "--nodes", "3000", "--time-limit", "20",
         "--run-id", run_id, "--plan-out", f"{stem}.plan.json",
         "--schedule-out", f"{stem}.schedule.json", "--journal", f"{stem}.journal",
