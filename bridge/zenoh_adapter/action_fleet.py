@@ -28,9 +28,10 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     PayloadError,
     encode,
 )
+from tilebots.bridge.zenoh_adapter.senders import stamp
 from tilebots.executor.core.events import RunStarted
 from tilebots.maps.text import one_line
-from tilebots.robots.model import ActionKind, RobotState
+from tilebots.robots.model import Action, ActionKind, RobotState
 from tilebots.robots.port import Completion, Order, RobotError
 
 
@@ -56,12 +57,13 @@ class ZenohActionFleet(ZenohFleet):
         self, session: zenoh.Session, started: RunStarted, settings: FleetSettings | None = None
     ) -> None:
         super().__init__(session, started, settings or FleetSettings())
-        self._ticks: list[list[int]] = [[] for _ in range(self.robots)]
-        """Every robot's steps' planned ticks (a command carries its step's tick)."""
+        self._steps: list[list[tuple[int, Action]]] = [[] for _ in range(self.robots)]
+        """Every robot's steps with their planned ticks (a command carries its step's tick)."""
         for tick, actions in enumerate(started.ticks, start=1):
             for action in actions:
                 if action.kind is not ActionKind.WAIT:
-                    self._ticks[action.robot].append(tick)
+                    self._steps[action.robot].append((tick, action))
+        self._order_sequence = 0
         self._pending: dict[str, _Pending] = {}
         self._completions: list[Completion] = []
         self._reported: set[int] = set()
@@ -96,7 +98,7 @@ class ZenohActionFleet(ZenohFleet):
             for order in orders:
                 if order.robot in self._reported:
                     continue  # a lost robot's order is never done (it was told lost)
-                tick = self._ticks[order.robot][order.sequence]
+                tick = self._tick_of(order)
                 command = Command(
                     self.run, tick, order.action, order.ticks, self.epoch, order.sequence
                 )
@@ -106,8 +108,21 @@ class ZenohActionFleet(ZenohFleet):
         for command in commands:
             self._put(command)
 
+    def _tick_of(self, order: Order) -> int:
+        """The tick the run's schedule planned ``order`` for; 0 for one it does not hold (of
+        a schedule that took a lost robot's work over, numbered on)."""
+        steps = self._steps[order.robot]
+        if order.sequence < len(steps) and steps[order.sequence][1] == order.action:
+            return steps[order.sequence][0]
+        return 0
+
     def _put(self, command: Command) -> None:
-        self._publishers[command.robot].put(encode(command))
+        # Stamped with this session: a bridge takes orders from the executor's session only.
+        publisher = self._publishers[command.robot]
+        with self._lock:
+            self._order_sequence += 1
+            info = stamp(publisher, self._order_sequence)
+        publisher.put(encode(command), source_info=info)
         self.sent += 1
 
     def wait(self, timeout: float | None = None) -> Sequence[Completion]:

@@ -57,7 +57,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     state_json,
     undeclare_all,
 )
-from tilebots.bridge.zenoh_adapter.senders import ExecutorSender, stamp
+from tilebots.bridge.zenoh_adapter.senders import ExecutorSender, sender_of, stamp
 from tilebots.executor.core.events import (
     Finished,
     RunStarted,
@@ -426,6 +426,11 @@ class ReferenceBridge:
         if not self._of_this_epoch(command):
             self.garbage(key, PayloadError("stale epoch", f"{command.id} of epoch {command.epoch}"))
             return
+        if command.sequence is not None and not self.executor.accepts(sample):
+            # An order moves the robot on the executor's word alone: its session stamps it.
+            sender = sender_of(sample) or "an unstamped sender"
+            self.garbage(key, PayloadError("foreign sender", f"order {command.id} from {sender}"))
+            return
         with self._lock:
             ack = self.done.get(command.id)
         if ack is not None:
@@ -542,24 +547,13 @@ class ReferenceBridge:
         return ""
 
     def _impossible_order(self, command: Command, state: RobotState) -> str:
-        """A sequenced order, checked against what the robot alone knows: it is the robot's
-        step of that number in the run's schedule (so no forged or shuffled order moves it),
-        next to it, and its carrying allows it. Where the other robots and the tiles are is
-        the executor's to know: its dependency graph sends an order only once every step it
-        depends on is acknowledged done (docs/zenoh.md, "At their own pace")."""
-        sequence, action = command.sequence, command.action
-        steps = self._steps.get(command.robot, [])
-        assert sequence is not None
-        if sequence >= len(steps):
-            return f"order {sequence}: the schedule has {len(steps)} steps for the robot"
-        tick, planned = steps[sequence]
-        if (planned.kind, planned.cell) != (action.kind, action.cell) or tick != command.tick:
-            cell = "" if planned.cell is None else f" {list(planned.cell)}"
-            return (
-                f"order {sequence}: {action.kind.value} is not the schedule's step "
-                f"{sequence} of the robot ({planned.kind.value}{cell} on tick {tick})"
-            )
-        return robot_alone(action, state)
+        """A sequenced order (taken from the executor's session only, in sequence order),
+        checked against what the robot alone knows: next to it, and its carrying allows it.
+        Where the other robots and the tiles are is the executor's to know: its dependency
+        graph sends an order only once every step it depends on is acknowledged done, also
+        in the schedule of a lost robot's work taken over, which numbers its orders on
+        (docs/zenoh.md, "At their own pace")."""
+        return robot_alone(command.action, state)
 
     def duration(self, command: Command) -> float:
         """Milliseconds the (simulated) hardware takes for ``command``: ``latency`` per tick

@@ -8,6 +8,7 @@ session) ignored, counted and told in one line each. Real Zenoh sessions on 127.
 from __future__ import annotations
 
 import logging
+import threading
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, replace
@@ -18,6 +19,7 @@ from tilebots.bridge.zenoh_adapter.fleet import FleetSettings
 from tilebots.bridge.zenoh_adapter.protocol import (
     ENCODING,
     Ack,
+    Command,
     alive_robot_key,
     encode,
     order_id,
@@ -194,7 +196,7 @@ def test_an_order_never_answered_loses_its_robot_once_its_tries_are_used_up():
         assert lost.value.robot == 0 and fleet.sent == 3
 
 
-def test_orders_out_of_sequence_or_not_the_schedules_are_refused_with_the_reason():
+def test_orders_out_of_sequence_or_out_of_the_robots_reach_are_refused_with_the_reason():
     with paced_rig("refused-orders", (BridgeSettings(),)) as rig:
         fleet, graph = rig.fleet, rig.graph
         second = order_of(graph, graph.of_robot[0][1])
@@ -206,7 +208,42 @@ def test_orders_out_of_sequence_or_not_the_schedules_are_refused_with_the_reason
         elsewhere = (first.action.cell[0] + 5, first.action.cell[1])
         fleet.send([replace(first, action=Action(0, first.action.kind, elsewhere))])
         (completion,) = fleet.wait(30)
-        assert not completion.ok and "is not the schedule's step 0" in completion.error
+        assert not completion.ok and "not next to the robot" in completion.error
+        assert rig.bridges[0].executed == 0
+
+
+class Told:
+    """A bridge's garbage log a test can wait on (the bridge's own log still counts)."""
+
+    def __init__(self, log) -> None:
+        self.log, self.changed = log, threading.Condition()
+
+    def __call__(self, key, error) -> None:
+        self.log(key, error)
+        with self.changed:
+            self.changed.notify_all()
+
+    def summary(self) -> None:
+        self.log.summary()
+
+    def wait_for(self, kind: str) -> None:
+        with self.changed:
+            assert self.changed.wait_for(lambda: kind in self.log.seen, 30), self.log.seen
+
+
+def test_an_order_from_another_session_than_the_executors_is_not_carried_out():
+    run = "forged-order"
+    with paced_rig(run, (BridgeSettings(),)) as rig, client(rig.endpoint) as vandal:
+        bridge = rig.bridges[0]
+        told = bridge.garbage = Told(bridge.garbage)
+        first = order_of(rig.graph, rig.graph.of_robot[0][0])
+        forged = Command(run, 1, first.action, 1, 1, 0)  # the very order the executor would send
+        vandal.put(robot_key(run, 0, "cmd"), encode(forged))
+        told.wait_for("foreign sender")
+        assert bridge.executed == 0 and bridge.states[0].cell == rig.graph.starts[0]
+        rig.fleet.send([first])  # the executor's own is carried out, once
+        (completion,) = rig.fleet.wait(30)
+        assert completion.ok and bridge.executed == 1
 
 
 def test_garbage_acknowledgements_are_ignored_counted_and_told_once_per_kind(caplog):
