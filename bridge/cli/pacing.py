@@ -77,9 +77,10 @@ def pacing_of(args: argparse.Namespace) -> Pacing:
     return Pacing(getattr(args, "delays", None) or NO_DELAYS, getattr(args, "delay_seed", 0))
 
 
-def recorded_pacing(args: argparse.Namespace, record: JournalRecord) -> Pacing:
-    """The pacing a journal of a run at the robots' own pace recorded; ``--dispatch`` or
-    ``--delays`` given with ``--resume`` must not contradict it (the journal decides)."""
+def recorded_pacing(args: argparse.Namespace, record: JournalRecord) -> Pacing | None:
+    """The pacing a journal of a run at the robots' own pace recorded (``None``: a lockstep
+    journal); ``--dispatch`` or ``--delays`` given with ``--resume`` must not contradict it
+    (the journal decides)."""
     from tilebots.executor.dispatch.delays import DelaySpecError, parse_delays
 
     where = f"{args.resume}:1"
@@ -97,6 +98,8 @@ def recorded_pacing(args: argparse.Namespace, record: JournalRecord) -> Pacing:
                 f"run: {option} is not taken with --resume (the journal {args.resume} holds "
                 "the run)"
             )
+    if record.done is None:
+        return None
     spec, seed = header.get("delays", "none"), header.get("delay_seed", 0)
     if not isinstance(spec, str) or not isinstance(seed, int) or isinstance(seed, bool):
         raise CommandError(f"{where}: delays: expected a spec and an integer delay_seed")

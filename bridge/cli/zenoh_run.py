@@ -98,9 +98,9 @@ def drive_over_zenoh(
         network = None
     path = journal_path or default_journal(args)
     started = run_started(problem, plan, schedule, durations, args.run_id, first_tick, epoch)
-    if resumed is not None and resumed.done is not None:
+    if resumed is not None:
         pacing: Pacing | None = recorded_pacing(args, resumed)
-    elif resumed is None and wants_adg(args, network is not None):
+    elif wants_adg(args, network is not None):
         pacing = pacing_of(args)
     else:
         pacing = None

@@ -66,6 +66,20 @@ def test_a_resume_goes_on_from_the_steps_the_journal_holds_done(tmp_path, paced_
     assert json.loads(resumed[11])["epoch"] == 2
 
 
+def test_a_lockstep_journal_resumed_told_adg_is_refused(tmp_path, paced_journal, capsys):
+    map_path, _ = paced_journal
+    journal = tmp_path / "lockstep.journal"
+    argv = ["run", str(map_path), "--planner", "glc", "--robots", "2", "--journal",
+            str(journal), "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    lines = journal.read_text().splitlines(keepends=True)
+    journal.write_text("".join(lines[:5]))  # stopped after tick 3
+    assert main(["run", "--resume", str(journal), "--dispatch", "adg"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--dispatch adg contradicts the journal" in err, err
+    assert "(lockstep)" in err
+
+
 @pytest.mark.parametrize(
     ("flags", "error"),
     [
