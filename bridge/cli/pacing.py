@@ -81,10 +81,6 @@ def recorded_pacing(args: argparse.Namespace, record: JournalRecord) -> Pacing |
     """The pacing a journal of a run at the robots' own pace recorded (``None``: a lockstep
     journal); ``--dispatch`` or ``--delays`` given with ``--resume`` must not contradict it
     (the journal decides)."""
-    from tilebots.executor.dispatch.delays import DelaySpecError, parse_delays
-
-    where = f"{args.resume}:1"
-    header = record.header
     mode = getattr(args, "dispatch", None)
     if mode is not None and mode != record.dispatch:
         raise CommandError(
@@ -98,8 +94,16 @@ def recorded_pacing(args: argparse.Namespace, record: JournalRecord) -> Pacing |
                 f"run: {option} is not taken with --resume (the journal {args.resume} holds "
                 "the run)"
             )
-    if record.done is None:
-        return None
+    return None if record.done is None else recorded_delays(record, args.resume)
+
+
+def recorded_delays(record: JournalRecord, source: str) -> Pacing:
+    """The delay model the header of the journal ``source`` keeps (none in one written
+    before there was any)."""
+    from tilebots.executor.dispatch.delays import DelaySpecError, parse_delays
+
+    where = f"{source}:1"
+    header = record.header
     spec, seed = header.get("delays", "none"), header.get("delay_seed", 0)
     if not isinstance(spec, str) or not isinstance(seed, int) or isinstance(seed, bool):
         raise CommandError(f"{where}: delays: expected a spec and an integer delay_seed")

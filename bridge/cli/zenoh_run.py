@@ -28,6 +28,7 @@ from tilebots.bridge.cli.pacing import (
     Pacing,
     dispatched,
     pacing_of,
+    recorded_delays,
     recorded_pacing,
     report,
     simulated_fleet,
@@ -104,8 +105,13 @@ def drive_over_zenoh(
         pacing = pacing_of(args)
     else:
         pacing = None
+    # The bridges' pace in lockstep too (the same draws), as the journal keeps it.
+    if pacing is None and resumed is not None:
+        paced = recorded_delays(resumed, path)
+    else:
+        paced = pacing or pacing_of(args)
     # Refused before anything is written: a schedule that cycles, delays for a robot not there.
-    delays = (pacing if pacing is not None else pacing_of(args)).delays(schedule.robots)
+    delays = paced.delays(schedule.robots)
     if pacing is not None:
         graph = run_graph(schedule, durations)
     bridges = SpawnedBridges()
@@ -121,8 +127,7 @@ def drive_over_zenoh(
                 (durations.move, durations.pick, durations.place),
                 None if network is None else network.bridge_endpoint,
             ) | {"network": (network or SIMULATED).to_json()}
-            if pacing is not None:
-                header |= pacing.header()
+            header |= paced.header()
             done = None if pacing is None else [0] * schedule.robots
             try:
                 journal = Journal(path, header, args.journal_sync, done=done)
@@ -164,7 +169,7 @@ def drive_over_zenoh(
         try:
             if network.spawn:
                 # The bridges' own pace: the same delay draws as a run at their own pace.
-                options = pacing_of(args).bridge_options() if resumed is None else ()
+                options = paced.bridge_options()
                 _start_missing_bridges(args, network, fleet, bridges, first_tick > 1, options)
             fleet.wait_for_bridges(lambda: bridges.check(fleet.present))
         except ConnectionError as error:
