@@ -327,7 +327,7 @@ def report_run(
     if result.status is ExecutionStatus.ROBOT_FAILED:
         print(f"tilebots: robot failed: {one_line(result.message)}", file=sys.stderr, flush=True)
         if journal:
-            print(f"tilebots: the journal keeps every acknowledged tick; go on with: "
+            print(f"tilebots: the journal keeps every acknowledged tick or step; go on with: "
                   f"tilebots run --resume {journal}", file=sys.stderr)  # fmt: skip
         return 1
     files = {

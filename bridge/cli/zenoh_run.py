@@ -343,7 +343,7 @@ def _resume_hint(journal: str) -> Iterator[None]:
         yield
     except BaseException as stop:
         if not isinstance(stop, Exception) and os.path.exists(journal):
-            print(f"tilebots: the journal keeps every acknowledged tick; go on with: "
+            print(f"tilebots: the journal keeps every acknowledged tick or step; go on with: "
                   f"tilebots run --resume {journal}", file=sys.stderr)  # fmt: skip
         raise
 
