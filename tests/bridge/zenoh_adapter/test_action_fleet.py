@@ -246,35 +246,40 @@ def test_an_order_from_another_session_than_the_executors_is_not_carried_out():
         assert completion.ok and bridge.executed == 1
 
 
-def test_garbage_acknowledgements_are_ignored_counted_and_told_once_per_kind(caplog):
+def garbage_ack(kind: str, run: str, state: RobotState) -> tuple[bool, Ack]:
+    """An acknowledgement of garbage ``kind`` for robot 0's orders 0 and 1 (in flight), and
+    whether it comes from the robot's own driver (else from a session that drives nothing)."""
+    first, second = (order_id(run, 0, s) for s in (0, 1))
+    if kind == "wrong sequence":  # the first order's id, another order's sequence
+        return True, Ack(run, first, 1, 0, True, state, "", sequence=7)
+    if kind == "out of order":  # the second order's, while the first is awaited
+        return True, Ack(run, second, 1, 0, True, state, "", sequence=1)
+    if kind == "unknown robot":  # for robot 5, on robot 0's key
+        return False, Ack(run, order_id(run, 5, 0), 1, 5, True, state, "", sequence=0)
+    return False, Ack(run, first, 1, 0, False, state, "forged", sequence=0)  # foreign sender
+
+
+@pytest.mark.parametrize("kind", ["wrong sequence", "out of order", "unknown robot",
+                                  "foreign sender"])  # fmt: skip
+def test_a_garbage_acknowledgement_is_ignored_counted_and_told_once(caplog, kind):
     caplog.set_level(logging.WARNING, logger="tilebots.zenoh")
     run = "bad-acks"
     slow = BridgeSettings(latency=150)  # the orders stay in flight while the garbage comes
-    with paced_rig(run, (slow, BridgeSettings()), FleetSettings(timeout=5)) as rig:
-        fleet, bridges, graph, endpoint = rig.fleet, rig.bridges, rig.graph, rig.endpoint
-        nodes = graph.of_robot[0][:2]
-        fleet.send([order_of(graph, n) for n in nodes])
-        state = RobotState(0, graph.starts[0])
-        first, second = (order_id(run, 0, s) for s in (0, 1))
-        driver = bridges[0]
-        for _ in range(2):  # twice each: still one line per kind
-            # From the robot's own driver: the wrong sequence, and the second order's
-            # acknowledgement before the first's.
-            driver._acknowledge(Ack(run, first, 1, 0, True, state, "", sequence=7))
-            driver._acknowledge(Ack(run, second, 1, 0, True, state, "", sequence=1))
-        with client(endpoint) as vandal:
-            for _ in range(2):
-                # For another robot than the key's; and from a session that drives nothing.
-                unknown = Ack(run, order_id(run, 5, 0), 1, 5, True, state, "", sequence=0)
-                vandal.put(robot_key(run, 0, "ack"), encode(unknown))
-                forged = Ack(run, first, 1, 0, False, state, "forged", sequence=0)
-                vandal.put(robot_key(run, 0, "ack"), encode(forged))
-            kinds = {"wrong sequence", "out of order", "unknown robot", "foreign sender"}
+    with paced_rig(run, (slow,), FleetSettings(timeout=5)) as rig:
+        fleet, graph = rig.fleet, rig.graph
+        fleet.send([order_of(graph, n) for n in graph.of_robot[0][:2]])
+        from_driver, ack = garbage_ack(kind, run, RobotState(0, graph.starts[0]))
+        with client(rig.endpoint) as vandal:
+            for _ in range(2):  # twice: still one line
+                if from_driver:
+                    rig.bridges[0]._acknowledge(ack)
+                else:
+                    vandal.put(robot_key(run, 0, "ack"), encode(ack))
             completions: list[Completion] = []
-            while len(completions) < 2 or not kinds <= set(fleet.garbage.seen):
+            while len(completions) < 2 or fleet.garbage.seen.get(kind, 0) < 2:
                 completions += fleet.wait(30)
+        # Nothing lost: both orders done as the robot did them.
         assert [c.sequence for c in completions] == [0, 1] and all(c.ok for c in completions)
-        assert {kind: fleet.garbage.seen[kind] for kind in kinds} == dict.fromkeys(kinds, 2)
+        assert fleet.garbage.seen == {kind: 2}
     lines = [r.getMessage() for r in caplog.records if "executor: ignored" in r.getMessage()]
-    told = [kind for kind in kinds if sum(f"ignored {kind} on" in line for line in lines) == 1]
-    assert sorted(told) == sorted(kinds)
+    assert len(lines) == 1 and f"ignored {kind} on tilebots/{run}/robot/0/ack" in lines[0]
