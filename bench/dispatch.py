@@ -58,6 +58,8 @@ class Case:
     graph: ActionGraph
     tiles: tuple[tuple[int, int], ...]
     goal: frozenset[tuple[int, int]]
+    unhanded: Schedule | None = None
+    """The schedule without the hand-over stage (``--without following``)."""
 
 
 @dataclass
@@ -87,19 +89,29 @@ def cases(large_maps: int) -> list[Case]:
         ws = problem.workspace
         tiles = tuple(ws.cell(i) for i in problem.start.cells)
         results = plan_schedules(problem, plan, ROBOTS, ExecutionSettings())
+        plain = ExecutionSettings(without=frozenset({"following"}))
+        unhanded = plan_schedules(problem, plan, ROBOTS, plain)
         for k, result in results.items():
             if result.schedule is None:
                 continue
             graph = build_graph(result.schedule)
             found.append(Case(family, problem.name, k, result.schedule, graph, tiles,
-                              goal_cells(problem)))  # fmt: skip
+                              goal_cells(problem), unhanded[k].schedule))  # fmt: skip
     return found
 
 
-def run_once(case: Case, spec: str, seed: int, mode: DispatchMode, log: ActionLog | None = None):
+def run_once(
+    case: Case,
+    spec: str,
+    seed: int,
+    mode: DispatchMode,
+    log: ActionLog | None = None,
+    reorder: bool = False,
+) -> float:
     delays = Delays(parse_delays(spec), seed, case.robots)
     fleet = SimulatedFleet(case.schedule.starts, delays.seconds)
-    result = dispatch(case.graph, fleet, [] if log is None else [log], DispatchSettings(mode))
+    settings = DispatchSettings(mode, reorder=reorder)
+    result = dispatch(case.graph, fleet, [] if log is None else [log], settings)
     if not result.finished:
         raise RuntimeError(f"{case.name}, {case.robots} robots, {spec}: {result.message}")
     return result.seconds
@@ -119,21 +131,28 @@ def bench_dispatch(args: argparse.Namespace) -> int:
           f"schedule); {args.runs} delay seeds per case")  # fmt: skip
     print_following(found)
     print_ratios(found, args.runs)
+    print_reordering(found, args.runs)
     print_violations(found, args.violation_runs)
     print_construction()
     return 0
 
 
 def print_following(found: list[Case]) -> None:
-    print("  following moves (an entry on the tick of the exit; serialised by the graph):")
+    print("  following moves (an entry on the tick of the exit; serialised by the graph), "
+          "without the hand-over stage -> with it; makespans:")  # fmt: skip
     for family in ("40x40", "paper"):
         for k in ROBOTS:
             mine = [c for c in found if c.family == family and c.robots == k]
             if mine:
                 counts = [c.graph.following for c in mine]
+                plain = [build_graph(c.unhanded).following if c.unhanded else 0 for c in mine]
+                spans = [c.schedule.makespan for c in mine]
+                plain_spans = [c.unhanded.makespan if c.unhanded else 0 for c in mine]
                 steps = sum(len(c.graph) for c in mine)
-                print(f"    {family:5s} {k} robots: {sum(counts)} in {steps} steps "
-                      f"(per map {', '.join(map(str, counts))})")  # fmt: skip
+                pairs = ", ".join(f"{a}->{b}" for a, b in zip(plain, counts, strict=True))
+                print(f"    {family:5s} {k} robots: {sum(plain)} -> {sum(counts)} in {steps} "
+                      f"steps (per map {pairs}); "
+                      f"makespan {sum(plain_spans)} -> {sum(spans)}")  # fmt: skip
 
 
 def print_ratios(found: list[Case], runs: int) -> None:
@@ -158,6 +177,21 @@ def print_ratios(found: list[Case], runs: int) -> None:
                       f"{statistics.median(figures.lockstep):10.0f}")  # fmt: skip
 
 
+def print_reordering(found: list[Case], runs: int) -> None:
+    """Reordering at run time against plain ADG on the same draws (aimed at: 10 % below at
+    k >= 10)."""
+    for spec in ("stops:10", "stops:25", "lognormal:0.5"):
+        ratios = [
+            run_once(case, spec, seed, DispatchMode.ADG, reorder=True)
+            / run_once(case, spec, seed, DispatchMode.ADG)
+            for case in found
+            for seed in range(runs)
+        ]
+        print(f"  reordering at run time, {spec}: time / plain ADG median "
+              f"{statistics.median(ratios):.3f}, best {min(ratios):.3f}, worst {max(ratios):.3f} "
+              f"over {len(ratios)} runs (aimed at: <= 0.90 at k >= 10)")  # fmt: skip
+
+
 def print_violations(found: list[Case], runs: int) -> None:
     rng = random.Random(1)
     violations = 0
@@ -170,17 +204,19 @@ def print_violations(found: list[Case], runs: int) -> None:
                            rng.randint(1, 3))  # fmt: skip
         spec, seed = ",".join(parts), rng.randrange(2**31)
         log = ActionLog()
-        adg = run_once(case, spec, seed, DispatchMode.ADG, log)
+        reorder = rng.random() < 0.5
+        adg = run_once(case, spec, seed, DispatchMode.ADG, log, reorder)
         problems = check_action_log(log.text(), case.schedule.starts, case.tiles, case.goal)
         if problems:
             violations += 1
             print(f"    VIOLATION {case.name} {case.robots} robots {spec} seed {seed}: "
                   f"{problems[0]}")  # fmt: skip
-        if adg > run_once(case, spec, seed, DispatchMode.LOCKSTEP) + 1e-9:
+        if not reorder and adg > run_once(case, spec, seed, DispatchMode.LOCKSTEP) + 1e-9:
             slower += 1
-    print(f"  {runs} randomized runs (random schedule of those, delay mix and seed), every ADG "
-          f"action log replayed: {violations} with a violation (goal: 0); ADG slower than "
-          f"lockstep in {slower}; {time.process_time() - began:.1f} s CPU")  # fmt: skip
+    print(f"  {runs} randomized runs (random schedule of those, delay mix, seed, reordering on "
+          f"or off), every ADG "
+          f"action log replayed: {violations} with a violation (goal: 0); plain ADG slower "
+          f"than lockstep in {slower}; {time.process_time() - began:.1f} s CPU")  # fmt: skip
 
 
 def print_construction() -> None:
