@@ -43,10 +43,12 @@ class Pacing:
     spec: DelaySpec
     seed: int
     queue: int = 2
+    reorder: bool = False
+    """Whether a ready robot may pass a late one at a cell (``--reorder``)."""
 
     def header(self) -> dict[str, Any]:
         """What the journal's header keeps of it (a resume dispatches the same way)."""
-        return {"delays": str(self.spec), "delay_seed": self.seed}
+        return {"delays": str(self.spec), "delay_seed": self.seed, "reorder": self.reorder}
 
     def delays(self, robots: int) -> Delays:
         """The draws for a run of ``robots`` robots; one line when the spec names a robot the
@@ -74,7 +76,8 @@ def pacing_of(args: argparse.Namespace) -> Pacing:
     """The pacing of a new run, from its options."""
     from tilebots.executor.dispatch.delays import NO_DELAYS
 
-    return Pacing(getattr(args, "delays", None) or NO_DELAYS, getattr(args, "delay_seed", 0))
+    spec = getattr(args, "delays", None) or NO_DELAYS
+    return Pacing(spec, getattr(args, "delay_seed", 0), reorder=getattr(args, "reorder", False))
 
 
 def recorded_pacing(args: argparse.Namespace, record: JournalRecord) -> Pacing | None:
@@ -88,7 +91,7 @@ def recorded_pacing(args: argparse.Namespace, record: JournalRecord) -> Pacing |
             f"({record.dispatch}); leave it out to resume"
         )
     typed = getattr(args, "argv", ())
-    for option in ("--delays", "--delay-seed"):
+    for option in ("--delays", "--delay-seed", "--reorder"):
         if any(word == option or word.startswith(option + "=") for word in typed):
             raise CommandError(
                 f"run: {option} is not taken with --resume (the journal {args.resume} holds "
@@ -105,10 +108,13 @@ def recorded_delays(record: JournalRecord, source: str) -> Pacing:
     where = f"{source}:1"
     header = record.header
     spec, seed = header.get("delays", "none"), header.get("delay_seed", 0)
+    reorder = header.get("reorder", False)
     if not isinstance(spec, str) or not isinstance(seed, int) or isinstance(seed, bool):
         raise CommandError(f"{where}: delays: expected a spec and an integer delay_seed")
+    if not isinstance(reorder, bool):
+        raise CommandError(f"{where}: reorder: expected true or false, found {reorder!r:.40}")
     try:
-        return Pacing(parse_delays(spec), seed)
+        return Pacing(parse_delays(spec), seed, reorder=reorder)
     except DelaySpecError as error:
         raise CommandError(f"{where}: {error}") from None
 
@@ -199,7 +205,9 @@ def dispatched(
             asked.append(interruption)
         return interruption
 
-    settings = DispatchSettings(DispatchMode.ADG, pacing.queue, tick_seconds)
+    settings = DispatchSettings(
+        DispatchMode.ADG, pacing.queue, tick_seconds, reorder=pacing.reorder
+    )
     outcome = dispatch(
         graph, fleet, audience, settings, done_nodes(graph, counts),
         assignments=result.assignments, stop=poll,
@@ -241,6 +249,7 @@ def report(
         "actions": len(outcome.done),
         "dependency_waits": outcome.waits,
         "following_moves": graph.following,
+        "switches": outcome.switches,
         "clock": clock,
     }
 

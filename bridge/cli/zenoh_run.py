@@ -228,6 +228,7 @@ class LockstepClock:
             "actions": self.actions,
             "dependency_waits": 0,
             "following_moves": 0,
+            "switches": 0,
             "clock": "wall",
         }
 

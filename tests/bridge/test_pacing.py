@@ -133,3 +133,23 @@ def test_delays_for_a_robot_the_run_lacks_are_refused_before_anything_is_written
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--delays: slow:5: no robot 5 (the run has 2 robots" in err
     assert not journal.exists()
+
+
+def test_a_run_that_reorders_at_run_time_is_resumed_reordering(tmp_path, paced_journal, capsys):
+    map_path, _ = paced_journal
+    journal = tmp_path / "run.journal"
+    argv = ["run", str(map_path), "--planner", "glc", "--robots", "2", "--journal",
+            str(journal), "--dispatch", "adg", "--reorder", "--delays", "stops:5",
+            "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    lines = journal.read_text().splitlines(keepends=True)
+    assert json.loads(lines[0])["reorder"] is True
+    journal.write_text("".join(lines[:8]))  # 6 steps done
+    capsys.readouterr()
+    assert main(["run", "--resume", str(journal), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert report["dispatch"]["mode"] == "adg" and report["dispatch"]["delays"] == "stops:5"
+    record = read_journal(journal)
+    assert record.finished == "finished" and sorted(steps(lines)) == sorted(
+        steps(journal.read_text().splitlines())
+    )
