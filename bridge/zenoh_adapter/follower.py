@@ -1,7 +1,12 @@
 """A follower of a run over Zenoh (what `tilebots watch` shows): it rebuilds the run's state
 from the executor's event stream, from any machine that reaches the executor, joining late
 or not, and passes every event on to observers (a Rerun view). Keys and payloads:
-docs/zenoh.md."""
+docs/zenoh.md.
+
+A run in lockstep advances the state as its ticks end; a run at the robots' own pace (no
+``TickEnded``) as its steps are acknowledged done: to the last tick every step of which, and
+of every earlier tick, is done. Either way the state comes from the schedule, so a dropped
+event leaves no gap (a robot's later step done says its earlier ones are)."""
 
 from __future__ import annotations
 
@@ -20,6 +25,7 @@ from tilebots.bridge.zenoh_adapter.protocol import (
 )
 from tilebots.bridge.zenoh_adapter.senders import ExecutorSender
 from tilebots.executor.core.events import (
+    ActionDone,
     Event,
     Finished,
     Observer,
@@ -29,6 +35,7 @@ from tilebots.executor.core.events import (
     advance_to,
     apply_event,
 )
+from tilebots.robots.model import ActionKind
 
 LAST_WORDS = 2.0
 """Seconds a follower still waits for the run's last events once the executor's token is
@@ -53,6 +60,10 @@ class RunFollower:
         self._changed = threading.Condition()
         self._pending: list[tuple[Event, zenoh.Sample]] = []
         self._gone_at: float | None = None
+        self._steps: list[list[int]] = []
+        """Every robot's steps' ticks in the run's schedule (waits are no steps)."""
+        self._done: list[int] = []
+        """Every robot's steps known done (a run at the robots' own pace)."""
         self._subscriber = session.declare_subscriber(events_key(run), self._on_event)
         self.executor_gone = False
         self._executor = session.liveliness().declare_subscriber(
@@ -101,8 +112,10 @@ class RunFollower:
             for event, sample in events:
                 if not self.executor.admits(event, sample):
                     continue
+                tick = None if self.view is None else self.view.tick
                 self._apply(event)
-                if progress is not None and isinstance(event, TickEnded) and self.view:
+                moved = isinstance(event, ActionDone) and self.view and self.view.tick != tick
+                if progress is not None and self.view and (isinstance(event, TickEnded) or moved):
                     progress(self.view)
             if self.view is not None and self.view.finished is not None:
                 return self.view
@@ -117,6 +130,9 @@ class RunFollower:
             return  # a resumed run's new start: what we have is further along
         if isinstance(event, RunStarted):
             self.view = apply_event(self.view, event)
+            self._count_steps(event)
+        elif isinstance(event, ActionDone) and self.view is not None:
+            self._step_done(event)
         elif isinstance(event, TickEnded | Finished) and self.view is not None:
             # The state comes from the schedule, tick by tick as they end: a dropped event
             # (the stream may drop) leaves no gap, and nothing is applied twice.
@@ -129,6 +145,25 @@ class RunFollower:
             except Exception as error:  # a viewer that dies must not stop the watch
                 self.observers.remove(observer)
                 print(f"tilebots: warning: watch: observer dropped: {error}", file=sys.stderr)
+
+    def _count_steps(self, started: RunStarted) -> None:
+        self._steps = [[] for _ in range(started.robots)]
+        for tick, actions in enumerate(started.ticks, start=1):
+            for action in actions:
+                if action.kind is not ActionKind.WAIT and 0 <= action.robot < started.robots:
+                    self._steps[action.robot].append(tick)
+        # A resumed run goes on after its first tick's earlier ones: their steps are done.
+        self._done = [sum(t < started.first_tick for t in ticks) for ticks in self._steps]
+
+    def _step_done(self, done: ActionDone) -> None:
+        """A robot's step is done: the state goes to the last tick all of whose steps are."""
+        assert self.view is not None
+        if not 0 <= done.robot < len(self._done):
+            return
+        steps = self._steps[done.robot]
+        self._done[done.robot] = max(self._done[done.robot], min(done.sequence + 1, len(steps)))
+        ahead = [t[d] - 1 for t, d in zip(self._steps, self._done, strict=True) if d < len(t)]
+        self.view = advance_to(self.view, min(ahead, default=self.view.started.makespan))
 
     def close(self) -> None:
         for entity in (self._token, self._executor, self._subscriber):

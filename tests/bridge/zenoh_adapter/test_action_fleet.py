@@ -15,7 +15,8 @@ from dataclasses import dataclass, replace
 
 import pytest
 from tilebots.bridge.zenoh_adapter.action_fleet import LockstepBridge, ZenohActionFleet
-from tilebots.bridge.zenoh_adapter.fleet import FleetSettings
+from tilebots.bridge.zenoh_adapter.fleet import EventPublisher, FleetSettings
+from tilebots.bridge.zenoh_adapter.follower import RunFollower
 from tilebots.bridge.zenoh_adapter.protocol import (
     ENCODING,
     Ack,
@@ -27,7 +28,9 @@ from tilebots.bridge.zenoh_adapter.protocol import (
     session_id,
 )
 from tilebots.bridge.zenoh_adapter.reference import BridgeSettings, ReferenceBridge
+from tilebots.executor.core.events import RunStarted, RunStatus
 from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.dispatch.dispatcher import DispatchSettings, dispatch
 from tilebots.executor.dispatch.graph import ActionGraph, build_graph
 from tilebots.robots.model import Action, RobotState
 from tilebots.robots.port import Completion, Order, RobotError
@@ -48,6 +51,7 @@ class Paced:
     graph: ActionGraph
     endpoint: str
     schedule: Schedule
+    started: RunStarted
 
 
 @contextmanager
@@ -64,7 +68,8 @@ def paced_rig(
             for robot, each in enumerate(settings)
         ]
         fleet.wait_for_bridges()
-        yield Paced(fleet, bridges, build_graph(result.schedule), endpoint, result.schedule)
+        graph = build_graph(result.schedule)
+        yield Paced(fleet, bridges, graph, endpoint, result.schedule, started)
 
 
 def order_of(graph: ActionGraph, node: int) -> Order:
@@ -283,3 +288,29 @@ def test_a_garbage_acknowledgement_is_ignored_counted_and_told_once(caplog, kind
         assert fleet.garbage.seen == {kind: 2}
     lines = [r.getMessage() for r in caplog.records if "executor: ignored" in r.getMessage()]
     assert len(lines) == 1 and f"ignored {kind} on tilebots/{run}/robot/0/ack" in lines[0]
+
+
+def test_a_follower_follows_a_run_at_the_robots_own_pace_to_its_end():
+    run = "followed-paced"
+    rig_of = paced_rig(run, (BridgeSettings(latency=2), BridgeSettings()))
+    with rig_of as rig, client(rig.endpoint) as watcher:
+        follower = RunFollower(watcher, run)
+        publisher = EventPublisher(rig.fleet.session, run)
+        ticks: list[int] = []
+        views: list = []
+        thread = threading.Thread(
+            target=lambda: views.append(follower.follow(1e18, lambda v: ticks.append(v.tick))),
+            daemon=True,
+        )
+        thread.start()
+        publisher(rig.started)
+        assert dispatch(rig.graph, rig.fleet, [publisher], DispatchSettings()).finished
+        thread.join(30)
+        follower.close()
+        publisher.close()
+    (view,) = views
+    assert view.finished is not None and view.finished.status is RunStatus.FINISHED
+    goal = frozenset(rig.started.goal_tiles)
+    assert view.tiles == goal and list(view.robots) == last_cells(rig.schedule)
+    # The state went on step by step, not only at the end (no tick ends in such a run).
+    assert len(ticks) > 1 and ticks == sorted(ticks)
