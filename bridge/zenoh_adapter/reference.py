@@ -601,8 +601,19 @@ class ReferenceBridge:
             publisher.put(encode(ack), source_info=stamp(publisher, self._ack_sequence))
 
     def close(self) -> None:
+        # The orders at hand are finished; those still queued are not started (the executor
+        # sends them again, the same ids, to whichever bridge drives the robot next).
         for robot in self.robots:
-            self._orders[robot].put(None)
+            orders = self._orders[robot]
+            while True:
+                try:
+                    dropped = orders.get_nowait()
+                except queue.Empty:
+                    break
+                if dropped is not None:
+                    with self._lock:
+                        self._queued.discard(dropped.id)
+            orders.put(None)
         for hand in self._hands:
             hand.join(timeout=30)
         undeclare_all(self._tokens)
