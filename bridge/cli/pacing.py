@@ -72,6 +72,26 @@ def wants_adg(args: argparse.Namespace, over_zenoh: bool) -> bool:
     return (mode or ("adg" if over_zenoh else "lockstep")) == "adg"
 
 
+def check_lockstep_options(args: argparse.Namespace, over_zenoh: bool) -> None:
+    """A journalled lockstep run is driven tick by tick (executor/driving.py): what only a
+    dispatched run has is refused with one line rather than left without effect."""
+    unused = [
+        option
+        for option, given in (
+            ("--action-log", getattr(args, "action_log", None) is not None),
+            ("--reorder", getattr(args, "reorder", False)),
+            ("--delays", getattr(args, "delays", None) is not None and not over_zenoh),
+        )
+        if given
+    ]
+    if unused:
+        where = "over Zenoh" if over_zenoh else "with --journal"
+        raise CommandError(
+            f"run: {unused[0]} needs --dispatch adg {where} (a lockstep run there is driven "
+            "tick by tick)"
+        )
+
+
 def pacing_of(args: argparse.Namespace) -> Pacing:
     """The pacing of a new run, from its options."""
     from tilebots.executor.dispatch.delays import NO_DELAYS

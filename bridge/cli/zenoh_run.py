@@ -26,6 +26,7 @@ from tilebots.bridge.cli.network import SIMULATED, Network, open_executor_sessio
 from tilebots.bridge.cli.pacing import (
     TICK_SECONDS,
     Pacing,
+    check_lockstep_options,
     dispatched,
     pacing_of,
     recorded_delays,
@@ -104,6 +105,7 @@ def drive_over_zenoh(
     elif wants_adg(args, network is not None):
         pacing = pacing_of(args)
     else:
+        check_lockstep_options(args, network is not None)
         pacing = None
     # The bridges' pace in lockstep too (the same draws), as the journal keeps it.
     if pacing is None and resumed is not None:

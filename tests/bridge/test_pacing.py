@@ -153,3 +153,29 @@ def test_a_run_that_reorders_at_run_time_is_resumed_reordering(tmp_path, paced_j
     assert record.finished == "finished" and sorted(steps(lines)) == sorted(
         steps(journal.read_text().splitlines())
     )
+
+
+@pytest.mark.parametrize(
+    ("flags", "error"),
+    [
+        (["--zenoh", "--dispatch", "lockstep", "--action-log", "a.jsonl"],
+         "run: --action-log needs --dispatch adg over Zenoh"),
+        (["--zenoh", "--dispatch", "lockstep", "--reorder"],
+         "run: --reorder needs --dispatch adg over Zenoh"),
+        (["--dispatch", "lockstep", "--delays", "stops:5"],
+         "run: --delays needs --dispatch adg with --journal"),
+    ],
+)  # fmt: skip
+def test_what_only_a_dispatched_run_has_is_refused_in_a_journalled_lockstep_run(
+    tmp_path, paced_journal, capsys, flags, error
+):
+    map_path, _ = paced_journal
+    journal = tmp_path / "run.journal"
+    log = tmp_path / "a.jsonl"
+    flags = [str(log) if flag == "a.jsonl" else flag for flag in flags]
+    argv = ["run", str(map_path), "--planner", "glc", "--robots", "2", "--journal",
+            str(journal), *flags]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and error in err, err
+    assert not journal.exists() and not log.exists()
