@@ -92,6 +92,15 @@ def check_lockstep_options(args: argparse.Namespace, over_zenoh: bool) -> None:
         )
 
 
+def check_run_options(args: argparse.Namespace, over_zenoh: bool) -> None:
+    """Before anything is planned or written, a journalled run's options that cannot go
+    together (one line): a lockstep run's options of dispatched runs only, delays for a robot
+    the run does not have."""
+    if not wants_adg(args, over_zenoh):
+        check_lockstep_options(args, over_zenoh)
+    pacing_of(args).delays(args.robots)
+
+
 def pacing_of(args: argparse.Namespace) -> Pacing:
     """The pacing of a new run, from its options."""
     from tilebots.executor.dispatch.delays import NO_DELAYS

@@ -32,7 +32,7 @@ from tilebots.bridge.cli.network import (
     wants_zenoh,
 )
 from tilebots.bridge.cli.options import option_name, seconds_or_none
-from tilebots.bridge.cli.pacing import say_resuming
+from tilebots.bridge.cli.pacing import check_run_options, say_resuming
 from tilebots.bridge.cli.planning import (
     add_planner_arguments,
     add_quiet_argument,
@@ -258,6 +258,8 @@ def run_run(args: argparse.Namespace) -> int:
 
     inputs = [args.map] + ([args.plan] if args.plan is not None else [])
     network = network_of(args) if wants_zenoh(args) else SIMULATED  # refused now, not later
+    if wants_zenoh(args) or args.journal:
+        check_run_options(args, wants_zenoh(args))  # bad combinations: before any output
     tile_map = read_map(args.map)
     problem = Problem.from_map(tile_map, args.robot_start)
     try:

@@ -127,12 +127,14 @@ def test_delays_for_a_robot_the_run_lacks_are_refused_before_anything_is_written
 ):
     map_path, _ = paced_journal
     journal = tmp_path / "run.journal"
+    schedule = tmp_path / "s.json"
     argv = ["run", str(map_path), "--planner", "glc", "--robots", "2", "--zenoh",
-            "--dispatch", dispatch, "--delays", "slow:5:2", "--journal", str(journal)]  # fmt: skip
+            "--dispatch", dispatch, "--delays", "slow:5:2", "--journal", str(journal),
+            "--schedule-out", str(schedule)]  # fmt: skip
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--delays: slow:5: no robot 5 (the run has 2 robots" in err
-    assert not journal.exists()
+    assert not journal.exists() and not schedule.exists()
 
 
 def test_a_run_that_reorders_at_run_time_is_resumed_reordering(tmp_path, paced_journal, capsys):
@@ -171,11 +173,11 @@ def test_what_only_a_dispatched_run_has_is_refused_in_a_journalled_lockstep_run(
 ):
     map_path, _ = paced_journal
     journal = tmp_path / "run.journal"
-    log = tmp_path / "a.jsonl"
+    log, schedule = tmp_path / "a.jsonl", tmp_path / "s.json"
     flags = [str(log) if flag == "a.jsonl" else flag for flag in flags]
     argv = ["run", str(map_path), "--planner", "glc", "--robots", "2", "--journal",
-            str(journal), *flags]  # fmt: skip
+            str(journal), "--schedule-out", str(schedule), *flags]  # fmt: skip
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and error in err, err
-    assert not journal.exists() and not log.exists()
+    assert not journal.exists() and not log.exists() and not schedule.exists()
