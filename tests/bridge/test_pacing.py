@@ -114,8 +114,9 @@ def test_a_resumed_robots_reported_state_decides_the_steps_done_in_flight():
     # acknowledgements were on their way), robot 1 where the journal has it.
     states = [RobotState(0, (0, 3)), RobotState(1, (2, 1))]
     assert steps_done(graph, [1, 1], states, queue=2) == [3, 1]
-    with pytest.raises(CommandError, match=r"^run: robot 1 reports \[0, 3\] carrying nothing, "
-                       r"the journal has it on \[2, 1\] carrying nothing after its 1 steps done"):
+    wrong = (r"^run: robot 1 reports \[0, 3\] carrying nothing, the journal has it on "
+             r"\[2, 1\] carrying nothing after its 1 steps done")  # fmt: skip
+    with pytest.raises(CommandError, match=wrong):
         steps_done(graph, [1, 1], [states[0], RobotState(1, (0, 3))], queue=2)
     with pytest.raises(CommandError, match=r"^run: robot 0 reports"):  # beyond the queue
         steps_done(graph, [0, 1], states, queue=2)
