@@ -2,8 +2,9 @@
 
 A bundled paper map is planned with seeded RRT* (its tree streamed to the recording) and
 improved, the plan with the shortest schedule for the robots taken (--objective makespan),
-executed by several robots through reference hardware bridges over Zenoh on 127.0.0.1 in
-lockstep (tiles and robots streamed), and recorded to a Rerun ``.rrd`` file in the current
+executed by several robots through reference hardware bridges over Zenoh on 127.0.0.1, each
+robot at its own pace on the schedule's dependency graph (60 ms a tick under seeded lognormal
+delays; tiles and robots streamed), and recorded to a Rerun ``.rrd`` file in the current
 folder, beside the plan, the schedule and the run journal. Nothing to install: the Zenoh peer
 runs in this process, the bridges are subprocesses (reaped on every way out), and Rerun writes
 a file (``--spawn`` also opens a viewer on 127.0.0.1).
@@ -66,6 +67,8 @@ def demo_argv(args: argparse.Namespace, run_id: str) -> list[str]:
     # other planners' plans, the one whose schedule is shortest (--objective makespan).
     argv = [
         "run", str(bundled_map(args.map)), "--robots", str(args.robots), "--zenoh",
+        "--dispatch", "adg", "--bridge-latency", "60", "--bridge-jitter", "20",
+        "--delays", "lognormal:0.4",
         "--planner", "rrt*", "--init-solution", "--nodes", str(DEMO_NODES),
         "--improve", f"{args.improve:g}", "--time-limit", str(DEMO_TIME_LIMIT),
         "--run-id", run_id, "--plan-out", f"{stem}.plan.json",

@@ -33,6 +33,7 @@ from tilebots.bridge.cli.network import (
     wants_zenoh,
 )
 from tilebots.bridge.cli.options import option_name, seconds_or_none
+from tilebots.bridge.cli.pacing import check_run_options, say_resuming
 from tilebots.bridge.cli.planning import (
     add_planner_arguments,
     add_quiet_argument,
@@ -259,6 +260,8 @@ def run_run(args: argparse.Namespace) -> int:
 
     inputs = [args.map] + ([args.plan] if args.plan is not None else [])
     network = network_of(args) if wants_zenoh(args) else SIMULATED  # refused now, not later
+    if wants_zenoh(args) or args.journal:
+        check_run_options(args, wants_zenoh(args))  # bad combinations: before any output
     tile_map = read_map(args.map)
     problem = Problem.from_map(tile_map, args.robot_start)
     try:
@@ -322,6 +325,7 @@ def run_run(args: argparse.Namespace) -> int:
         result, figures = drive_dispatched(args, problem, plan, result, observers, inputs)
     else:
         result = drive(problem, plan, result, args.durations, observers, run_id=args.run_id)
+    figures = figures or getattr(args, "dispatch_report", None)  # at the robots' own pace
     return report_run(
         args, result, len(plan.moves), journal, document.stats.get("objective"), figures
     )
@@ -341,7 +345,7 @@ def report_run(
     if result.status is ExecutionStatus.ROBOT_FAILED:
         print(f"tilebots: robot failed: {one_line(result.message)}", file=sys.stderr, flush=True)
         if journal:
-            print(f"tilebots: the journal keeps every acknowledged tick; go on with: "
+            print(f"tilebots: the journal keeps every acknowledged tick or step; go on with: "
                   f"tilebots run --resume {journal}", file=sys.stderr)  # fmt: skip
         return 1
     files = {
@@ -411,7 +415,9 @@ def resume_run(args: argparse.Namespace) -> int:
     args.schedule_out = None
     # How the run was networked is checked before anything is said of resuming it.
     network = recorded_network(args, record.network, record.endpoint, args.resume)
-    if not args.json:
+    if not args.json and record.done is not None:
+        say_resuming(record)
+    elif not args.json:
         print(f"run {record.run_id}: resuming after tick {record.last_tick} of "
               f"{schedule.makespan}", flush=True)  # fmt: skip
     result, journal = drive_over_zenoh(
@@ -420,7 +426,8 @@ def resume_run(args: argparse.Namespace) -> int:
         first_tick=record.last_tick + 1, journal_path=args.resume,
         network=network, epoch=record.epoch + 1, resumed=record,
     )  # fmt: skip
-    return report_run(args, result, len(plan.moves), journal)
+    figures = getattr(args, "dispatch_report", None)  # a run at the robots' own pace
+    return report_run(args, result, len(plan.moves), journal, figures)
 
 
 RESUME_MATCHED = {
