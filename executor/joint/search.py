@@ -111,19 +111,30 @@ def situation_after(
     ticks: Sequence[Sequence[Action]],
 ) -> tuple[Situation, tuple[int, ...]]:
     """The situation after ``ticks`` of a schedule of ``moves`` from ``tiles`` (a valid one:
-    the scheduler's), with the indices of the moves started, in the order they started.
+    the scheduler's), with the indices of the moves started, in the order they started
+    (:func:`situation_from` the start).
+    """
+    return situation_from(workspace, start_situation(tiles, starts, moves), ticks)
+
+
+def situation_from(
+    workspace: Workspace, start: Situation, ticks: Sequence[Sequence[Action]]
+) -> tuple[Situation, tuple[int, ...]]:
+    """The situation after ``ticks`` from ``start``, with the indices of its moves started,
+    in the order they started.
 
     A pick on a resting relay tile takes it up again; any other pick starts the first move not
     yet started whose pickup it is; a place on the dropoff of a tile in flight lands it, any
     other place is a relay.
     """
     index = workspace.index
-    cells = list(starts)
-    carrying = [False] * len(cells)
-    waited = [0] * len(cells)
+    moves = start.moves
+    cells = list(start.cells)
+    carrying = list(start.carrying)
+    waited = list(start.waited)
     waiting = list(range(len(moves)))
     started: list[int] = []
-    dropoffs = resting = 0
+    tiles, dropoffs, resting = start.tiles, start.dropoffs, start.resting
     for tick in ticks:
         fresh = 0  # the tiles of new moves picked this tick: they start in plan order
         for action in tick:

@@ -1,0 +1,376 @@
+"""A lost robot's work taken over (docs/executor.md, "A lost robot's work taken over"): from the
+world a lost robot left (takeover_world.py), the rest of the work for the survivors, as a
+checked schedule of every robot from where they stand, or one line that says why there is no
+way on.
+
+In order:
+
+1. *Refused at once*: no robot left; the lost robot carries a tile, or was lost picking or
+   placing one (its tile is gone with it, or may be).
+2. *Tiles in flight landed*: survivors that carry tiles, and relay tiles resting, are brought
+   to their dropoffs by a joint search (joint/search.py) with the lost robot frozen on its
+   cells (lost during a move it holds both: a second, frozen stand-in holds the other).
+3. *The rest*: the survivors' problem has the lost robot's cells as obstacles (nobody walks
+   there, its tiles are never picked); its start is the tiles less those cells, which must be
+   one piece (else the lost robot cuts the structure). The moves not yet started, where they
+   are valid there and its cells are goal cells, are kept (``RESCHEDULED``); else the rest is
+   replanned from the tiles now (GLC, then MWPMexpand) to the goal less those cells
+   (``REPLANNED``) or, where the lost robot stands off the goal, to the goal with as many
+   cells left empty (takeover_goal.py; ``GOAL_CHANGED``: the run then ends on a configuration
+   that is not the plan's goal).
+4. *Scheduled* for the survivors from their cells by the front door (planning.py), with the
+   run's settings.
+5. *Checked*: the landing and the survivors' schedule, every robot in it (the lost one only
+   waits), replayed by the tick rules from the world now, the lost robot's tiles counted for
+   the connectivity, to the tiles the takeover promises.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass, field, replace
+
+from tilebots.executor.check.replay import replay
+from tilebots.executor.check.rules import ScheduleViolation, World
+from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.dispatch.graph import ActionGraph
+from tilebots.executor.joint.search import Situation
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionResult
+from tilebots.executor.settings import ExecutionSettings
+from tilebots.executor.takeover_goal import survivors_goal
+from tilebots.executor.takeover_landing import land
+from tilebots.executor.takeover_world import drain_ticks, drained, remains
+from tilebots.maps.tilemap import Cell
+from tilebots.planner.configuration import Configuration, cells_of
+from tilebots.planner.move import Move
+from tilebots.planner.plan import Plan
+from tilebots.planner.problem import Problem
+from tilebots.planner.registry import make_planner
+from tilebots.planner.termination import TimeLimit
+from tilebots.planner.validator import validate_plan
+from tilebots.planner.workspace import Workspace
+from tilebots.robots.model import Action, ActionKind, RobotState
+
+
+class TakeoverStatus(enum.Enum):
+    """What became of a lost robot's work; the value is how a run reports it."""
+
+    RESCHEDULED = "rescheduled"
+    """The moves not yet started, as they were, for the survivors: the plan's goal."""
+    REPLANNED = "replanned"
+    """The rest replanned around the lost robot's tile, which is a goal tile: the plan's goal."""
+    GOAL_CHANGED = "goal changed"
+    """The lost robot stands off the goal: the rest replanned to the goal with its tile kept
+    and as many goal cells left empty (``Takeover.dropped``); not the plan's goal."""
+    STOPPED = "stopped"
+    """No way on without the lost robot: the message says why; nothing was scheduled."""
+
+    @property
+    def goes_on(self) -> bool:
+        return self is not TakeoverStatus.STOPPED
+
+
+@dataclass(frozen=True)
+class TakeoverSettings:
+    """How the survivors take over: the run's ``execution`` settings (the robot count and
+    starts are the survivors'), the joint search's ``landing_budget`` of states to land the
+    tiles in flight, the ``planners`` tried in turn where the rest is replanned, each for at
+    most ``plan_seconds``."""
+
+    execution: ExecutionSettings = field(default_factory=ExecutionSettings)
+    landing_budget: int = 20_000
+    planners: tuple[str, ...] = ("glc", "mwpm")
+    plan_seconds: float = 10.0
+
+
+@dataclass(frozen=True)
+class Takeover:
+    """A takeover's outcome. Where the run goes on (``status.goes_on``): ``schedule`` holds
+    every robot (the lost one waiting throughout) from the cells they stand on, survivors
+    carrying where ``start`` says, and ends with exactly ``goal``; ``start`` (flat) and its
+    ``moves`` are where the schedule begins, for a takeover after this one; ``landing`` its
+    first ticks, the tiles in flight landed; ``moves`` the moves after them; ``dropped`` the
+    goal cells left empty (``GOAL_CHANGED``); ``result`` the survivors' scheduling."""
+
+    status: TakeoverStatus
+    message: str
+    lost: int
+    cell: Cell
+    holds: tuple[Cell, ...] = ()
+    schedule: Schedule | None = None
+    start: Situation | None = None
+    goal: frozenset[Cell] = frozenset()
+    landing: int = 0
+    moves: tuple[Move, ...] = ()
+    dropped: tuple[Cell, ...] = ()
+    result: ExecutionResult | None = None
+
+
+def take_over(
+    problem: Problem,
+    graph: ActionGraph,
+    start: Situation,
+    done: Collection[int],
+    lost: int,
+    in_flight: int | None = None,
+    settings: TakeoverSettings = TakeoverSettings(),
+) -> Takeover:
+    """The survivors' schedule after robot ``lost`` was lost in step ``in_flight`` (``None``:
+    between steps) of ``graph``, a schedule that began in ``start`` (flat; its moves those the
+    schedule starts, in order) and carried out the steps ``done`` (``problem``: the run's map
+    and goal); or a STOPPED takeover whose message names the lost robot, its cell and why
+    there is no way on."""
+    workspace = problem.workspace
+    before = remains(workspace, graph, start, done, lost, in_flight)
+    situation = before.situation
+    cell = workspace.cell(situation.cells[lost])
+    held = tuple(workspace.cell(c) for c in before.holds)
+    where = f"robot {lost} lost at {list(cell)}"
+    if before.in_flight is not None and before.in_flight.action.kind is ActionKind.MOVE:
+        where += f" (or {list(before.in_flight.cell)}, where it was moving)"
+
+    def stop(why: str) -> Takeover:
+        return Takeover(TakeoverStatus.STOPPED, f"{where}: {why}", lost, cell, held)
+
+    robots = len(situation.cells)
+    survivors = tuple(r for r in range(robots) if r != lost)
+    if not survivors:
+        return stop("no robot is left to go on; resume once it is back")
+    if before.carrying:
+        step = before.in_flight
+        what = (
+            f"it was lost during a {step.action.kind.value}, so whether it holds a tile is unknown"
+            if step is not None and step.action.kind is not ActionKind.MOVE
+            else "it carries a tile"
+        )
+        return stop(f"{what}; no way on without it: resume once it is back")
+    # What the survivors can still do of the schedule, then the tiles still in flight landed.
+    more = drained(graph, done, lost)
+    drain = drain_ticks(graph, more, settings.execution.durations.longest)
+    after = remains(workspace, graph, start, set(done) | more, lost, in_flight)
+    # The lost robot, and a stand-in on the other cell it holds, frozen: they only wait.
+    phantoms = before.holds[1:]
+    frozen = frozenset({lost, *range(robots, robots + len(phantoms))})
+    padded = _with_stand_ins(after.situation, phantoms)
+    landing = land(workspace, padded, frozen, settings.execution.durations, settings.landing_budget)
+    if not landing.landed:
+        return stop(
+            "the others cannot land the tiles they carry with it standing there (searches of "
+            f"{landing.states} states found no way); resume once it is back"
+        )
+    cells, tiles = landing.situation.cells, landing.situation.tiles
+    held_mask = sum(1 << c for c in before.holds)
+    pieces = _pieces(workspace, tiles & ~held_mask)
+    sides = {pieces[cells[r]] for r in survivors}
+    if len(sides) > 1:
+        return stop(
+            "its tile cuts the structure in two with the others on both sides, and they "
+            "cannot cross it; resume once it is back"
+        )
+    # The tiles the survivors cannot reach (beyond the lost robot) stay where they are, as
+    # the lost robot's own do: obstacles of the survivors' problem, kept in the goal.
+    (side,) = sides
+    ground = sum(1 << c for c, piece in pieces.items() if piece == side)
+    fixed = tiles & ~ground
+    fixed_cells = cells_of(fixed)
+    obstacles = {workspace.cell(i) for i in range(workspace.size) if not workspace.free[i]}
+    blocked = Workspace(
+        workspace.height, workspace.width, obstacles | {workspace.cell(c) for c in fixed_cells}
+    )
+    rest = landing.situation.moves
+    status, plan, goal, dropped = _rest(problem, blocked, fixed_cells, ground, rest, settings)
+    if plan is None:
+        assert isinstance(goal, str)
+        return stop(goal)  # why no plan was found
+    assert isinstance(goal, int)
+    sub = Problem(
+        problem.name, blocked, Configuration(blocked, ground), Configuration(blocked, goal)
+    )
+    survivors_at = tuple(workspace.cell(cells[r]) for r in survivors)
+    execution = replace(
+        settings.execution, robots=len(survivors), starts=survivors_at, compare_single=False
+    )
+    result = plan_schedule(sub, plan, execution)
+    if result.schedule is None:
+        return stop(f"the others cannot go on without it ({result.message})")
+    landed = tuple(tuple(a for a in tick if a.robot < robots) for tick in landing.ticks)
+    ticks = (
+        drain
+        + landed
+        + tuple(tuple(_merged(tick, survivors, lost)) for tick in result.schedule.ticks)
+    )
+    schedule = Schedule(problem.name, tuple(workspace.cell(c) for c in situation.cells), ticks)
+    final = frozenset(workspace.cell(c) for c in cells_of(goal | fixed))
+    try:
+        _check(workspace, _with_stand_ins(situation, phantoms), schedule, final)
+    except ScheduleViolation as error:
+        return stop(f"the others' schedule breaks a rule with it standing there ({error})")
+    moves = tuple(plan.moves if result.executed is None else result.executed.moves)
+    begun = tuple(start.moves[m] for m in after.started[len(before.started) :])
+    begun += after.situation.moves[: landing.started]
+    dropped_cells = tuple(workspace.cell(c) for c in dropped)
+    message = _summary(
+        where, status, len(drain), len(landed), len(moves), len(survivors), dropped_cells
+    )
+    beyond = len(fixed_cells) - len(before.holds)
+    if beyond:
+        message += f"; {_count(beyond, 'tile')} beyond it, out of their reach, kept in place"
+    return Takeover(
+        status,
+        message,
+        lost,
+        cell,
+        held,
+        schedule,
+        replace(situation, moves=begun + moves),
+        final,
+        len(drain) + len(landed),
+        moves,
+        dropped_cells,
+        result,
+    )
+
+
+def _pieces(workspace: Workspace, tiles: int) -> dict[int, int]:
+    """Every tile of ``tiles`` with the number of its 4-connected piece."""
+    neighbours = workspace.neighbours
+    piece: dict[int, int] = {}
+    todo = set(cells_of(tiles))
+    number = -1
+    for root in sorted(todo):
+        if root in piece:
+            continue
+        number += 1
+        piece[root] = number
+        stack = [root]
+        while stack:
+            for nb in neighbours[stack.pop()]:
+                if nb in todo and nb not in piece:
+                    piece[nb] = number
+                    stack.append(nb)
+    return piece
+
+
+def _with_stand_ins(situation: Situation, cells: Sequence[int]) -> Situation:
+    """``situation`` with a robot more on each of ``cells``, carrying nothing."""
+    extra = len(cells)
+    return replace(
+        situation,
+        cells=situation.cells + tuple(cells),
+        carrying=situation.carrying + (False,) * extra,
+        waited=situation.waited + (0,) * extra,
+    )
+
+
+def _rest(
+    problem: Problem,
+    blocked: Workspace,
+    holds: Sequence[int],
+    ground: int,
+    rest: Sequence[Move],
+    settings: TakeoverSettings,
+) -> tuple[TakeoverStatus, Plan | None, int | str, tuple[int, ...]]:
+    """How the survivors go on from the tiles ``ground`` (the lost robot's cells left out, as
+    obstacles of ``blocked``): the status, the plan, the survivors' goal (a mask) and the goal
+    cells left empty; or no plan and why."""
+    goal = problem.goal.bits
+    held_mask = sum(1 << c for c in holds)
+    start = Configuration(blocked, ground)
+    if goal & held_mask == held_mask:
+        kept = goal & ~held_mask
+        sub = Problem(problem.name, blocked, start, Configuration(blocked, kept))
+        if validate_plan(sub, Plan(tuple(rest)), costs=False).valid:
+            return TakeoverStatus.RESCHEDULED, Plan(tuple(rest)), kept, ()
+    chosen = survivors_goal(problem.workspace, goal, holds, ground | held_mask)
+    if chosen is None:
+        return TakeoverStatus.STOPPED, None, "no goal keeps its tile in one piece", ()
+    kept, dropped = chosen
+    status = TakeoverStatus.GOAL_CHANGED if dropped else TakeoverStatus.REPLANNED
+    sub = Problem(problem.name, blocked, start, Configuration(blocked, kept))
+    reasons = []
+    for name in settings.planners:
+        planned = make_planner(name).solve(sub, TimeLimit(settings.plan_seconds))
+        if planned.plan is not None and planned.status.solved:
+            return status, planned.plan, kept, dropped
+        reasons.append(f"{name}: {planned.status.value}")
+    why = "no plan around its tile (" + ", ".join(reasons) + "); resume once it is back"
+    return TakeoverStatus.STOPPED, None, why, ()
+
+
+def _merged(tick: Sequence[Action], survivors: Sequence[int], lost: int) -> list[Action]:
+    """A tick of the survivors' schedule with the run's robot ids, the lost robot waiting."""
+    actions = [Action(survivors[a.robot], a.kind, a.cell) for a in tick]
+    actions.append(Action.wait(lost))
+    return sorted(actions, key=lambda a: a.robot)
+
+
+def _check(
+    workspace: Workspace, start: Situation, schedule: Schedule, final: frozenset[Cell]
+) -> None:
+    """Replay ``schedule`` by the tick rules from the world of ``start`` (survivors carrying
+    where it says; the stand-ins of the lost robot's other cells as robots that only wait) to
+    exactly ``final``: :class:`ScheduleViolation` at the first broken rule."""
+    cell = workspace.cell
+    robots = schedule.robots
+    states = [
+        RobotState(r, cell(c), carrying)
+        for r, (c, carrying) in enumerate(zip(start.cells, start.carrying, strict=True))
+    ]
+    obstacles = frozenset(cell(i) for i in range(workspace.size) if not workspace.free[i])
+    world = World(
+        workspace.height,
+        workspace.width,
+        obstacles,
+        frozenset(cell(c) for c in cells_of(start.tiles)),
+        tuple(states),
+    )
+    stand_ins = tuple(s.cell for s in states[robots:])
+    padded = Schedule(
+        schedule.map,
+        schedule.starts + stand_ins,
+        tuple(
+            tick + tuple(Action.wait(r) for r in range(robots, len(states)))
+            for tick in schedule.ticks
+        ),
+    )
+    replay(world, padded, final)
+
+
+def _summary(
+    where: str,
+    status: TakeoverStatus,
+    drain: int,
+    landing: int,
+    moves: int,
+    survivors: int,
+    dropped: Sequence[Cell],
+) -> str:
+    """The one line a run reports of a takeover."""
+    what = {
+        TakeoverStatus.RESCHEDULED: f"the {_count(moves, 'move')} left rescheduled",
+        TakeoverStatus.REPLANNED: f"the rest replanned around its tile ({_count(moves, 'move')})",
+        TakeoverStatus.GOAL_CHANGED: (
+            f"the rest replanned to a goal that keeps its tile, leaving "
+            f"{_cells(dropped)} empty ({_count(moves, 'move')})"
+        ),
+    }[status]
+    first = []
+    if drain:
+        first.append(f"{_count(drain, 'tick')} of its schedule the others could still do")
+    if landing:
+        first.append(f"{_count(landing, 'tick')} landing the tiles in flight")
+    after = f", after {' and '.join(first)}" if first else ""
+    others = "the other robot" if survivors == 1 else f"the {survivors} others"
+    return f"{where}: {what} for {others}{after}"
+
+
+def _count(count: int, word: str) -> str:
+    return f"{count} {word}" if count == 1 else f"{count} {word}s"
+
+
+def _cells(cells: Sequence[Cell]) -> str:
+    """Goal cells left empty, in words: the first three and how many more."""
+    shown = ", ".join(str(list(c)) for c in cells[:3])
+    return shown if len(cells) <= 3 else f"{shown} and {len(cells) - 3} more goal cells"
