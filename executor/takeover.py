@@ -28,20 +28,20 @@ In order:
 from __future__ import annotations
 
 import enum
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 from tilebots.executor.check.replay import replay
 from tilebots.executor.check.rules import ScheduleViolation, World
 from tilebots.executor.core.schedule import Schedule
-from tilebots.executor.dispatch.graph import ActionGraph
+from tilebots.executor.dispatch.graph import ActionGraph, Step
 from tilebots.executor.joint.search import Situation
 from tilebots.executor.planning import plan_schedule
 from tilebots.executor.results import ExecutionResult
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.executor.takeover_goal import survivors_goal
 from tilebots.executor.takeover_landing import land
-from tilebots.executor.takeover_world import drain_ticks, drained, remains
+from tilebots.executor.takeover_world import drain_ticks, drained, holding, remains
 from tilebots.maps.tilemap import Cell
 from tilebots.planner.configuration import Configuration, cells_of
 from tilebots.planner.move import Move
@@ -116,44 +116,51 @@ def take_over(
     lost: int,
     in_flight: int | None = None,
     settings: TakeoverSettings = TakeoverSettings(),
+    also_lost: Mapping[int, int | None] | None = None,
 ) -> Takeover:
     """The survivors' schedule after robot ``lost`` was lost in step ``in_flight`` (``None``:
     between steps) of ``graph``, a schedule that began in ``start`` (flat; its moves those the
     schedule starts, in order) and carried out the steps ``done`` (``problem``: the run's map
     and goal); or a STOPPED takeover whose message names the lost robot, its cell and why
-    there is no way on."""
+    there is no way on. ``also_lost``: the other robots lost (before, or at the same time),
+    each with the step it was lost in; they stand where they are, as the lost one does."""
     workspace = problem.workspace
     before = remains(workspace, graph, start, done, lost, in_flight)
     situation = before.situation
     cell = workspace.cell(situation.cells[lost])
     held = tuple(workspace.cell(c) for c in before.holds)
-    where = f"robot {lost} lost at {list(cell)}"
-    if before.in_flight is not None and before.in_flight.action.kind is ActionKind.MOVE:
-        where += f" (or {list(before.in_flight.cell)}, where it was moving)"
+    robots = len(situation.cells)
+    others = dict(sorted((also_lost or {}).items()))
+    gone = {lost, *others}
+    survivors = tuple(r for r in range(robots) if r not in gone)
+    standing = list(before.holds)
+    stand_ins = list(before.holds[1:])
+    for robot in (lost, *others):
+        step = before.in_flight if robot == lost else _step(graph, others[robot])
+        where = _where(workspace, situation, robot, step)
+        if robot != lost:
+            holds = holding(workspace, situation, robot, step)
+            standing += holds
+            stand_ins += holds[1:]
+        why = _no_way(situation, robot, step, bool(survivors))
+        if why is not None:
+            message = f"{where}: {why}"
+            return Takeover(TakeoverStatus.STOPPED, message, lost, cell, held)
+    where = _where(workspace, situation, lost, before.in_flight)
+    if others:
+        also = ", ".join(f"robot {r} at {list(workspace.cell(situation.cells[r]))}" for r in others)
+        where += f" (also lost: {also})"
 
     def stop(why: str) -> Takeover:
         return Takeover(TakeoverStatus.STOPPED, f"{where}: {why}", lost, cell, held)
 
-    robots = len(situation.cells)
-    survivors = tuple(r for r in range(robots) if r != lost)
-    if not survivors:
-        return stop("no robot is left to go on; resume once it is back")
-    if before.carrying:
-        step = before.in_flight
-        what = (
-            f"it was lost during a {step.action.kind.value}, so whether it holds a tile is unknown"
-            if step is not None and step.action.kind is not ActionKind.MOVE
-            else "it carries a tile"
-        )
-        return stop(f"{what}; no way on without it: resume once it is back")
     # What the survivors can still do of the schedule, then the tiles still in flight landed.
-    more = drained(graph, done, lost)
+    more = drained(graph, done, gone)
     drain = drain_ticks(graph, more, settings.execution.durations.longest)
     after = remains(workspace, graph, start, set(done) | more, lost, in_flight)
-    # The lost robot, and a stand-in on the other cell it holds, frozen: they only wait.
-    phantoms = before.holds[1:]
-    frozen = frozenset({lost, *range(robots, robots + len(phantoms))})
-    padded = _with_stand_ins(after.situation, phantoms)
+    # The lost robots, and a stand-in on every other cell they hold, frozen: they only wait.
+    frozen = frozenset({*gone, *range(robots, robots + len(stand_ins))})
+    padded = _with_stand_ins(after.situation, stand_ins)
     landing = land(workspace, padded, frozen, settings.execution.durations, settings.landing_budget)
     if not landing.landed:
         return stop(
@@ -161,7 +168,7 @@ def take_over(
             f"{landing.states} states found no way); resume once it is back"
         )
     cells, tiles = landing.situation.cells, landing.situation.tiles
-    held_mask = sum(1 << c for c in before.holds)
+    held_mask = sum(1 << c for c in standing)
     pieces = _pieces(workspace, tiles & ~held_mask)
     sides = {pieces[cells[r]] for r in survivors}
     if len(sides) > 1:
@@ -199,12 +206,12 @@ def take_over(
     ticks = (
         drain
         + landed
-        + tuple(tuple(_merged(tick, survivors, lost)) for tick in result.schedule.ticks)
+        + tuple(tuple(_merged(tick, survivors, gone)) for tick in result.schedule.ticks)
     )
     schedule = Schedule(problem.name, tuple(workspace.cell(c) for c in situation.cells), ticks)
     final = frozenset(workspace.cell(c) for c in cells_of(goal | fixed))
     try:
-        _check(workspace, _with_stand_ins(situation, phantoms), schedule, final)
+        _check(workspace, _with_stand_ins(situation, stand_ins), schedule, final)
     except ScheduleViolation as error:
         return stop(f"the others' schedule breaks a rule with it standing there ({error})")
     moves = tuple(plan.moves if result.executed is None else result.executed.moves)
@@ -214,7 +221,7 @@ def take_over(
     message = _summary(
         where, status, len(drain), len(landed), len(moves), len(survivors), dropped_cells
     )
-    beyond = len(fixed_cells) - len(before.holds)
+    beyond = len(fixed_cells) - len(standing)
     if beyond:
         message += f"; {_count(beyond, 'tile')} beyond it, out of their reach, kept in place"
     return Takeover(
@@ -231,6 +238,33 @@ def take_over(
         dropped_cells,
         result,
     )
+
+
+def _step(graph: ActionGraph, node: int | None) -> Step | None:
+    return None if node is None else graph.steps[node]
+
+
+def _where(workspace: Workspace, situation: Situation, robot: int, step: Step | None) -> str:
+    """Where a lost robot is, in words: its cell, and the one it was moving to."""
+    where = f"robot {robot} lost at {list(workspace.cell(situation.cells[robot]))}"
+    if step is not None and step.action.kind is ActionKind.MOVE:
+        where += f" (or {list(step.cell)}, where it was moving)"
+    return where
+
+
+def _no_way(situation: Situation, robot: int, step: Step | None, survivors: bool) -> str | None:
+    """Why a lost robot leaves no way on (``None``: the others may go on)."""
+    if not survivors:
+        return "no robot is left to go on; resume once it is back"
+    if step is not None and step.action.kind is not ActionKind.MOVE:
+        kind = step.action.kind.value
+        return (
+            f"it was lost during a {kind}, so whether it holds a tile is unknown; no way on "
+            "without it: resume once it is back"
+        )
+    if situation.carrying[robot]:
+        return "it carries a tile; no way on without it: resume once it is back"
+    return None
 
 
 def _pieces(workspace: Workspace, tiles: int) -> dict[int, int]:
@@ -299,10 +333,12 @@ def _rest(
     return TakeoverStatus.STOPPED, None, why, ()
 
 
-def _merged(tick: Sequence[Action], survivors: Sequence[int], lost: int) -> list[Action]:
-    """A tick of the survivors' schedule with the run's robot ids, the lost robot waiting."""
+def _merged(
+    tick: Sequence[Action], survivors: Sequence[int], gone: Collection[int]
+) -> list[Action]:
+    """A tick of the survivors' schedule with the run's robot ids, the lost robots waiting."""
     actions = [Action(survivors[a.robot], a.kind, a.cell) for a in tick]
-    actions.append(Action.wait(lost))
+    actions += [Action.wait(r) for r in gone]
     return sorted(actions, key=lambda a: a.robot)
 
 

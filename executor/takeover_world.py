@@ -64,23 +64,31 @@ def remains(
             by_tick.setdefault(step.tick, []).append(step.action)
     situation, started = situation_from(workspace, start, [by_tick[t] for t in sorted(by_tick)])
     situation = replace(situation, waited=(0,) * len(situation.cells))
-    holds = [situation.cells[lost]]
     step = None if in_flight is None else graph.steps[in_flight]
+    return Remains(situation, started, lost, holding(workspace, situation, lost, step), step)
+
+
+def holding(
+    workspace: Workspace, situation: Situation, robot: int, step: Step | None
+) -> tuple[int, ...]:
+    """The cells a lost robot holds: its cell, and where it was lost moving (``step``), the
+    cell it was moving to: whether it got there is unknown."""
+    holds = (situation.cells[robot],)
     if step is not None and step.action.kind is ActionKind.MOVE:
-        holds.append(workspace.index(step.cell))
-    return Remains(situation, started, lost, tuple(holds), step)
+        holds += (workspace.index(step.cell),)
+    return holds
 
 
-def drained(graph: ActionGraph, done: Collection[int], lost: int) -> frozenset[int]:
-    """The steps the survivors can still do of ``graph`` with robot ``lost`` gone: every step
-    of another robot whose robot-order predecessor and dependencies are done or drained
-    (the lost robot's steps never are), so that carrying them out keeps every guarantee of
-    the graph: the lost robot stopping for good is one more delay."""
+def drained(graph: ActionGraph, done: Collection[int], lost: Collection[int]) -> frozenset[int]:
+    """The steps the survivors can still do of ``graph`` with the robots ``lost`` gone: every
+    step of another robot whose robot-order predecessor and dependencies are done or drained
+    (the lost robots' steps never are), so that carrying them out keeps every guarantee of
+    the graph: a lost robot stopping for good is one more delay."""
     finished = set(done)
     more: set[int] = set()
     for step in graph.steps:
         node = step.node
-        if node in finished or step.robot == lost:
+        if node in finished or step.robot in lost:
             continue
         before = graph.previous(node)
         if before is not None and before not in finished:

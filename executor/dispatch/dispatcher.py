@@ -26,7 +26,7 @@ from __future__ import annotations
 import enum
 import math
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 from tilebots.executor.core.events import (
@@ -133,13 +133,18 @@ def dispatch(
     *,
     assignments: Iterable[Assignment] = (),
     stop: Callable[[], BaseException | None] | None = None,
+    carrying: Sequence[bool] = (),
 ) -> DispatchResult:
     """Carry ``graph`` out on ``fleet`` (its robots where the steps of ``done`` left them:
     every robot's done steps are a first part of its steps). ``assignments`` name the tasks
     in the tile events; ``stop`` is asked after every acknowledgement: an interruption it
     returns stops the sending (``INTERRUPTED``, after the orders in flight are done). An
-    interrupt (Ctrl-C) raised inside is passed on after a :class:`Finished` event."""
+    interrupt (Ctrl-C) raised inside is passed on after a :class:`Finished` event.
+    ``carrying``: the robots that carry a tile at the start (a lost robot's work taken over).
+    """
     run = _Dispatch(graph, fleet, observers, settings or DispatchSettings(), done, assignments)
+    if carrying:
+        run.expected, run.after = _outcomes(graph, assignments, carrying)
     return run.go(stop)
 
 
@@ -412,12 +417,12 @@ class _Dispatch:
 
 
 def _outcomes(
-    graph: ActionGraph, assignments: Iterable[Assignment]
+    graph: ActionGraph, assignments: Iterable[Assignment], carrying_at_start: Sequence[bool] = ()
 ) -> tuple[list[tuple[Cell, bool]], list[Event]]:
     """For every step: the robot's cell and carrying after it, and the world event that
     tells it (tasks named by ``assignments``; relays marked as the lockstep driver does)."""
     cells = list(graph.starts)
-    carrying = [False] * graph.robots
+    carrying = list(carrying_at_start) or [False] * graph.robots
     held: dict[int, Assignment] = {}
     pending = sorted(assignments, key=lambda a: a.tick)
     relay_cells: set[Cell] = set()

@@ -5,13 +5,9 @@ checked from the start of the run by the tick rules and the independent checker.
 
 from __future__ import annotations
 
-from tilebots.executor.check.replay import goal_cells, replay, world_of
+from tilebots.executor.check.replay import replay, world_of
 from tilebots.executor.core.schedule import Schedule
-from tilebots.executor.dispatch.graph import build_graph
-from tilebots.executor.joint.search import start_situation
-from tilebots.executor.planning import plan_schedule
-from tilebots.executor.settings import ExecutionSettings
-from tilebots.executor.takeover import TakeoverSettings, TakeoverStatus, take_over
+from tilebots.executor.takeover import TakeoverStatus, take_over
 from tilebots.executor.takeover_goal import survivors_goal
 from tilebots.executor.takeover_world import drain_ticks, drained, remains
 from tilebots.planner.configuration import Configuration, cells_of
@@ -22,65 +18,19 @@ from tilebots.robots.model import Action, ActionKind
 from tests.conftest import make_problem
 from tests.executor.checker import problems_of
 from tests.executor.helpers import moves
-
-# Three tiles to carry across a wide structure (GLC's moves), two robots.
-ROW = """
-sss....ggg
-bbbbbbbbbb
-bbbbbbbbbb
-"""
-ROW_MOVES = (((0, 2), (0, 7)), ((0, 0), (0, 9)), ((0, 1), (0, 8)))
-ROW_STARTS = ((1, 2), (1, 1))
-
-# One tile carried along a wide structure, by hand: robot 0 carries, robot 1 steps aside.
-#   tick 1: 0 picks (0,0)        tick 2: 0 -> (1,1), 1 -> (2,2)   tick 3: 0 -> (1,2), 1 -> (2,1)
-#   tick 4: 0 -> (1,3)           tick 5: 0 places (0,3)
-HAND = """
-s..g
-bbbb
-bbbb
-"""
-
-
-def act(robot: int, kind: str, row: int, col: int) -> Action:
-    return Action(robot, ActionKind(kind), (row, col))
-
-
-HAND_TICKS = (
-    (act(0, "pick", 0, 0), Action.wait(1)),
-    (act(0, "move", 1, 1), act(1, "move", 2, 2)),
-    (act(0, "move", 1, 2), act(1, "move", 2, 1)),
-    (act(0, "move", 1, 3), Action.wait(1)),
-    (act(0, "place", 0, 3), Action.wait(1)),
+from tests.executor.lost_robots import (
+    HAND,
+    HAND_STARTS,
+    HAND_TICKS,
+    ROW,
+    ROW_MOVES,
+    ROW_STARTS,
+    act,
+    graph_of,
+    scheduled,
+    settings_for,
+    up_to,
 )
-HAND_STARTS = ((1, 0), (2, 3))
-
-
-def scheduled(text: str, pairs, starts):
-    """The problem, its checked schedule for robots on ``starts``, the graph and the start."""
-    problem = make_problem(text)
-    result = plan_schedule(
-        problem, moves(problem, *pairs), ExecutionSettings(robots=len(starts), starts=starts)
-    )
-    assert result.schedule is not None and result.executed is not None
-    return problem, result.schedule, result.executed.moves
-
-
-def graph_of(problem: Problem, schedule: Schedule, order):
-    """The graph of a schedule (checked here: some are written by hand) and its start."""
-    replay(world_of(problem, schedule.starts), schedule, goal_cells(problem))
-    ws = problem.workspace
-    start = start_situation(problem.start.bits, [ws.index(c) for c in schedule.starts], order)
-    return build_graph(schedule), start
-
-
-def up_to(graph, tick: int) -> frozenset[int]:
-    """The steps of the schedule's first ``tick`` ticks: what lockstep did by then."""
-    return frozenset(s.node for s in graph.steps if s.tick <= tick)
-
-
-def settings_for(robots: int) -> TakeoverSettings:
-    return TakeoverSettings(execution=ExecutionSettings(robots=robots))
 
 
 def whole_run(problem: Problem, schedule: Schedule, tick: int, takeover) -> Schedule:
@@ -125,7 +75,7 @@ def test_what_the_others_can_still_do_is_drained_on_the_schedules_ticks():
     schedule = Schedule("hand", HAND_STARTS, HAND_TICKS)
     graph, _ = graph_of(problem, schedule, moves(problem, ((0, 0), (0, 3))).moves)
     # Robot 1 lost after tick 1: robot 0 walks and places on its own, nothing waits for 1.
-    more = drained(graph, up_to(graph, 1), lost=1)
+    more = drained(graph, up_to(graph, 1), lost={1})
     assert [graph.steps[n].action for n in sorted(more)] == [
         a for tick in HAND_TICKS[1:] for a in tick if a.robot == 0
     ]
@@ -133,7 +83,7 @@ def test_what_the_others_can_still_do_is_drained_on_the_schedules_ticks():
     assert [t[0] for t in ticks] == [t[0] for t in HAND_TICKS[1:]]
     assert all(t[1].kind is ActionKind.WAIT for t in ticks)
     # Robot 0 lost: robot 1's steps wait for nothing of it, and are all it can do.
-    assert {graph.steps[n].robot for n in drained(graph, up_to(graph, 1), lost=0)} == {1}
+    assert {graph.steps[n].robot for n in drained(graph, up_to(graph, 1), lost={0})} == {1}
 
 
 def test_the_survivors_goal_leaves_out_an_empty_leaf_next_to_the_lost_robot():
