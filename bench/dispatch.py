@@ -24,6 +24,7 @@ from pathlib import Path
 
 from tilebots.bench.executor import glc_plan, long_plan
 from tilebots.bench.registry import benchmark
+from tilebots.bench.takeover import configure_lost, lost_maps, print_lost_robots
 from tilebots.executor.check.instants import check_action_log
 from tilebots.executor.check.replay import goal_cells
 from tilebots.executor.core.schedule import Schedule
@@ -76,6 +77,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="randomized runs whose action logs are replayed (default 1,000)",
     )
     parser.add_argument("--large-maps", type=int, default=3, help="40x40 maps (default 3)")
+    configure_lost(parser)
 
 
 def cases(large_maps: int) -> list[Case]:
@@ -120,6 +122,7 @@ def bench_dispatch(args: argparse.Namespace) -> int:
     print_following(found)
     print_ratios(found, args.runs)
     print_violations(found, args.violation_runs)
+    print_lost_robots(lost_maps(args.large_maps), args.lost_runs)
     print_construction()
     return 0
 

@@ -28,6 +28,7 @@ In order:
 from __future__ import annotations
 
 import enum
+from collections import Counter
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -43,7 +44,7 @@ from tilebots.executor.takeover_goal import survivors_goal
 from tilebots.executor.takeover_landing import land
 from tilebots.executor.takeover_world import drain_ticks, drained, holding, remains
 from tilebots.maps.tilemap import Cell
-from tilebots.planner.configuration import Configuration, cells_of
+from tilebots.planner.configuration import Configuration, cells_of, is_connected_bits
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
@@ -52,6 +53,16 @@ from tilebots.planner.termination import TimeLimit
 from tilebots.planner.validator import validate_plan
 from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import Action, ActionKind, RobotState
+
+ANCHORINGS = 3
+"""How many times the survivors' tiles next to those that stay are made to stay too, where
+the survivors' schedule would leave the lost robot's tiles (and those beyond it) apart."""
+
+NO_GOAL = (
+    "the others cannot build a goal that keeps its tile and the tiles beyond it in one "
+    "piece; resume once it is back"
+)
+"""Why a takeover stops where the lost robot's cells part the goal too badly."""
 
 
 class TakeoverStatus(enum.Enum):
@@ -170,58 +181,74 @@ def take_over(
     cells, tiles = landing.situation.cells, landing.situation.tiles
     held_mask = sum(1 << c for c in standing)
     pieces = _pieces(workspace, tiles & ~held_mask)
-    sides = {pieces[cells[r]] for r in survivors}
-    if len(sides) > 1:
-        return stop(
-            "its tile cuts the structure in two with the others on both sides, and they "
-            "cannot cross it; resume once it is back"
-        )
-    # The tiles the survivors cannot reach (beyond the lost robot) stay where they are, as
-    # the lost robot's own do: obstacles of the survivors' problem, kept in the goal.
-    (side,) = sides
+    # Where the lost robot parts the structure, the side with the most tiles that has a
+    # survivor goes on (the tiles of the others stay, so the more it holds, the closer the
+    # goal stays); the robots on the other sides cannot cross to it and wait. The
+    # tiles beyond it stay where they are, as the lost robot's own do: obstacles of the
+    # survivors' problem, kept in the goal.
+    sides = Counter(pieces[cells[r]] for r in survivors)
+    sizes = Counter(pieces.values())
+    side = max(sides, key=lambda p: (sizes[p], sides[p], -p))
+    stranded = tuple(r for r in survivors if pieces[cells[r]] != side)
+    survivors = tuple(r for r in survivors if pieces[cells[r]] == side)
     ground = sum(1 << c for c, piece in pieces.items() if piece == side)
     fixed = tiles & ~ground
-    fixed_cells = cells_of(fixed)
-    obstacles = {workspace.cell(i) for i in range(workspace.size) if not workspace.free[i]}
-    blocked = Workspace(
-        workspace.height, workspace.width, obstacles | {workspace.cell(c) for c in fixed_cells}
-    )
-    rest = landing.situation.moves
-    status, plan, goal, dropped = _rest(problem, blocked, fixed_cells, ground, rest, settings)
-    if plan is None:
-        assert isinstance(goal, str)
-        return stop(goal)  # why no plan was found
-    assert isinstance(goal, int)
-    sub = Problem(
-        problem.name, blocked, Configuration(blocked, ground), Configuration(blocked, goal)
-    )
     survivors_at = tuple(workspace.cell(cells[r]) for r in survivors)
     execution = replace(
         settings.execution, robots=len(survivors), starts=survivors_at, compare_single=False
     )
-    result = plan_schedule(sub, plan, execution)
-    if result.schedule is None:
-        return stop(f"the others cannot go on without it ({result.message})")
-    landed = tuple(tuple(a for a in tick if a.robot < robots) for tick in landing.ticks)
-    ticks = (
-        drain
-        + landed
-        + tuple(tuple(_merged(tick, survivors, gone)) for tick in result.schedule.ticks)
-    )
-    schedule = Schedule(problem.name, tuple(workspace.cell(c) for c in situation.cells), ticks)
-    final = frozenset(workspace.cell(c) for c in cells_of(goal | fixed))
-    try:
-        _check(workspace, _with_stand_ins(situation, stand_ins), schedule, final)
-    except ScheduleViolation as error:
-        return stop(f"the others' schedule breaks a rule with it standing there ({error})")
+    head = drain + tuple(tuple(a for a in tick if a.robot < robots) for tick in landing.ticks)
+    waiting = (*gone, *stranded)
+    obstacles = {workspace.cell(i) for i in range(workspace.size) if not workspace.free[i]}
+    broken: ScheduleViolation | None = None
+    for _ in range(ANCHORINGS + 1):
+        fixed_cells = cells_of(fixed)
+        blocked = Workspace(workspace.height, workspace.width,
+                            obstacles | {workspace.cell(c) for c in fixed_cells})  # fmt: skip
+        rest = landing.situation.moves
+        status, plan, goal, dropped = _rest(problem, blocked, fixed_cells, ground, rest, settings)
+        if plan is None:
+            assert isinstance(goal, str)
+            return stop(goal)  # why no plan was found
+        assert isinstance(goal, int)
+        sub = Problem(
+            problem.name, blocked, Configuration(blocked, ground), Configuration(blocked, goal)
+        )
+        result = plan_schedule(sub, plan, execution)
+        if result.schedule is None:
+            return stop(f"the others cannot go on without it ({result.message})")
+        ticks = head + tuple(
+            tuple(_merged(tick, survivors, waiting)) for tick in result.schedule.ticks
+        )
+        schedule = Schedule(problem.name, tuple(workspace.cell(c) for c in situation.cells), ticks)
+        final = frozenset(workspace.cell(c) for c in cells_of(goal | fixed))
+        try:
+            _check(workspace, _with_stand_ins(situation, stand_ins), schedule, final)
+        except ScheduleViolation as error:
+            broken = error
+        else:
+            broken = None
+            break
+        # The survivors' tiles moved away from the tiles that stay: the tiles of theirs next
+        # to them stay too (goal tiles first), and the rest is planned again without them.
+        anchors = _anchors(workspace, fixed, ground, goal, {cells[r] for r in survivors})
+        if not anchors:
+            break
+        fixed |= anchors
+        ground &= ~anchors
+    if broken is not None:
+        return stop(f"the others' schedule breaks a rule with it standing there ({broken})")
     moves = tuple(plan.moves if result.executed is None else result.executed.moves)
     begun = tuple(start.moves[m] for m in after.started[len(before.started) :])
     begun += after.situation.moves[: landing.started]
     dropped_cells = tuple(workspace.cell(c) for c in dropped)
     message = _summary(
-        where, status, len(drain), len(landed), len(moves), len(survivors), dropped_cells
+        where, status, len(drain), len(head) - len(drain), len(moves), len(survivors), dropped_cells
     )
     beyond = len(fixed_cells) - len(standing)
+    if stranded:
+        named = " and ".join(f"robot {r}" for r in stranded)
+        message += f"; {named}, beyond it, {'wait' if len(stranded) > 1 else 'waits'} there"
     if beyond:
         message += f"; {_count(beyond, 'tile')} beyond it, out of their reach, kept in place"
     return Takeover(
@@ -233,11 +260,30 @@ def take_over(
         schedule,
         replace(situation, moves=begun + moves),
         final,
-        len(drain) + len(landed),
+        len(head),
         moves,
         dropped_cells,
         result,
     )
+
+
+def _anchors(workspace: Workspace, fixed: int, ground: int, goal: int, standing: set[int]) -> int:
+    """The survivors' tiles next to the tiles that stay, to stay as well: those of the goal
+    where there are any, else all, each only where the survivors' tiles stay one piece
+    without it and no survivor stands on it (a mask; 0: none)."""
+    neighbours = workspace.neighbours
+    touching = [
+        c
+        for c in cells_of(ground)
+        if c not in standing and any(fixed >> nb & 1 for nb in neighbours[c])
+    ]
+    preferred = [c for c in touching if goal >> c & 1] or touching
+    anchors = 0
+    for cell in preferred:
+        rest = ground & ~anchors & ~(1 << cell)
+        if rest and is_connected_bits(workspace, rest, cells_of(rest)):
+            anchors |= 1 << cell
+    return anchors
 
 
 def _step(graph: ActionGraph, node: int | None) -> Step | None:
@@ -319,7 +365,7 @@ def _rest(
             return TakeoverStatus.RESCHEDULED, Plan(tuple(rest)), kept, ()
     chosen = survivors_goal(problem.workspace, goal, holds, ground | held_mask)
     if chosen is None:
-        return TakeoverStatus.STOPPED, None, "no goal keeps its tile in one piece", ()
+        return TakeoverStatus.STOPPED, None, NO_GOAL, ()
     kept, dropped = chosen
     status = TakeoverStatus.GOAL_CHANGED if dropped else TakeoverStatus.REPLANNED
     sub = Problem(problem.name, blocked, start, Configuration(blocked, kept))

@@ -83,6 +83,7 @@ RANGES: dict[str, Range] = {
     "runs": Range(1, 1_000),
     "violation_runs": Range(1, 1_000_000),
     "large_maps": Range(0, 100),
+    "lost_runs": Range(0, 1_000_000),
     "maps_per_density": Range(1, 1_000),
     "checkpoint_every": Range(1, 10_000_000),
     "per_density": Range(1, 1_000),

@@ -97,8 +97,14 @@ def test_the_survivors_goal_leaves_out_an_empty_leaf_next_to_the_lost_robot():
     # A lost robot on a goal cell keeps the goal as it is, less its cell.
     on_goal = survivors_goal(ws, goal, [ws.index((0, 0))], goal)
     assert on_goal is not None and on_goal[1] == ()
-    # Off the goal with nothing it could touch: no goal.
-    assert survivors_goal(ws, goal, [ws.index((2, 2))], tiles) is None
+    # Off the goal: a bridge of free cells to it, never left empty; the leaves beyond go.
+    bridged = survivors_goal(ws, goal, [ws.index((2, 2))], tiles)
+    assert bridged is not None
+    assert [ws.cell(c) for c in cells_of(bridged[0])] == [(0, 2), (1, 2)]
+    assert [ws.cell(c) for c in bridged[1]] == [(0, 0), (0, 1)]
+    # Walled in, off the goal: no goal keeps it.
+    walled = Workspace(3, 3, frozenset({(1, 2), (2, 1)}))
+    assert survivors_goal(walled, goal, [walled.index((2, 2))], tiles) is None
 
 
 # Takeovers that go on -------------------------------------------------------------------
@@ -200,9 +206,11 @@ def test_a_robot_lost_picking_stops_the_run_for_its_tile_is_unknown():
     )
 
 
-def test_a_lost_robot_with_the_others_on_both_sides_of_its_tile_stops_the_run():
+def test_the_others_beyond_a_lost_robot_wait_and_the_rest_keeps_their_tiles():
     # (1,2) joins the two halves; robot 0 was to carry (0,0) across, robots 1 and 2 stand on
-    # either side and have nothing to do.
+    # either side and have nothing to do. The left side (6 tiles) goes on with robot 1; the
+    # right side's tiles stay, robot 2 waits on them, and the goal cell (2,4) beyond stays
+    # empty: the left side builds the rest of the goal and a bridge to the lost robot.
     problem = make_problem("\nsb.bb\nbbbbb\nbb.bg\n")
     walk = [(1, 1), (0, 1), "pick", (1, 1), (1, 2), (1, 3), (1, 4), "place"]
     ticks = tuple(
@@ -220,11 +228,12 @@ def test_a_lost_robot_with_the_others_on_both_sides_of_its_tile_stops_the_run():
     schedule = Schedule("dumbbell", ((1, 2), (2, 0), (0, 4)), ticks)
     graph, start = graph_of(problem, schedule, moves(problem, ((0, 0), (2, 4))).moves)
     takeover = take_over(problem, graph, start, frozenset(), 0, None, settings_for(3))
-    assert takeover.status is TakeoverStatus.STOPPED
-    assert takeover.message == (
-        "robot 0 lost at [1, 2]: its tile cuts the structure in two with the others on both "
-        "sides, and they cannot cross it; resume once it is back"
-    )
+    assert takeover.status is TakeoverStatus.GOAL_CHANGED
+    assert takeover.dropped == ((2, 4),)
+    assert "robot 2, beyond it, waits there" in takeover.message
+    assert "5 tiles beyond it, out of their reach, kept in place" in takeover.message
+    run = whole_run(problem, schedule, 0, takeover)
+    assert all(a.kind is ActionKind.WAIT for tick in run.ticks for a in tick if a.robot == 2)
 
 
 def test_the_only_robot_lost_stops_the_run():
