@@ -75,6 +75,8 @@ class TakenOver:
     goal: frozenset = frozenset()
     dropped: tuple = ()
     seconds: float = 0.0
+    actions: int = 0
+    """Actions acknowledged done over the whole run."""
 
     @property
     def finished(self) -> bool:
@@ -189,11 +191,13 @@ def dispatch_taking_over(
     gone: list[int] = []
     goal = problem.goal
     last_number = [0]
+    actions = [0]
 
     def tell(event: Event) -> None:
         shifted = _shifted(event, offsets, settings.tick_seconds)
         if isinstance(shifted, (ActionSent, ActionDone)):
             last_number[0] = shifted.number
+            actions[0] += isinstance(shifted, ActionDone)
         elif isinstance(shifted, Finished) and shifted.status is RunStatus.FINISHED and takeovers:
             shifted = replace(shifted, message=_reached(takeovers))
         audience.emit(shifted)
@@ -212,7 +216,7 @@ def dispatch_taking_over(
         )
         gone += [r for r in (*result.idle_lost, *sorted(offsets.lost)) if r not in gone]
         if result.status is not DispatchStatus.ROBOT_LOST:
-            return _ended(result, takeovers, gone, schedule, goal)
+            return replace(_ended(result, takeovers, gone, schedule, goal), actions=actions[0])
         lost = result.lost
         assert lost is not None
         if lost not in gone:
@@ -234,7 +238,8 @@ def dispatch_taking_over(
             audience.emit(Finished(result.last_tick + offsets.ticks,
                                    RunStatus.ROBOT_FAILED, taken.message))  # fmt: skip
             return TakenOver(RunOutcome.STOPPED, taken.message, result, tuple(takeovers),
-                             tuple(gone), schedule, _cells(goal), (), result.seconds)  # fmt: skip
+                             tuple(gone), schedule, _cells(goal), (), result.seconds,
+                             actions[0])  # fmt: skip
         assert taken.schedule is not None and taken.start is not None
         try:
             later = build_graph(taken.schedule, durations)
@@ -243,7 +248,7 @@ def dispatch_taking_over(
             audience.emit(Finished(result.last_tick + offsets.ticks,
                                    RunStatus.ROBOT_FAILED, message))  # fmt: skip
             return TakenOver(RunOutcome.STOPPED, message, result, tuple(takeovers), tuple(gone),
-                             schedule, _cells(goal), (), result.seconds)  # fmt: skip
+                             schedule, _cells(goal), (), result.seconds, actions[0])  # fmt: skip
         # The survivors' orders were all let finish; the lost robots get no more.
         for robot, nodes in enumerate(graph.of_robot):
             offsets.sequences[robot] += sum(n in result.done for n in nodes)

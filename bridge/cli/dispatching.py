@@ -13,6 +13,13 @@ import argparse
 from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli.errors import CommandError
+from tilebots.bridge.cli.takeovers import (
+    add_lose_argument,
+    check_losses,
+    dispatch_run,
+    takeover_figures,
+    takeover_lines,
+)
 from tilebots.maps.atomic import Output
 
 if TYPE_CHECKING:
@@ -61,6 +68,7 @@ def add_dispatch_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="write one JSON line per action carried out (docs/formats.md, 'Action log')",
     )
+    add_lose_argument(group)
 
 
 def delays_argument(text: str) -> DelaySpec:
@@ -74,8 +82,8 @@ def delays_argument(text: str) -> DelaySpec:
 
 def dispatch_wanted(args: argparse.Namespace) -> bool:
     """Whether the run is dispatched (any of the options given)."""
-    return any(getattr(args, name, None) is not None for name in ("dispatch", "delays",
-                                                                    "action_log"))  # fmt: skip
+    names = ("dispatch", "delays", "action_log", "lose")
+    return any(getattr(args, name, None) is not None for name in names)
 
 
 def dispatch_outputs(args: argparse.Namespace) -> list[Output]:
@@ -113,8 +121,6 @@ def drive_dispatched(
     from tilebots.executor.dispatch.dispatcher import (
         DispatchMode,
         DispatchSettings,
-        DispatchStatus,
-        dispatch,
     )
     from tilebots.executor.dispatch.simulation import SimulatedFleet
     from tilebots.executor.driving import run_started
@@ -127,18 +133,19 @@ def drive_dispatched(
         delays = Delays(spec, args.delay_seed, schedule.robots)
     except DelaySpecError as error:
         raise CommandError(str(error)) from None
+    lose = getattr(args, "lose", None)
+    unfit = check_losses(lose, schedule.robots)
+    if unfit is not None:
+        raise CommandError(unfit)
     graph = run_graph(schedule, args.durations)
     mode = DispatchMode(args.dispatch or "lockstep")
     log = ActionLog()
     audience = Observers([*observers, log])
     audience.emit(run_started(problem, plan, schedule, args.durations, args.run_id))
-    outcome = dispatch(
-        graph,
-        SimulatedFleet(schedule.starts, delays.seconds),
-        audience,
-        DispatchSettings(mode=mode),
-        assignments=result.assignments,
-    )
+    fleet = SimulatedFleet(schedule.starts, delays.seconds, lose_on=lose)
+    taken = dispatch_run(problem, plan, result, fleet, audience, DispatchSettings(mode=mode),
+                         args.durations, result.assignments)  # fmt: skip
+    outcome = taken.dispatched
     if args.action_log is not None:
         log.write(args.action_log, inputs)
     figures = {
@@ -152,18 +159,21 @@ def drive_dispatched(
         "dependency_waits": outcome.waits,
         "following_moves": graph.following,
     }
+    if lose is not None or taken.takeovers:
+        figures |= takeover_figures(taken)
     dropped = tuple(audience.dropped)
-    if outcome.status is DispatchStatus.FINISHED:
+    if taken.finished:
         return replace(result, dropped_observers=dropped), figures
-    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=outcome.message)
+    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=taken.message)
     return replace(failed, dropped_observers=dropped), figures
 
 
 def dispatch_line(figures: dict) -> str:
     """The report's line of a dispatched run."""
-    return (
+    line = (
         f"dispatch: {figures['mode']}, delays {figures['delays']} (seed {figures['delay_seed']}): "
         f"{figures['seconds']:.2f} s on the virtual clock for {figures['planned_seconds']:g} s "
         f"planned; {figures['actions']} actions, {figures['dependency_waits']} dependency waits, "
         f"{figures['following_moves']} following moves serialised"
     )
+    return "\n".join([line, *takeover_lines(figures)])

@@ -1,0 +1,118 @@
+"""A lost robot's work taken over on the command line (docs/executor.md, "A lost robot's work
+taken over"): `tilebots run ... --lose ROBOT:STEP` makes a simulated robot lost at one of its
+steps (for trying and measuring takeovers), the run dispatched through
+:func:`~tilebots.executor.takeover_run.dispatch_taking_over` on any fleet, and what became of
+a lost robot's work in the report: one line per takeover, its outcome in the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from tilebots.executor.core.observers import Observers
+    from tilebots.executor.core.records import Assignment
+    from tilebots.executor.core.schedule import Schedule
+    from tilebots.executor.dispatch.dispatcher import DispatchSettings
+    from tilebots.executor.results import ExecutionResult
+    from tilebots.executor.takeover_run import TakenOver
+    from tilebots.planner.plan import Plan
+    from tilebots.planner.problem import Problem
+    from tilebots.robots.model import Durations
+    from tilebots.robots.port import ActionFleet
+
+MOST_LOSSES = 64
+"""At most this many ``--lose`` parts (a run has at most as many robots as tiles)."""
+
+
+def add_lose_argument(group: argparse._ArgumentGroup) -> None:
+    group.add_argument(
+        "--lose",
+        type=lose_argument,
+        default=None,
+        metavar="ROBOT:STEP",
+        help="simulated robots: robot ROBOT is lost at its STEP-th action (0-based, waits not "
+        "counted), never finishing it; the others take its work over (comma-separated for "
+        "several robots)",
+    )
+
+
+def lose_argument(text: str) -> dict[int, int]:
+    """``ROBOT:STEP[,ROBOT:STEP...]`` as robot -> step; argparse's one-line error else."""
+    losses: dict[int, int] = {}
+    parts = text.split(",")
+    if len(parts) > MOST_LOSSES:
+        raise argparse.ArgumentTypeError(f"at most {MOST_LOSSES} robots can be lost")
+    for part in parts:
+        robot, colon, step = part.strip().partition(":")
+        if not colon or not robot.isdigit() or not step.isdigit():
+            raise argparse.ArgumentTypeError(
+                f"{part.strip()!r}: expected ROBOT:STEP, two whole numbers >= 0 (e.g. 1:12)"
+            )
+        if int(robot) in losses:
+            raise argparse.ArgumentTypeError(f"{part.strip()!r}: robot {int(robot)} twice")
+        losses[int(robot)] = int(step)
+    return losses
+
+
+def check_losses(losses: dict[int, int] | None, robots: int) -> str | None:
+    """Why ``--lose`` does not fit the run (``None``: it does)."""
+    for robot in losses or {}:
+        if robot >= robots:
+            return (
+                f"--lose: no robot {robot} (the run has {robots} robot"
+                f"{'s' if robots != 1 else ''}: 0 to {robots - 1})"
+            )
+    return None
+
+
+def dispatch_run(
+    problem: Problem,
+    plan: Plan,
+    result: ExecutionResult,
+    fleet: ActionFleet,
+    audience: Observers,
+    settings: DispatchSettings,
+    durations: Durations,
+    assignments: tuple[Assignment, ...],
+) -> TakenOver:
+    """Dispatch ``result``'s schedule on ``fleet``, a lost robot's work taken over."""
+    from tilebots.executor.settings import ExecutionSettings
+    from tilebots.executor.takeover import TakeoverSettings
+    from tilebots.executor.takeover_run import dispatch_taking_over
+
+    schedule: Schedule | None = result.schedule
+    assert schedule is not None
+    moves = plan.moves if result.executed is None else result.executed.moves
+    execution = ExecutionSettings(robots=schedule.robots, durations=durations)
+    return dispatch_taking_over(
+        problem,
+        schedule,
+        moves,
+        fleet,
+        audience,
+        settings,
+        TakeoverSettings(execution=execution),
+        assignments=assignments,
+    )
+
+
+def takeover_figures(taken: TakenOver) -> dict:
+    """The takeovers in the report's figures (``dispatch``): the outcome, who was lost, what
+    became of their work, the goal cells left empty."""
+    return {
+        "outcome": taken.outcome.value,
+        "actions": taken.actions,
+        "lost": list(taken.lost),
+        "takeovers": [
+            {"robot": t.lost, "cell": list(t.cell), "status": t.status.value, "message": t.message}
+            for t in taken.takeovers
+        ],
+        "goal_cells_left_empty": [list(c) for c in taken.dropped],
+    }
+
+
+def takeover_lines(figures: dict) -> list[str]:
+    """The report's lines of the takeovers of a dispatched run."""
+    return [f"takeover: {t['message']}" for t in figures.get("takeovers", ())]
