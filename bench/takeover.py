@@ -1,9 +1,12 @@
 """The lost-robot case of `tilebots bench dispatch` (bench/dispatch.py): on the 4-robot
-schedules, a robot killed at a random point while carrying nothing (lost during a random one
-of its moves with empty hands: it holds both cells), the run under ADG dispatch with the
-delays of ``lognormal:0.5``, and how often the survivors reach the goal (aimed at: at least
-90 %); how often they reach the goal with its tile kept instead, and why the others stopped.
-Every run's action log is replayed by executor/check/instants.py to the goal it reports.
+schedules, a robot killed at a random moment while carrying nothing (a random robot and time
+of the run without the loss, on the same delay draws, outside its picks, carries and places;
+lost mid-move it holds both cells), the run under ADG dispatch with the delays of
+``lognormal:0.5``, and how often the survivors reach the goal (aimed at: at least 90 %), how
+often among the runs whose lost robot stood on goal tiles only (off them the plan's goal
+cannot be reached: its tile stays), how often they reach the goal with its tile kept
+instead, and why the others stopped. Every run's action log is replayed by
+executor/check/instants.py to the goal it reports.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from tilebots.executor.check.instants import check_action_log
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.dispatch.actionlog import ActionLog
 from tilebots.executor.dispatch.delays import Delays, parse_delays
+from tilebots.executor.dispatch.dispatcher import DispatchMode, DispatchSettings, dispatch
 from tilebots.executor.dispatch.graph import ActionGraph, build_graph
 from tilebots.executor.dispatch.simulation import SimulatedFleet
 from tilebots.executor.planning import plan_schedules
@@ -32,7 +36,6 @@ from tilebots.maps.mapfile import read_map
 from tilebots.planner.move import Move
 from tilebots.planner.plan import Plan
 from tilebots.planner.problem import Problem
-from tilebots.robots.model import ActionKind
 
 PAPER = Path(__file__).resolve().parents[1] / "maps" / "paper"
 LARGE = GeneratorSettings(height=40, width=40, n=150, obstacle_density=0.1,
@@ -86,17 +89,29 @@ def lost_maps(large_maps: int) -> list[tuple[str, Problem, Plan]]:
     return [(family, problem, glc_plan(problem)) for family, problem in problems]
 
 
-def empty_handed_moves(case: LostCase) -> list[tuple[int, int]]:
-    """Every (robot, step index) of a move made carrying nothing."""
-    found = []
-    carrying = [False] * case.robots
-    for step in case.graph.steps:
-        kind = step.action.kind
-        if kind is ActionKind.MOVE and not carrying[step.robot]:
-            found.append((step.robot, step.index))
-        elif kind is not ActionKind.MOVE:
-            carrying[step.robot] = kind is ActionKind.PICK
-    return found
+def empty_handed_instant(case: LostCase, delays: Delays, rng: random.Random):
+    """A robot and a moment of its run (without the loss, on the same draws: the run with it
+    is the same up to then) at which it carries nothing and is not picking or placing; or
+    ``None`` after 100 tries."""
+    fleet = SimulatedFleet(case.schedule.starts, delays.seconds)
+    log = ActionLog()
+    ended = dispatch(case.graph, fleet, [log], DispatchSettings(DispatchMode.ADG))
+    busy: list[list[tuple[float, float]]] = [[] for _ in range(case.robots)]
+    begun = [0.0] * case.robots
+    held: list[float | None] = [None] * case.robots
+    for entry in sorted(log.actions, key=lambda e: e.done):
+        robot = entry.robot
+        start = max(entry.sent_at, begun[robot])
+        begun[robot] = entry.done_at
+        if entry.action == "pick":
+            held[robot] = start
+        elif entry.action == "place":
+            busy[robot].append((held[robot] or start, entry.done_at))
+    for _ in range(100):
+        robot, at = rng.randrange(case.robots), rng.uniform(0.0, ended.seconds)
+        if not any(first <= at <= last for first, last in busy[robot]):
+            return robot, at
+    return None
 
 
 def print_lost_robots(maps: Sequence[tuple[str, Problem, Plan]], runs: int) -> None:
@@ -111,13 +126,18 @@ def print_lost_robots(maps: Sequence[tuple[str, Problem, Plan]], runs: int) -> N
     outcomes: Counter[str] = Counter()
     families: dict[str, Counter[str]] = {}
     violations = 0
+    on_goal = [0, 0]
+    """Runs whose lost robot held goal cells only: [goal not reached, goal reached]."""
     began = time.process_time()
     for _ in range(runs):
         case = rng.choice(mine)
-        robot, index = rng.choice(empty_handed_moves(case))
         seed = rng.randrange(2**31)
         delays = Delays(parse_delays(DELAYS), seed, case.robots)
-        fleet = SimulatedFleet(case.schedule.starts, delays.seconds, lose_on={robot: index})
+        chosen = empty_handed_instant(case, delays, rng)
+        if chosen is None:
+            continue
+        robot, at = chosen
+        fleet = SimulatedFleet(case.schedule.starts, delays.seconds, lose_at={robot: at})
         log = ActionLog()
         outcome = dispatch_taking_over(
             case.problem,
@@ -132,19 +152,27 @@ def print_lost_robots(maps: Sequence[tuple[str, Problem, Plan]], runs: int) -> N
             kind = f"stopped: {_why(outcome.message)}"
         outcomes[kind] += 1
         families.setdefault(case.family, Counter())[outcome.outcome.value] += 1
+        ws = case.problem.workspace
+        holds = outcome.takeovers[0].holds if outcome.takeovers else ()
+        if all(ws.index(c) in case.problem.goal for c in holds):
+            on_goal[outcome.outcome is RunOutcome.FINISHED] += 1
         if outcome.outcome in (RunOutcome.FINISHED, RunOutcome.GOAL_CHANGED):
             ws = case.problem.workspace
             tiles = [ws.cell(c) for c in case.problem.start.cells]
             problems_found = check_action_log(log.text(), case.schedule.starts, tiles, outcome.goal)
             if problems_found:
                 violations += 1
-                print(f"    VIOLATION {case.problem.name} robot {robot} lost at step {index} seed "
+                print(f"    VIOLATION {case.problem.name} robot {robot} lost at {at:.2f} s seed "
                       f"{seed}: {problems_found[0]}")  # fmt: skip
     reached = outcomes[RunOutcome.FINISHED.value]
-    print(f"  a robot lost at a random point carrying nothing (during one of its empty-handed "
-          f"moves), {LOST_ROBOTS} robots, {DELAYS}, {runs} runs: the goal reached in "
+    print(f"  a robot lost at a random moment carrying nothing (not picking or placing either), "
+          f"{LOST_ROBOTS} robots, {DELAYS}, {runs} runs: the goal reached in "
           f"{reached} ({reached / runs:.0%}; goal: at least {GOAL_SHARE:.0%}); "
           f"{time.process_time() - began:.1f} s CPU")  # fmt: skip
+    held = sum(on_goal)
+    print(f"    lost on goal tiles (or with no step left): {held} runs, the goal reached in "
+          f"{on_goal[1]} ({on_goal[1] / max(held, 1):.0%}); off the goal the plan's goal "
+          "cannot be reached (its tile stays)")  # fmt: skip
     for family, counts in sorted(families.items()):
         total = sum(counts.values())
         shares = ", ".join(f"{k} {v}" for k, v in counts.most_common())

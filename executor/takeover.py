@@ -32,8 +32,8 @@ from collections import Counter
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
-from tilebots.executor.check.replay import replay
-from tilebots.executor.check.rules import ScheduleViolation, World
+from tilebots.executor.check.replay import check_goal
+from tilebots.executor.check.rules import ScheduleViolation, TickRules, World
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.dispatch.graph import ActionGraph, Step
 from tilebots.executor.joint.search import Situation
@@ -54,9 +54,10 @@ from tilebots.planner.validator import validate_plan
 from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import Action, ActionKind, RobotState
 
-ANCHORINGS = 3
+ANCHORINGS = 6
 """How many times the survivors' tiles next to those that stay are made to stay too, where
-the survivors' schedule would leave the lost robot's tiles (and those beyond it) apart."""
+the survivors' schedule would leave the lost robot's tiles (and those beyond it) apart: each
+time the tiles picked that cut them off stay."""
 
 NO_GOAL = (
     "the others cannot build a goal that keeps its tile and the tiles beyond it in one "
@@ -230,8 +231,9 @@ def take_over(
             broken = None
             break
         # The survivors' tiles moved away from the tiles that stay: the tiles of theirs next
-        # to them stay too (goal tiles first), and the rest is planned again without them.
-        anchors = _anchors(workspace, fixed, ground, goal, {cells[r] for r in survivors})
+        # to them that the tick picked stay too, and the rest is planned again without them.
+        picked = () if not isinstance(broken, _Broken) else schedule.ticks[broken.tick]
+        anchors = _anchors(workspace, fixed, ground, picked, {cells[r] for r in survivors})
         if not anchors:
             break
         fixed |= anchors
@@ -267,19 +269,19 @@ def take_over(
     )
 
 
-def _anchors(workspace: Workspace, fixed: int, ground: int, goal: int, standing: set[int]) -> int:
-    """The survivors' tiles next to the tiles that stay, to stay as well: those of the goal
-    where there are any, else all, each only where the survivors' tiles stay one piece
-    without it and no survivor stands on it (a mask; 0: none)."""
+def _anchors(
+    workspace: Workspace, fixed: int, ground: int, tick: Sequence[Action], standing: set[int]
+) -> int:
+    """The survivors' tiles next to the tiles that stay that ``tick`` picks, to stay as
+    well, each only where the survivors' tiles stay one piece without it and no survivor
+    stands on it (a mask; 0: none)."""
     neighbours = workspace.neighbours
-    touching = [
-        c
-        for c in cells_of(ground)
-        if c not in standing and any(fixed >> nb & 1 for nb in neighbours[c])
-    ]
-    preferred = [c for c in touching if goal >> c & 1] or touching
+    picked = {workspace.index(a.cell) for a in tick if a.kind is ActionKind.PICK and a.cell}
     anchors = 0
-    for cell in preferred:
+    for cell in sorted(picked):
+        touching = any(fixed >> nb & 1 for nb in neighbours[cell])
+        if not ground >> cell & 1 or cell in standing or not touching:
+            continue
         rest = ground & ~anchors & ~(1 << cell)
         if rest and is_connected_bits(workspace, rest, cells_of(rest)):
             anchors |= 1 << cell
@@ -408,16 +410,22 @@ def _check(
         frozenset(cell(c) for c in cells_of(start.tiles)),
         tuple(states),
     )
-    stand_ins = tuple(s.cell for s in states[robots:])
-    padded = Schedule(
-        schedule.map,
-        schedule.starts + stand_ins,
-        tuple(
-            tick + tuple(Action.wait(r) for r in range(robots, len(states)))
-            for tick in schedule.ticks
-        ),
-    )
-    replay(world, padded, final)
+    rules = TickRules(world)
+    waits = tuple(Action.wait(r) for r in range(robots, len(states)))
+    for index, tick in enumerate(schedule.ticks):
+        try:
+            rules.apply(index + 1, tick + waits, False)
+        except ScheduleViolation as error:
+            raise _Broken(str(error), index) from None
+    check_goal(rules.world(), schedule, final)
+
+
+class _Broken(ScheduleViolation):
+    """A rule broken on the tick of index ``tick`` (0-based) of the checked schedule."""
+
+    def __init__(self, message: str, tick: int) -> None:
+        super().__init__(message)
+        self.tick = tick
 
 
 def _summary(
