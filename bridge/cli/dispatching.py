@@ -63,6 +63,12 @@ def add_dispatch_arguments(parser: argparse.ArgumentParser) -> None:
         help="the seed of the delay draws; the same seed gives the same draws in both modes",
     )
     group.add_argument(
+        "--reorder",
+        action="store_true",
+        help="adg: a robot ready to step onto a cell passes a late robot scheduled there "
+        "before it, where that keeps the dependencies acyclic",
+    )
+    group.add_argument(
         "--action-log",
         default=None,
         metavar="FILE",
@@ -82,8 +88,8 @@ def delays_argument(text: str) -> DelaySpec:
 
 def dispatch_wanted(args: argparse.Namespace) -> bool:
     """Whether the run is dispatched (any of the options given)."""
-    names = ("dispatch", "delays", "action_log", "lose")
-    return any(getattr(args, name, None) is not None for name in names)
+    given = ("dispatch", "delays", "action_log", "lose")
+    return getattr(args, "reorder", False) or any(getattr(args, n, None) is not None for n in given)
 
 
 def dispatch_outputs(args: argparse.Namespace) -> list[Output]:
@@ -143,8 +149,9 @@ def drive_dispatched(
     audience = Observers([*observers, log])
     audience.emit(run_started(problem, plan, schedule, args.durations, args.run_id))
     fleet = SimulatedFleet(schedule.starts, delays.seconds, lose_on=lose)
-    taken = dispatch_run(problem, plan, result, fleet, audience, DispatchSettings(mode=mode),
-                         args.durations, result.assignments)  # fmt: skip
+    settings = DispatchSettings(mode=mode, reorder=args.reorder)
+    taken = dispatch_run(problem, plan, result, fleet, audience, settings, args.durations,
+                         result.assignments)  # fmt: skip
     outcome = taken.dispatched
     if args.action_log is not None:
         log.write(args.action_log, inputs)
@@ -158,6 +165,7 @@ def drive_dispatched(
         "actions": len(outcome.done),
         "dependency_waits": outcome.waits,
         "following_moves": graph.following,
+        "switches": outcome.switches,
     }
     if lose is not None or taken.takeovers:
         figures |= takeover_figures(taken)
@@ -175,5 +183,6 @@ def dispatch_line(figures: dict) -> str:
         f"{figures['seconds']:.2f} s on the virtual clock for {figures['planned_seconds']:g} s "
         f"planned; {figures['actions']} actions, {figures['dependency_waits']} dependency waits, "
         f"{figures['following_moves']} following moves serialised"
+        + (f", {figures['switches']} cells passed first" if figures["switches"] else "")
     )
     return "\n".join([line, *takeover_lines(figures)])
