@@ -1,13 +1,16 @@
 """Runs that go on when a robot is lost, on the simulated fleet: dispatch, the lost robot's
 work taken over, the survivors' schedule dispatched with the same fleet; every run's actions,
-in the order they were done, replayed by the tick rules to the goal it reports; one numbering
-of the orders and events over the whole run; one line where there is no way on."""
+in the order they were done, replayed by the tick rules to the goal it reports, and its action
+log by the rules at every instant; one numbering of the orders and events over the whole run;
+one line where there is no way on."""
 
 from __future__ import annotations
 
+from tilebots.executor.check.instants import check_action_log
 from tilebots.executor.check.replay import replay, world_of
 from tilebots.executor.core.events import ActionDone, ActionSent, Finished, RunStatus
 from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.dispatch.actionlog import ActionLog
 from tilebots.executor.dispatch.delays import Delays, parse_delays
 from tilebots.executor.dispatch.simulation import SimulatedFleet
 from tilebots.executor.takeover_run import RunOutcome, dispatch_taking_over
@@ -48,6 +51,12 @@ def check_run(outcome, events, problem, schedule) -> None:
     and the events numbered by one counter; no order to a lost robot after it was lost."""
     done = Schedule(problem.name, schedule.starts, actions_done(events, schedule.robots))
     replay(world_of(problem, schedule.starts), done, outcome.goal)
+    # The action log of the whole run, at every instant, by the rules apart from the dispatcher.
+    log = ActionLog()
+    for event in events:
+        log(event)
+    tiles = [problem.workspace.cell(c) for c in problem.start.cells]
+    assert check_action_log(log.text(), schedule.starts, tiles, outcome.goal) == []
     numbers = [e.number for e in events if isinstance(e, (ActionSent, ActionDone))]
     assert numbers == list(range(1, len(numbers) + 1))
     for robot in range(schedule.robots):
