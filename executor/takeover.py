@@ -5,24 +5,27 @@ way on.
 
 In order:
 
-1. *Refused at once*: no robot left; the lost robot carries a tile, or was lost picking or
+1. *Refused at once*: no robot left; a lost robot carries a tile, or was lost picking or
    placing one (its tile is gone with it, or may be).
-2. *Tiles in flight landed*: survivors that carry tiles, and relay tiles resting, are brought
-   to their dropoffs by a joint search (joint/search.py) with the lost robot frozen on its
-   cells (lost during a move it holds both: a second, frozen stand-in holds the other).
-3. *The rest*: the survivors' problem has the lost robot's cells as obstacles (nobody walks
-   there, its tiles are never picked); its start is the tiles less those cells, which must be
-   one piece (else the lost robot cuts the structure). The moves not yet started, where they
-   are valid there and its cells are goal cells, are kept (``RESCHEDULED``); else the rest is
-   replanned from the tiles now (GLC, then MWPMexpand) to the goal less those cells
-   (``REPLANNED``) or, where the lost robot stands off the goal, to the goal with as many
-   cells left empty (takeover_goal.py; ``GOAL_CHANGED``: the run then ends on a configuration
-   that is not the plan's goal).
-4. *Scheduled* for the survivors from their cells by the front door (planning.py), with the
+2. *What the others can still do of the schedule* (takeover_world.drained), on its ticks.
+3. *Tiles in flight landed* (takeover_landing.py), the lost robots frozen on their cells (lost
+   during a move one holds both: a frozen stand-in holds the other).
+4. *Who goes on*: where the lost robots part the tiles, the piece with the most tiles that has
+   a survivor; the robots elsewhere wait, the tiles elsewhere stay (*fixed*, as the lost
+   robots' own).
+5. *The rest*: the survivors' problem has the fixed cells as obstacles (nobody walks there,
+   their tiles are never picked). The moves not yet started, where they are valid there and
+   the fixed cells are goal cells, are kept (``RESCHEDULED``); else the rest is replanned from
+   the tiles now (GLC, then MWPMexpand) to the goal less the fixed cells (``REPLANNED``) or,
+   where fixed cells lie off the goal, to the goal with as many cells left empty
+   (takeover_goal.py; ``GOAL_CHANGED``: the run then ends on a configuration that is not the
+   plan's goal).
+6. *Scheduled* for the survivors from their cells by the front door (planning.py), with the
    run's settings.
-5. *Checked*: the landing and the survivors' schedule, every robot in it (the lost one only
-   waits), replayed by the tick rules from the world now, the lost robot's tiles counted for
-   the connectivity, to the tiles the takeover promises.
+7. *Checked*: all of it, every robot in it (the lost ones only wait), replayed by the tick
+   rules from the world at the loss, the fixed tiles counted for the connectivity, to the
+   tiles the takeover promises; where the survivors' tiles would leave the fixed ones apart,
+   the tiles picked there stay too and the rest is planned again (``ANCHORINGS`` times).
 """
 
 from __future__ import annotations
