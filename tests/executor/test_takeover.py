@@ -102,6 +102,11 @@ def test_the_survivors_goal_leaves_out_an_empty_leaf_next_to_the_lost_robot():
     assert bridged is not None
     assert [ws.cell(c) for c in cells_of(bridged[0])] == [(0, 2), (1, 2)]
     assert [ws.cell(c) for c in bridged[1]] == [(0, 0), (0, 1)]
+    # Parting the goal: its largest piece, grown by a tile that touches it to the size.
+    parted = survivors_goal(ws, goal, [ws.index((0, 1))], goal | 1 << ws.index((1, 0)))
+    assert parted is not None
+    assert [ws.cell(c) for c in cells_of(parted[0])] == [(0, 0), (1, 0)]
+    assert [ws.cell(c) for c in parted[1]] == [(0, 2)]
     # Walled in, off the goal: no goal keeps it.
     walled = Workspace(3, 3, frozenset({(1, 2), (2, 1)}))
     assert survivors_goal(walled, goal, [walled.index((2, 2))], tiles) is None
