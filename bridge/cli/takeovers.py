@@ -56,6 +56,23 @@ def lose_argument(text: str) -> dict[int, int]:
     return losses
 
 
+def check_lose_flags(args: argparse.Namespace, zenoh: bool) -> None:
+    """Refuse, before any work, a ``--lose`` the run cannot honour: with robots over Zenoh (a
+    real robot is lost by itself), on a resumed run, or naming a robot the run does not have."""
+    from tilebots.bridge.cli.errors import CommandError
+
+    lose = getattr(args, "lose", None)
+    if lose is None:
+        return
+    if zenoh or getattr(args, "resume", None):
+        raise CommandError(
+            "--lose: simulated robots only (not with --zenoh, --journal or --resume)"
+        )
+    unfit = check_losses(lose, args.robots)
+    if unfit is not None:
+        raise CommandError(unfit)
+
+
 def check_losses(losses: dict[int, int] | None, robots: int) -> str | None:
     """Why ``--lose`` does not fit the run (``None``: it does)."""
     for robot in losses or {}:

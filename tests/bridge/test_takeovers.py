@@ -80,8 +80,18 @@ def test_a_robot_lost_carrying_stops_the_run_with_one_line_and_the_actions_logge
     ],
 )
 def test_a_bad_lose_is_one_line_and_no_log(row, capsys, lose, says):
-    log = row / "actions.jsonl"
-    code = run(row, "--lose", lose, "--action-log", str(log))
+    log, schedule = row / "actions.jsonl", row / "schedule.json"
+    code = run(row, "--lose", lose, "--action-log", str(log), "--schedule-out", str(schedule))
     err = capsys.readouterr().err
     assert code == 2 and says in err and len(err.strip().splitlines()) == 1
-    assert "Traceback" not in err and not log.exists()
+    assert "Traceback" not in err and not log.exists() and not schedule.exists()
+
+
+def test_lose_with_robots_over_zenoh_is_refused_before_any_work(row, capsys):
+    schedule = row / "schedule.json"
+    code = run(row, "--lose", "0:3", "--zenoh", "--schedule-out", str(schedule))
+    err = capsys.readouterr().err
+    assert code == 2 and err.strip() == (
+        "tilebots: error: --lose: simulated robots only (not with --zenoh, --journal or --resume)"
+    )
+    assert not schedule.exists()
