@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import random
+import statistics
 import time
 from collections import Counter
 from collections.abc import Sequence
@@ -126,6 +127,8 @@ def print_lost_robots(maps: Sequence[tuple[str, Problem, Plan]], runs: int) -> N
     outcomes: Counter[str] = Counter()
     families: dict[str, Counter[str]] = {}
     violations = 0
+    spent: list[float] = []
+    """The processor time of every takeover that went on."""
     on_goal = [0, 0]
     """Runs whose lost robot held goal cells only: [goal not reached, goal reached]."""
     began = time.process_time()
@@ -147,6 +150,7 @@ def print_lost_robots(maps: Sequence[tuple[str, Problem, Plan]], runs: int) -> N
             [log],
             takeover=TakeoverSettings(execution=ExecutionSettings(robots=case.robots)),
         )
+        spent += [t.cpu_seconds for t in outcome.takeovers if t.status.goes_on]
         kind = outcome.outcome.value
         if outcome.outcome is RunOutcome.STOPPED:
             kind = f"stopped: {_why(outcome.message)}"
@@ -180,6 +184,9 @@ def print_lost_robots(maps: Sequence[tuple[str, Problem, Plan]], runs: int) -> N
     for kind, count in outcomes.most_common():
         print(f"    {count:4d}  {kind}")
     print(f"    action logs replayed: {violations} with a violation (goal: 0)")
+    if spent:
+        print(f"    a takeover that went on took {statistics.median(spent):.3f} s CPU (median of "
+              f"{len(spent)}; the longest {max(spent):.3f} s)")  # fmt: skip
 
 
 def _why(message: str) -> str:

@@ -31,6 +31,7 @@ In order:
 from __future__ import annotations
 
 import enum
+import time
 from collections import Counter
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -121,6 +122,9 @@ class Takeover:
     moves: tuple[Move, ...] = ()
     dropped: tuple[Cell, ...] = ()
     result: ExecutionResult | None = None
+    cpu_seconds: float = 0.0
+    """The processor time the takeover took (this process: segments scheduled by forked
+    workers not counted); for measuring, never for deciding."""
 
 
 def take_over(
@@ -140,6 +144,7 @@ def take_over(
     there is no way on. ``also_lost``: the other robots lost (before, or at the same time),
     each with the step it was lost in; they stand where they are, as the lost one does."""
     workspace = problem.workspace
+    began = time.process_time()
     before = remains(workspace, graph, start, done, lost, in_flight)
     situation = before.situation
     cell = workspace.cell(situation.cells[lost])
@@ -269,6 +274,7 @@ def take_over(
         moves,
         dropped_cells,
         result,
+        time.process_time() - began,
     )
 
 
