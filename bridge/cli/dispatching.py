@@ -13,6 +13,13 @@ import argparse
 from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli.errors import CommandError
+from tilebots.bridge.cli.takeovers import (
+    add_lose_argument,
+    check_losses,
+    dispatch_run,
+    takeover_figures,
+    takeover_lines,
+)
 from tilebots.maps.atomic import Output
 
 if TYPE_CHECKING:
@@ -67,6 +74,7 @@ def add_dispatch_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="write one JSON line per action carried out (docs/formats.md, 'Action log')",
     )
+    add_lose_argument(group)
 
 
 def delays_argument(text: str) -> DelaySpec:
@@ -80,7 +88,7 @@ def delays_argument(text: str) -> DelaySpec:
 
 def dispatch_wanted(args: argparse.Namespace) -> bool:
     """Whether the run is dispatched (any of the options given)."""
-    given = ("dispatch", "delays", "action_log")
+    given = ("dispatch", "delays", "action_log", "lose")
     return getattr(args, "reorder", False) or any(getattr(args, n, None) is not None for n in given)
 
 
@@ -113,15 +121,12 @@ def drive_dispatched(
     as the report shows it and the dispatch's own figures (``dispatch`` in the report)."""
     from dataclasses import replace
 
-    from tilebots.executor.core.events import Finished, RunStatus
     from tilebots.executor.core.observers import Observers
     from tilebots.executor.dispatch.actionlog import ActionLog
     from tilebots.executor.dispatch.delays import NO_DELAYS, Delays, DelaySpecError
     from tilebots.executor.dispatch.dispatcher import (
         DispatchMode,
         DispatchSettings,
-        DispatchStatus,
-        dispatch,
     )
     from tilebots.executor.dispatch.simulation import SimulatedFleet
     from tilebots.executor.driving import run_started
@@ -134,21 +139,20 @@ def drive_dispatched(
         delays = Delays(spec, args.delay_seed, schedule.robots)
     except DelaySpecError as error:
         raise CommandError(str(error)) from None
+    lose = getattr(args, "lose", None)
+    unfit = check_losses(lose, schedule.robots)
+    if unfit is not None:
+        raise CommandError(unfit)
     graph = run_graph(schedule, args.durations)
     mode = DispatchMode(args.dispatch or "lockstep")
     log = ActionLog()
     audience = Observers([*observers, log])
     audience.emit(run_started(problem, plan, schedule, args.durations, args.run_id))
-    outcome = dispatch(
-        graph,
-        SimulatedFleet(schedule.starts, delays.seconds),
-        audience,
-        DispatchSettings(mode=mode, reorder=args.reorder),
-        assignments=result.assignments,
-    )
-    if outcome.status is DispatchStatus.ROBOT_LOST:
-        # No take-over here: the run ends, and the observers are told so.
-        audience.emit(Finished(outcome.last_tick, RunStatus.ROBOT_FAILED, outcome.message))
+    fleet = SimulatedFleet(schedule.starts, delays.seconds, lose_on=lose)
+    settings = DispatchSettings(mode=mode, reorder=args.reorder)
+    taken = dispatch_run(problem, plan, result, fleet, audience, settings, args.durations,
+                         result.assignments)  # fmt: skip
+    outcome = taken.dispatched
     if args.action_log is not None:
         log.write(args.action_log, inputs)
     figures = {
@@ -163,16 +167,18 @@ def drive_dispatched(
         "following_moves": graph.following,
         "switches": outcome.switches,
     }
+    if lose is not None or taken.takeovers:
+        figures |= takeover_figures(taken)
     dropped = tuple(audience.dropped)
-    if outcome.status is DispatchStatus.FINISHED:
+    if taken.finished:
         return replace(result, dropped_observers=dropped), figures
-    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=outcome.message)
+    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=taken.message)
     return replace(failed, dropped_observers=dropped), figures
 
 
 def dispatch_line(figures: dict) -> str:
     """The report's line of a dispatched run."""
-    return (
+    line = (
         f"dispatch: {figures['mode']}, delays {figures['delays']} (seed {figures['delay_seed']}): "
         f"{figures['seconds']:.2f} s on the {figures.get('clock', 'virtual')} clock for "
         f"{figures['planned_seconds']:g} s "
@@ -180,3 +186,4 @@ def dispatch_line(figures: dict) -> str:
         f"{figures['following_moves']} following moves serialised"
         + (f", {figures['switches']} cells passed first" if figures["switches"] else "")
     )
+    return "\n".join([line, *takeover_lines(figures)])
