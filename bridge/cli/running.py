@@ -359,8 +359,8 @@ def report_run(
     extra = {} if dispatched is None else {"dispatch": dispatched}
     if args.json:
         chosen = {} if objective is None else {"objective": objective}
-        print(json.dumps(report_json(result, moves) | {"run_id": args.run_id} | files | chosen | extra),
-              file=report_stream(args))  # fmt: skip
+        report = report_json(result, moves) | {"run_id": args.run_id} | files | chosen | extra
+        print(json.dumps(report), file=report_stream(args))
     else:
         lines = report_lines(result, moves, args.schedule_out, args.run_id)
         lines += [] if dispatched is None else [dispatch_line(dispatched)]
@@ -429,7 +429,7 @@ def resume_run(args: argparse.Namespace) -> int:
         network=network, epoch=record.epoch + 1, resumed=record,
     )  # fmt: skip
     figures = getattr(args, "dispatch_report", None)  # a run at the robots' own pace
-    return report_run(args, result, len(plan.moves), journal, figures)
+    return report_run(args, result, len(plan.moves), journal, dispatched=figures)
 
 
 RESUME_MATCHED = {

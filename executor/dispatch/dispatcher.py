@@ -8,9 +8,14 @@ Two modes, on the same fleet and so on the same durations:
   done, the robot holds fewer than ``queue`` unfinished orders, and every step of another robot
   it waits for (``ActionGraph.waits``) is acknowledged done. Nothing else waits.
 - ``LOCKSTEP``: tick by tick. At tick ``t`` every step that starts on ``t`` in the schedule
-  (its first tick) is sent, together; the tick ends when every step that ends on ``t`` is
-  acknowledged done. A step of ``d`` ticks is sent at the start of its first tick, as the
-  schedule has it, so with no delays both modes take the schedule's makespan.
+  (its first tick) is sent, together, but for a step that waits for another robot's step
+  still under way (a following move: a robot enters the cell another leaves on the tick;
+  with longer actions, one begun while what it waits for goes on), which goes when that is
+  done, as physical robots need; the tick ends when every step that ends on ``t`` is
+  acknowledged done. A tick in which no robot acts takes no time. So lockstep has every
+  dependency of ADG and the ticks besides: on the same durations ADG is never slower, and
+  with no delays lockstep takes the makespan but for the following moves (and ticks of
+  waits alone).
 
 Every order sent is told as :class:`ActionSent`, every acknowledgement as :class:`ActionDone`
 and then as the usual :class:`RobotMoved` / :class:`TilePicked` / :class:`TilePlaced` (its tick
@@ -279,16 +284,33 @@ class _Dispatch:
             if step.node not in self.done:
                 starting.setdefault(step.planned_start, []).append(step.node)
                 ending.setdefault(step.tick, []).append(step.node)
+        # Steps whose tick has come but which wait for another robot's step still under way:
+        # a following move (its exit on the same tick), or a step of a longer action begun
+        # while one it waits for goes on. Perfect lockstep would send them with the tick, and
+        # physical robots would share a cell for part of a step: they go when that is done.
+        held: list[int] = []
         for tick in range(1, self.graph.makespan + 1):
-            nodes = starting.get(tick, [])
-            for node in nodes:
-                step = self.graph.steps[node]
-                self.next[step.robot] += 1
-                self.flying[step.robot].append(node)
-            self.send(nodes)
+            held += starting.get(tick, [])
+            self.send_ready(held)
             while any(node not in self.done for node in ending.get(tick, ())):
                 self.collect()
                 self.check_stop(stop)
+                self.send_ready(held)
+
+    def send_ready(self, held: list[int]) -> None:
+        """Send the steps of ``held`` whose dependencies are done (``held`` keeps the rest)."""
+        ready = [node for node in held if not self.missing[node]]
+        for node in held:
+            if self.missing[node]:
+                self.tell_waiting(node)
+        if not ready or not self.sending:
+            return
+        held[:] = [node for node in held if self.missing[node]]
+        for node in ready:
+            step = self.graph.steps[node]
+            self.next[step.robot] += 1
+            self.flying[step.robot].append(node)
+        self.send(ready)
 
     # -- sending and acknowledgements ---------------------------------------------------
 

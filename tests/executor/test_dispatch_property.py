@@ -59,26 +59,24 @@ def test_every_dispatched_run_keeps_every_rule_at_every_instant():
             _, text = run_logged(graph, schedule, delays, DispatchMode.ADG, reorder=True)
             assert check_action_log(text, schedule.starts, tiles, goal) == [], (seed, spec)
             lockstep, text = run_logged(graph, schedule, delays, DispatchMode.LOCKSTEP)
-            if not graph.following:
-                # A following move is safe only in perfect lockstep: the replay rightly finds
-                # the entering robot in a cell the leaving one still holds.
-                assert check_action_log(text, schedule.starts, tiles, goal) == [], (seed, spec)
-                assert adg.seconds <= lockstep.seconds + 1e-9, (seed, spec)
+            # Lockstep too waits for a step under way that a step of the tick depends on (a
+            # following move): it keeps the rules, and ADG has no dependency it lacks.
+            assert check_action_log(text, schedule.starts, tiles, goal) == [], (seed, spec)
+            assert adg.seconds <= lockstep.seconds + 1e-9, (seed, spec)
             runs += 1
     assert runs >= 100
 
 
-def test_a_following_move_breaks_the_rules_in_lockstep_and_is_serialised_under_adg():
-    # Lockstep with a following move: robot 0 enters (0,1) while robot 1 is leaving it.
+def test_a_following_move_is_serialised_in_both_modes():
+    # Robot 0 enters (0,1) on the tick robot 1 leaves it: physical robots cannot share the
+    # cell, so both modes send robot 0's move once robot 1's is done (two action times).
     ticks = ((Action(0, ActionKind.MOVE, (0, 1)), Action(1, ActionKind.MOVE, (0, 2))),)
     schedule = Schedule("row", ((0, 0), (0, 1)), ticks)
     graph = build_graph(schedule)
+    assert graph.following == 1
     delays = Delays(parse_delays("none"), 0, 2)
     tiles = [(0, 0), (0, 1), (0, 2)]
-    _, text = run_logged(graph, schedule, delays, DispatchMode.LOCKSTEP)
-    assert check_action_log(text, schedule.starts, tiles) == [
-        "action 1: robot 0 enters (0, 1), held by another"
-    ]
-    adg, text = run_logged(graph, schedule, delays, DispatchMode.ADG)
-    assert check_action_log(text, schedule.starts, tiles) == [] and adg.seconds == 2.0
-
+    for mode in DispatchMode:
+        result, text = run_logged(graph, schedule, delays, mode)
+        assert check_action_log(text, schedule.starts, tiles) == [], mode
+        assert result.seconds == 2.0, mode

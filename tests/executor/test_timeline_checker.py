@@ -455,12 +455,12 @@ def test_a_move_of_two_ticks_into_a_cell_still_being_left_fails_in_lockstep():
 # -- logs of the dispatcher ------------------------------------------------------------------------
 
 
-def test_every_log_of_the_dispatcher_passes_under_adg_and_in_lockstep_without_following_moves():
+def test_every_log_of_the_dispatcher_passes_in_both_modes_with_following_moves_too():
     # The dispatcher's own logs (the --action-log text) on seeded delays, both modes on the
-    # same draws: ADG keeps every rule at every instant, moves of 2 ticks too. Lockstep does
-    # with unit durations unless the schedule has a following move; with moves of 2 ticks it
-    # breaks "cell held" also without one (an entry starts while the exit before it still runs;
-    # measured: 9 of 15 such runs).
+    # same draws, moves of 2 ticks too: every rule kept at every instant. Lockstep holds a
+    # step of the tick back while a step it waits for is under way (a following move, or an
+    # entry begun while a longer exit runs), as physical robots need; perfect lockstep would
+    # break "cell held" there (the lockstep logs of test_a_lockstep_log_passes_exactly_...).
     seen: dict[tuple, int] = {}
     for durations in ((1, 1, 1), (2, 1, 1)):
         for family in sorted(FAMILIES):
@@ -485,11 +485,9 @@ def test_every_log_of_the_dispatcher_passes_under_adg_and_in_lockstep_without_fo
                     problems = check_text(log.text(), board, planned_steps(document))
                     case = (family, seed, durations, mode.value, [str(p) for p in problems[:1]])
                     following = following_moves(document) > 0
-                    if mode is DispatchMode.ADG or (durations == (1, 1, 1) and not following):
-                        assert problems == [], case
-                    elif following:
-                        assert problems and problems[0].rule == "cell held", case
+                    assert problems == [], case
                     key = (durations, mode.value, following, bool(problems))
                     seen[key] = seen.get(key, 0) + 1
-    assert seen[((1, 1, 1), "adg", False, False)] and seen[((1, 1, 1), "adg", True, False)]
-    assert seen[((1, 1, 1), "lockstep", True, True)], seen
+    for mode in ("adg", "lockstep"):
+        assert seen[((1, 1, 1), mode, False, False)] and seen[((1, 1, 1), mode, True, False)]
+        assert seen.get(((2, 1, 1), mode, True, False)), seen
