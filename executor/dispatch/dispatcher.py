@@ -359,9 +359,11 @@ class _Dispatch:
             return set()
         if not completions:
             waiting = sorted(r for r, flying in enumerate(self.flying) if flying)
+            timeout = self.settings.timeout
+            # A fleet that gives up with no timeout asked of it (it has nothing more to tell).
+            within = "" if timeout is None else f" within {timeout:g} s"
             raise _Stop(DispatchStatus.ROBOT_FAILED,
-                        f"robot {waiting[0]}: no acknowledgement within "
-                        f"{self.settings.timeout:g} s")  # fmt: skip
+                        f"robot {waiting[0]}: no acknowledgement{within}")  # fmt: skip
         freed: set[int] = set()
         for completion in completions:
             freed |= self.take(completion)

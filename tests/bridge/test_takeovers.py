@@ -23,10 +23,12 @@ def row(tmp_path):
 
 
 def run(folder, *options):
-    """The exit status of `tilebots run` on the row map, GLC's plan, robots on given starts."""
+    """The exit status of `tilebots run` on the row map, GLC's plan (``--objective total``:
+    not the plan of the shortest schedule), robots on given starts."""
     try:
         return main(["run", str(folder / "row.map"), "--planner", "glc", "--robots", "2",
-                     "--start", "1,2", "--start", "1,1", "--quiet", *options])  # fmt: skip
+                     "--objective", "total", "--start", "1,2", "--start", "1,1", "--quiet",
+                     *options])  # fmt: skip
     except SystemExit as usage:
         return usage.code
 
