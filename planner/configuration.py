@@ -135,6 +135,11 @@ RING_ROWS = np.array([dr for dr, _ in RING], dtype=np.intp)
 RING_COLS = np.array([dc for _, dc in RING], dtype=np.intp)
 
 
+# Up to this many tiles a leaf is told by walking over the tiles (a few microseconds per tile
+# asked); larger structures label the empty space once with numpy instead.
+SMALL_STRUCTURE = 64
+
+
 class LeafTest:
     """Whether tiles of one connected structure are leaves (``S - {P}`` connected), asked
     tile by tile: an answer costs a look at the tile's ring of eight cells, and at most once
@@ -160,9 +165,23 @@ class LeafTest:
         # Bytes, not bit tests: on a large workspace every test of a bit of a big int costs a
         # pass over the whole int.
         self.tiles = bits.to_bytes((workspace.size + 7) // 8, "little")
+        self.small = bits.bit_count() <= SMALL_STRUCTURE
         self._labels: tuple[int, int, np.ndarray] | None = None
 
     def __call__(self, cell: int) -> bool:
+        pattern = self._pattern(cell)
+        if RING_JOINED[pattern]:
+            return True
+        if self.small:
+            return self._walk_joins(cell)
+        gaps = [int(k) for k in RING_GAPS[pattern] if k >= 0]
+        row, col = divmod(cell, self.workspace.width)
+        top, left, labels = self._gap_labels()
+        found = {int(labels[row - top + RING[k][0], col - left + RING[k][1]]) for k in gaps}
+        return len(found) == len(gaps)
+
+    def _pattern(self, cell: int) -> int:
+        """The ring of ``cell`` as a bit pattern (bit ``k``: a tile at ``RING[k]``)."""
         workspace, tiles = self.workspace, self.tiles
         height, width = workspace.height, workspace.width
         row, col = divmod(cell, width)
@@ -172,17 +191,44 @@ class LeafTest:
             index = r * width + c
             if 0 <= r < height and 0 <= c < width and tiles[index >> 3] >> (index & 7) & 1:
                 pattern |= 1 << k
-        gaps = [int(k) for k in RING_GAPS[pattern] if k >= 0]
-        if not gaps:
-            return True
-        top, left, labels = self._gap_labels()
-        found = {int(labels[row - top + RING[k][0], col - left + RING[k][1]]) for k in gaps}
-        return len(found) == len(gaps)
+        return pattern
+
+    def _walk_joins(self, cell: int) -> bool:
+        """Whether the tiles beside ``cell`` are joined over the other tiles: a walk from one
+        of them that stops once it has met them all (on a small structure a few dozen set
+        operations, far cheaper than labelling the empty space with numpy)."""
+        tiles, neighbours = self.tiles, self.workspace.neighbours
+        beside = [nb for nb in neighbours[cell] if tiles[nb >> 3] >> (nb & 7) & 1]
+        wanted = set(beside[1:])
+        seen = {cell, beside[0]}
+        stack = [beside[0]]
+        while stack and wanted:
+            for nb in neighbours[stack.pop()]:
+                if nb not in seen and tiles[nb >> 3] >> (nb & 7) & 1:
+                    seen.add(nb)
+                    wanted.discard(nb)
+                    stack.append(nb)
+        return not wanted
 
     def first(self, cells: list[int]) -> int | None:
-        """The first of the tiles ``cells`` that is a leaf (``None``: none is), all asked at
-        once with numpy; the empty space is labelled only if a tile before the first leaf
-        the rings settle needs it."""
+        """The first of the tiles ``cells`` that is a leaf (``None``: none is): on a small
+        structure tile by tile (:meth:`first_walked`), else all at once with numpy
+        (:meth:`first_labelled`); both give the same answer."""
+        if self.small:
+            return self.first_walked(cells)
+        return self.first_labelled(cells)
+
+    def first_walked(self, cells: list[int]) -> int | None:
+        """:meth:`first` tile by tile: each tile's ring, and where the ring does not settle
+        it a walk over the other tiles (:meth:`_walk_joins`)."""
+        for cell in cells:
+            if RING_JOINED[self._pattern(cell)] or self._walk_joins(cell):
+                return cell
+        return None
+
+    def first_labelled(self, cells: list[int]) -> int | None:
+        """:meth:`first` with numpy: all rings at once; the empty space is labelled only if
+        a tile before the first leaf the rings settle needs it."""
         if not cells:
             return None
         workspace = self.workspace

@@ -15,7 +15,6 @@ import math
 import time
 from typing import Any
 
-import numpy as np
 from tilebots.planner.bounds import total_lower_bound
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.interface import (
@@ -89,12 +88,13 @@ class RRTStar(PlannerBase):
         near = tree.one_dropoff_away(config)
         parent, parent_edge, parent_cost = dad, edge, cost
         configs, costs = tree.configs, tree.costs
-        for other in near.tolist():
+        for other in near:
             other_config = configs[other]
             if single_bit(config.bits & ~other_config.bits) != robot:
                 continue  # the move from there would leave the robot elsewhere
             move = Move(single_bit(other_config.bits & ~config.bits), robot)
-            if check_move(other_config, move) is not None:
+            # Tree configurations are reached by valid moves from S0: connected.
+            if check_move(other_config, move, connected=True) is not None:
                 continue
             candidate = costs[other] + tree.edge_cost(other, (move,))
             if candidate < parent_cost:
@@ -111,7 +111,7 @@ class RRTStar(PlannerBase):
         robot: int,
         prefix: tuple[Move, ...],
         base: int,
-        near: np.ndarray,
+        near: list[int],
     ) -> bool:
         """Re-parent every node one valid dropoff from ``config`` that is cheaper through it.
 
@@ -119,7 +119,7 @@ class RRTStar(PlannerBase):
         the parent's own configuration) with the robot at ``robot``, at total cost ``base``."""
         changed = False
         configs, robots, costs = tree.configs, tree.robots, tree.costs
-        for other in near.tolist():
+        for other in near:
             other_config = configs[other]
             dropoff = single_bit(other_config.bits & ~config.bits)
             if dropoff != robots[other]:

@@ -23,6 +23,11 @@ from tilebots.planner.move import Move
 
 NO_ROBOT = -1
 
+INDEXED_TILES = 64
+"""Up to this many tiles the tree keeps an index of the configurations one tile short of each
+node (:meth:`Tree.one_dropoff_away` then reads a few buckets instead of scanning every node);
+above it the index would cost ``n`` entries a node and the scan serves."""
+
 
 @dataclass(frozen=True)
 class TreeSnapshot:
@@ -63,6 +68,14 @@ class Tree:
         self.goal_overlap: list[int] = []
         self.identity: dict[tuple[int, int], int] = {}
         self.goal_nodes: list[int] = []
+        # Zobrist keys: a configuration's key is the XOR of its cells' keys, so "node minus
+        # one cell" keys cost an XOR each. Fixed, not seeded: the index only finds nodes, and
+        # every hit is checked against the configuration, so collisions change nothing.
+        self.indexed = self.n <= INDEXED_TILES
+        self.cell_keys = np.random.default_rng(0).integers(
+            0, 2**63, size=workspace.size, dtype=np.int64
+        ).tolist()
+        self.short_of: dict[int, list[int]] = {}
         self.overlap_sum = 0
         self.rewires = 0
         self.add(root, NO_ROBOT if robot is None else robot, -1, (), 0)
@@ -83,6 +96,14 @@ class Tree:
             rows += r
             cols += c
         return rows / self.n, cols / self.n
+
+    def key(self, config: Configuration) -> int:
+        """The Zobrist key of ``config`` (the XOR of its cells' keys)."""
+        keys = self.cell_keys
+        key = 0
+        for cell in config.cells:
+            key ^= keys[cell]
+        return key
 
     def find(self, config: Configuration, robot: int) -> int | None:
         return self.identity.get((config.bits, robot))
@@ -111,6 +132,16 @@ class Tree:
         self.goal_overlap.append(overlap)
         self.overlap_sum += overlap
         self.identity[(config.bits, robot)] = node
+        if self.indexed:
+            keys = self.cell_keys
+            key = self.key(config)
+            short_of = self.short_of
+            for cell in config.cells:
+                bucket = short_of.get(key ^ keys[cell])
+                if bucket is None:
+                    short_of[key ^ keys[cell]] = [node]
+                else:
+                    bucket.append(node)
         if parent >= 0:
             self.children[parent].append(node)
         if config.bits == self.goal.bits:
@@ -196,10 +227,24 @@ class Tree:
             return None if score[best] == -np.inf else best
         return int(np.argmax(score))
 
-    def one_dropoff_away(self, config: Configuration) -> np.ndarray:
+    def one_dropoff_away(self, config: Configuration) -> list[int]:
         """Nodes whose configuration differs from ``config`` by one tile moved (all nodes
-        have ``n`` tiles, so: an overlap of ``n - 1``)."""
-        return np.flatnonzero(self.overlaps(config.bits) == self.n - 1)
+        have ``n`` tiles, so: an overlap of ``n - 1``), ascending.
+
+        Such a node is ``config`` minus a tile ``p`` plus a cell: it is in the index under
+        the key of ``config`` minus ``p``. Without the index, a scan of every node."""
+        wanted = self.n - 1
+        if not self.indexed:
+            return np.flatnonzero(self.overlaps(config.bits) == wanted).tolist()
+        keys, short_of, configs = self.cell_keys, self.short_of, self.configs
+        bits = config.bits
+        key = self.key(config)
+        found = set()
+        for cell in config.cells:
+            for node in short_of.get(key ^ keys[cell], ()):
+                if (configs[node].bits & bits).bit_count() == wanted:
+                    found.add(node)
+        return sorted(found)
 
     def snapshot(self) -> TreeSnapshot:
         best = self.best_goal()

@@ -68,6 +68,15 @@ def test_connectivity_and_leaves_match_networkx(case):
         order = [int(c) for c in rng.permutation(config.cells)]
         first = next(c for c in order if c in expected)
         assert LeafTest(ws, config.bits).first(order) == first
+        # Small structures walk over the tiles; larger ones label the empty space: the same.
+        labelled = LeafTest(ws, config.bits)
+        labelled.small = False
+        assert {c for c in config.cells if labelled(c)} == expected
+        assert labelled.first(order) == first
+        walked = LeafTest(ws, config.bits)
+        walked.small = True
+        assert {c for c in config.cells if walked(c)} == expected
+        assert walked.first(order) == first
         source = config.cells[0]
         lengths = nx.single_source_shortest_path_length(g, source)
         assert tile_distances(ws, config.bits, source) == lengths

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from itertools import pairwise
 
+import numpy as np
 import pytest
 from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.planner.configuration import Configuration
@@ -12,6 +13,7 @@ from tilebots.planner.interface import PlannerStatus
 from tilebots.planner.iterated import glc_planner, mwpm_planner
 from tilebots.planner.problem import Problem
 from tilebots.planner.rrt import RRTParameters, RRTStar
+from tilebots.planner.rrt.sampling import PolyominoSampler
 from tilebots.planner.rrt.tree import NO_ROBOT
 from tilebots.planner.termination import (
     Cancel,
@@ -79,6 +81,23 @@ def test_tree_invariants_and_valid_plan(rad, local):
     else:
         assert local == "mwpm" and result.status is PlannerStatus.TIMEOUT
     assert result.stats["nodes"] == len(planner.tree)
+
+
+def test_the_index_finds_the_nodes_one_dropoff_away_that_a_scan_finds():
+    problem = generated(seed=5)
+    planner = RRTStar(RRTParameters(max_nodes=600, seed=1))
+    planner.solve(problem)
+    tree = planner.tree
+    assert tree.indexed
+    region = tuple(c for c in range(problem.workspace.size) if problem.workspace.free[c])
+    sampler = PolyominoSampler(problem.workspace, region, len(problem.start), 0)
+    queries = [*tree.configs, *(sampler.sample() for _ in range(200))]
+    found = 0
+    for config in queries:
+        scanned = np.flatnonzero(tree.overlaps(config.bits) == tree.n - 1).tolist()
+        assert tree.one_dropoff_away(config) == scanned
+        found += len(scanned)
+    assert found > len(tree)  # the queries do have neighbours in the tree
 
 
 def test_best_cost_never_increases_and_is_reported():
