@@ -36,6 +36,8 @@ TARGETS = {
     "rrt* seeded 30 s": (None, None),
 }
 REFERENCE = (200, 1_000)
+# More rows from other benchmark modules: (args, folder) -> lines, printed after the table.
+SCALE_ROWS: list = []
 
 
 @dataclass(frozen=True)
@@ -151,4 +153,6 @@ def bench_scale(args: argparse.Namespace) -> int:
                     "ok" if seed is None or total <= seed else "MISS worse than its seed"
                 )
             print(row("rrt* seeded 30 s", side, n, found, extra), flush=True)
+        for rows in SCALE_ROWS:
+            print("\n".join(rows(args, Path(folder))), flush=True)
     return 0

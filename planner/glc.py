@@ -74,17 +74,24 @@ class _Grown:
     candidates: frozenset[int]
 
 
+# A GLC step with overlap: (S, G, the move, M, N).
+_Step = tuple[Configuration, Configuration, Move, frozenset[int], frozenset[int]]
+
+
 class GrowLargestComponent:
     """GLC as a local planner: ``step(S, G)`` returns the next move ``(P, D)``.
 
-    It remembers ``M`` and ``N`` of the configuration its last move leads to, so a walk's
-    next step extends them by the dropoff instead of finding the components of ``S & G``
-    again; any other question is answered from scratch, with the same result."""
+    It remembers its last move with ``M`` and ``N``, so a walk's next step extends them by
+    the dropoff instead of finding the components of ``S & G`` again; any other question is
+    answered from scratch, with the same result."""
 
     name = "glc"
 
     def __init__(self) -> None:
-        self._next: _Grown | None = None
+        # The last move and what led to it; its M and N are worked out only when the next
+        # step asks about the configuration it leads to (a walk does; RRT*'s extensions of
+        # one dropoff never do).
+        self._last: _Step | None = None
 
     def step(self, current: Configuration, target: Configuration) -> Move | None:
         if current.bits == target.bits or len(current) < 2:
@@ -112,9 +119,13 @@ class GrowLargestComponent:
 
     def _grow(self, current: Configuration, target: Configuration, overlap: int) -> Move | None:
         workspace = current.workspace
-        known = self._next
-        self._next = None
-        if known is not None and known.after == current.bits and known.target == target.bits:
+        last, self._last = self._last, None
+        known = None
+        if last is not None and last[1].bits == target.bits:
+            before, move = last[0], last[2]
+            if (before.bits & ~(1 << move.pickup)) | (1 << move.dropoff) == current.bits:
+                known = _follow(*last)
+        if known is not None:
             grown, candidates = known.component, known.candidates
         else:
             # M, and N: the cells of G - M adjacent to M (never in S: such a tile would
@@ -129,13 +140,13 @@ class GrowLargestComponent:
         if not candidates or not outside:
             return None
         ordered = sorted(candidates)
-        block = workspace.geodesic_block(outside, ordered)
-        order = np.argsort(block.min(axis=1), kind="stable").tolist()
+        nearest = workspace.nearest_distances(outside, ordered)
+        order = np.argsort(nearest, kind="stable").tolist()
         found = current.first_leaf(np.asarray(outside)[order].tolist())
         if found is None:
             return None
-        move = Move(found, ordered[int(np.argmin(block[outside.index(found)]))])
-        self._next = _follow(current, target, move, grown, candidates)
+        move = Move(found, ordered[int(np.argmin(workspace.distances_from(found, ordered)))])
+        self._last = (current, target, move, grown, candidates)
         return move
 
 

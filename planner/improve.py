@@ -30,6 +30,7 @@ from typing import Any
 
 from tilebots.planner.astar import SearchResult, SearchStatus
 from tilebots.planner.bounds import total_lower_bound
+from tilebots.planner.configuration import Configuration
 from tilebots.planner.cost import sequence_cost, step_cost
 from tilebots.planner.interface import (
     Planner,
@@ -98,14 +99,24 @@ class _Trace:
         self.moves = moves
         configs = [self.problem.start]
         robots: list[int | None] = [self.problem.robot_start]
-        costs = []
-        config, robot = self.problem.start, self.problem.robot_start
-        for move in moves:
-            costs.append(sum(step_cost(config, robot, move)))
-            config = config.moved(move.pickup, move.dropoff)
-            robot = move.dropoff
-            configs.append(config)
-            robots.append(robot)
+        costs: list[int] = []
+        _walk(configs, robots, costs, moves)
+        self.configs, self.robots, self.costs = configs, robots, costs
+        self.total = sum(costs)
+
+    def splice(self, i: int, j: int, window: tuple[Move, ...]) -> None:
+        """Moves ``i .. j-1`` replaced by ``window``, which ends in the same configuration:
+        only the window and the next move's pickup walk are costed again (a whole new
+        trace costs a walk per move: seconds on a plan of thousands of moves)."""
+        configs, robots, costs = self.configs[: i + 1], self.robots[: i + 1], self.costs[:i]
+        _walk(configs, robots, costs, window)
+        assert configs[-1].bits == self.configs[j].bits  # a window ends where the old one did
+        if j < len(self.moves):
+            costs.append(sum(step_cost(configs[-1], robots[-1], self.moves[j])))
+            configs.extend(self.configs[j + 1 :])
+            robots.extend(self.robots[j + 1 :])
+            costs.extend(self.costs[j + 1 :])
+        self.moves = self.moves[:i] + window + self.moves[j:]
         self.configs, self.robots, self.costs = configs, robots, costs
         self.total = sum(costs)
 
@@ -122,6 +133,23 @@ class _Trace:
         for move in self.moves[i:j]:
             cells |= 1 << move.pickup | 1 << move.dropoff
         return cells
+
+
+def _walk(
+    configs: list[Configuration],
+    robots: list[int | None],
+    costs: list[int],
+    moves: tuple[Move, ...],
+) -> None:
+    """Append the states after ``moves`` (from the last of ``configs`` and ``robots``) and
+    the step cost of each move."""
+    config, robot = configs[-1], robots[-1]
+    for move in moves:
+        costs.append(sum(step_cost(config, robot, move)))
+        config = config.moved(move.pickup, move.dropoff)
+        robot = move.dropoff
+        configs.append(config)
+        robots.append(robot)
 
 
 def grow(workspace: Workspace, cells: int, rings: int) -> int:
@@ -225,7 +253,7 @@ class Improver:
                 gave_up |= not complete
             else:
                 before = trace.total
-                trace.set(trace.moves[:i] + found.moves + trace.moves[j:])
+                trace.splice(i, j, found.moves)
                 assert trace.total == before - old + found.cost  # the splice is exact
                 accepted += 1
                 history.append([windows, trace.total])

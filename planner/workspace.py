@@ -218,11 +218,7 @@ class Workspace:
             grown = np.empty_like(frontier)
             while missing > 0:
                 level += 1
-                grown[0] = 0
-                grown[1:] = frontier[:-1]
-                grown[:-1] |= frontier[1:]
-                grown[:, 1:] |= frontier[:, :-1]
-                grown[:, :-1] |= frontier[:, 1:]
+                _spread(frontier, grown)
                 grown &= unreached
                 unreached ^= grown
                 frontier, grown = grown, frontier
@@ -248,11 +244,92 @@ class Workspace:
         self, sources: tuple[int, ...], targets: tuple[int, ...]
     ) -> tuple[int, int, int]:
         """``(source, target, distance)`` of the geodesically closest pair; ties go to the
-        first source, then the first target, in the order given (ascending cells)."""
-        block = self.geodesic_block(sources, targets)
-        flat = int(np.argmin(block))
-        i, j = divmod(flat, len(targets))
-        return sources[i], targets[j], int(block[i, j])
+        first source, then the first target, in the order given (ascending cells).
+
+        The first source nearest to any target, then the first target at that distance
+        from it: the first minimum of the block in row-major order, from one search from
+        all targets and one row instead of the block."""
+        if self._answers(sources, targets):
+            block = self.geodesic_block(sources, targets)
+            i, j = divmod(int(np.argmin(block)), len(targets))
+            return sources[i], targets[j], int(block[i, j])
+        nearest = self.nearest_distances(sources, targets)
+        i = int(np.argmin(nearest))
+        if nearest[i] >= UNREACHABLE:
+            return sources[0], targets[0], UNREACHABLE
+        row = self.distances_from(sources[i], targets)
+        j = int(np.argmin(row))
+        return sources[i], targets[j], int(row[j])
+
+    def _answers(self, *cells: tuple[int, ...]) -> bool:
+        """Whether the full matrix or the last :meth:`geodesic_among` holds every distance
+        among ``cells`` (then a block costs no BFS)."""
+        if self._full is not None:
+            return True
+        if self._among is None:
+            return False
+        position = self._among[0]
+        return all(bool((position[np.asarray(group, dtype=np.intp)] >= 0).all()) for group in cells)
+
+    def distances_from(self, source: int, targets: tuple[int, ...]) -> np.ndarray:
+        """``geodesic_block((source,), targets)[0]``: from the known distances, or one BFS
+        row from ``source`` (never a row per target)."""
+        if self._answers((source,), targets):
+            return self.geodesic_block((source,), targets)[0]
+        return self.geodesic_row(source)[np.asarray(targets, dtype=np.intp)]
+
+    @cached_property
+    def _free_grid(self) -> np.ndarray:
+        return np.asarray(self.free, dtype=bool).reshape(self.height, self.width)
+
+    def nearest_distances(self, sources: tuple[int, ...], targets: tuple[int, ...]) -> np.ndarray:
+        """For each of ``sources``, the geodesic distance to the nearest of ``targets``
+        (``geodesic_block(sources, targets).min(axis=1)``; ``targets`` not empty).
+
+        From the known distances where they hold all of them (the full matrix of a small
+        workspace, the last :meth:`geodesic_among`: GLC's plan from ``S0`` to ``G``); else a
+        search of free space from all the targets at once, level by level on a grid of
+        booleans, that stops once every source is reached: one search instead of a BFS row
+        per target or source (RRT*'s steps toward random samples)."""
+        if self._answers(sources, targets):
+            return self.geodesic_block(sources, targets).min(axis=1)
+        source_index = np.asarray(sources, dtype=np.intp)
+        target_index = np.asarray(targets, dtype=np.intp)
+        free = self._free_grid
+        out = np.full(len(source_index), UNREACHABLE, dtype=np.int32)
+        frontier = np.zeros_like(free)
+        frontier.flat[target_index] = True
+        frontier &= free  # a target on an obstacle reaches nothing
+        unreached = free & ~frontier
+        flat = frontier.reshape(-1)
+        pending = np.flatnonzero(flat[source_index] == 0)
+        out[flat[source_index]] = 0
+        grown = np.empty_like(frontier)
+        level = 0
+        while len(pending):
+            level += 1
+            _spread(frontier, grown)
+            grown &= unreached
+            unreached ^= grown
+            frontier, grown = grown, frontier
+            flat = frontier.reshape(-1)
+            hit = flat[source_index[pending]]
+            if hit.any():
+                out[pending[hit]] = level
+                pending = pending[~hit]
+            elif not flat.any():
+                break  # the rest is unreachable
+        return out
+
+
+def _spread(frontier: np.ndarray, out: np.ndarray) -> None:
+    """``out`` = the cells edge-adjacent to those of ``frontier``, a grid of rows and columns
+    (of booleans, or of bit words with one bit per search)."""
+    out[0] = 0
+    out[1:] = frontier[:-1]
+    out[:-1] |= frontier[1:]
+    out[:, 1:] |= frontier[:, :-1]
+    out[:, :-1] |= frontier[:, 1:]
 
 
 def _as_distances(matrix: np.ndarray) -> np.ndarray:

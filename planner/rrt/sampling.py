@@ -18,32 +18,37 @@ class PolyominoSampler:
         self.workspace = workspace
         self.region = region
         self.region_bits = mask_of(region, workspace.size)
+        # Flags, not bits of a big int: on a large workspace every bit test or set on one
+        # costs a pass over the whole int.
+        allowed = bytearray(workspace.size)
+        for cell in region:
+            allowed[cell] = 1
+        self.allowed = bytes(allowed)
         self.n = n
         self.random = random.Random(seed)
 
     def sample(self) -> Configuration:
         neighbours = self.workspace.neighbours
-        allowed = self.region_bits
+        allowed = self.allowed
         draw = self.random.random
         # The region is one connected component of at least n cells, so growth never runs
         # out of frontier before n tiles.
         seed = self.region[int(draw() * len(self.region))]
-        shape = 1 << seed
-        frontier = [nb for nb in neighbours[seed] if allowed >> nb & 1]
-        known = shape
+        cells = [seed]
+        frontier = [nb for nb in neighbours[seed] if allowed[nb]]
+        known = bytearray(len(allowed))
+        known[seed] = 1
         for nb in frontier:
-            known |= 1 << nb
-        size = 1
-        while size < self.n and frontier:
+            known[nb] = 1
+        while len(cells) < self.n and frontier:
             index = int(draw() * len(frontier))
             cell = frontier[index]
             frontier[index] = frontier[-1]
             frontier.pop()
-            shape |= 1 << cell
-            size += 1
+            cells.append(cell)
             for nb in neighbours[cell]:
-                flag = 1 << nb
-                if allowed & flag and not known & flag:
-                    known |= flag
+                if allowed[nb] and not known[nb]:
+                    known[nb] = 1
                     frontier.append(nb)
-        return Configuration(self.workspace, shape)
+        cells.sort()
+        return Configuration(self.workspace, mask_of(cells, self.workspace.size), tuple(cells))

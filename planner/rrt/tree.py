@@ -14,6 +14,8 @@ choose-parent and rewire) are a handful of vectorised XOR/AND + popcount passes.
 
 from __future__ import annotations
 
+import heapq
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,6 +78,11 @@ class Tree:
             0, 2**63, size=workspace.size, dtype=np.int64
         ).tolist()
         self.short_of: dict[int, list[int]] = {}
+        # The goal never changes, so neither does a node's score toward it (Eq. 1): a heap of
+        # (-score, node) gives the best node not yet extended toward the goal, the oldest of
+        # equal ones, without a scan. Nodes extended toward it are dropped when they surface.
+        self.goal_centre = self.centre(goal)
+        self.toward_goal: list[tuple[float, int]] = []
         self.overlap_sum = 0
         self.rewires = 0
         self.add(root, NO_ROBOT if robot is None else robot, -1, (), 0)
@@ -121,7 +128,8 @@ class Tree:
                 [self.extended_to_goal, np.zeros(grow, dtype=bool)]
             )
         self.words[:, node] = self.as_words(config.bits)
-        self.centre_rows[node], self.centre_cols[node] = self.centre(config)
+        row, col = self.centre(config)
+        self.centre_rows[node], self.centre_cols[node] = row, col
         self.configs.append(config)
         self.robots.append(robot)
         self.parents.append(parent)
@@ -131,6 +139,7 @@ class Tree:
         overlap = config.overlap(self.goal)
         self.goal_overlap.append(overlap)
         self.overlap_sum += overlap
+        heapq.heappush(self.toward_goal, (-self.goal_score(row, col, overlap), node))
         self.identity[(config.bits, robot)] = node
         if self.indexed:
             keys = self.cell_keys
@@ -206,9 +215,29 @@ class Tree:
             overlap += np.bitwise_count(words[word, :count] & query[word])
         return overlap
 
+    def goal_score(self, row: float, col: float, overlap: int) -> float:
+        """Eq. 1's h toward the goal of a node centred at ``(row, col)``, rounded step by
+        step as :meth:`nearest`'s numpy passes round it (so both rank nodes alike)."""
+        goal_row, goal_col = self.goal_centre
+        distance = row - goal_row
+        distance = distance * distance
+        across = col - goal_col
+        distance = distance + across * across
+        return (overlap + 1.0) / math.sqrt(max(distance, 0.01))
+
     def nearest(self, target: Configuration, skip_extended: bool) -> int | None:
         """The node maximising h = (ov + 1) / max(|com_A - com_B|, 0.1) (paper Eq. 1);
-        ties go to the oldest node."""
+        ties go to the oldest node. ``skip_extended``: only nodes not yet extended toward
+        the goal (``None`` when there is none)."""
+        if skip_extended and target.bits == self.goal.bits:
+            heap, extended = self.toward_goal, self.extended_to_goal
+            while heap and extended[heap[0][1]]:
+                heapq.heappop(heap)
+            return heap[0][1] if heap else None
+        return self.scan_nearest(target, skip_extended)
+
+    def scan_nearest(self, target: Configuration, skip_extended: bool) -> int | None:
+        """:meth:`nearest` by a scan of every node."""
         count = len(self.configs)
         overlap = self.overlaps(target.bits)
         tr, tc = self.centre(target)

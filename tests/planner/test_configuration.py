@@ -14,7 +14,7 @@ from tilebots.planner.configuration import (
     tile_distance,
     tile_distances,
 )
-from tilebots.planner.workspace import Workspace
+from tilebots.planner.workspace import UNREACHABLE, Workspace
 
 
 def as_graph(ws: Workspace, config: Configuration) -> nx.Graph:
@@ -147,3 +147,26 @@ def test_geodesic_block_reads_the_distances_among_points_as_bfs_rows_give():
     assert (ws.geodesic_block(sources, targets) == expected).all()
     assert (ws.geodesic_block(targets, sources) == expected.T).all()
     assert (among == np.stack([ws.geodesic_row(p)[list(points)] for p in points])).all()
+
+
+def test_nearest_distances_and_the_closest_pair_from_one_search_match_the_block():
+    # Above FULL_MATRIX_LIMIT they search from all targets at once (and walled-in cells reach
+    # nothing).
+    rng = np.random.default_rng(4)
+    blocked = rng.random((60, 60)) < 0.3
+    ws = Workspace(60, 60, {(int(r), int(c)) for r, c in zip(*np.nonzero(blocked), strict=True)})
+    free = [i for i in range(ws.size) if ws.free[i]]
+    for trial in range(12):
+        count = 1 + trial * 3
+        sources = tuple(sorted(int(c) for c in rng.choice(free, count, replace=False)))
+        targets = tuple(sorted(int(c) for c in rng.choice(free, 2 + trial, replace=False)))
+        if trial % 4 == 0:
+            targets = tuple(sorted({*targets, sources[-1]}))  # distance 0 on the way
+        block = np.stack([ws.geodesic_row(s)[list(targets)] for s in sources])
+        assert (ws.nearest_distances(sources, targets) == block.min(axis=1)).all()
+        i, j = divmod(int(np.argmin(block)), len(targets))  # the first minimum, row-major
+        assert ws.closest_pair(sources, targets) == (sources[i], targets[j], int(block[i, j]))
+    pocket = next(c for c in free if not ws.neighbours[c])  # a free cell walled in
+    others = tuple(c for c in free[:4] if c != pocket)
+    assert ws.nearest_distances((others[0], pocket), others[1:]).tolist()[1] == UNREACHABLE
+    assert ws.closest_pair((pocket,), others) == (pocket, others[0], UNREACHABLE)

@@ -13,7 +13,7 @@ from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.planner.astar import SearchStatus
 from tilebots.planner.best import BestPlanner, BestSettings, deadline
 from tilebots.planner.exact import ExactSettings, OptimalPlanner
-from tilebots.planner.improve import Improver, ImproverSettings, grow
+from tilebots.planner.improve import Improver, ImproverSettings, _Trace, grow
 from tilebots.planner.interface import PlannerStatus
 from tilebots.planner.iterated import glc_planner
 from tilebots.planner.move import Move
@@ -134,6 +134,16 @@ def test_every_window_splices_exactly(seed):
             spliced = Plan(moves[:i] + found.moves + moves[j:], problem.robot_start)
             check = validate_plan(problem, spliced)
             assert check.valid and check.cost.total == total - old + found.cost
+            # The improver's trace splices in the window and costs only what changed: the
+            # same trace as one of the whole new plan.
+            trace = _Trace(problem, moves)
+            trace.splice(i, j, found.moves)
+            fresh = _Trace(problem, spliced.moves)
+            assert [c.bits for c in trace.configs] == [c.bits for c in fresh.configs]
+            assert (trace.moves, trace.robots, trace.costs) == (
+                fresh.moves, fresh.robots, fresh.costs
+            )
+            assert trace.total == check.cost.total
 
 
 def test_same_seed_same_plan():

@@ -100,6 +100,22 @@ def test_the_index_finds_the_nodes_one_dropoff_away_that_a_scan_finds():
     assert found > len(tree)  # the queries do have neighbours in the tree
 
 
+def test_the_goal_heap_picks_the_node_a_scan_picks_until_every_node_is_extended():
+    problem = generated(seed=6)
+    planner = RRTStar(RRTParameters(max_nodes=400, seed=2))
+    planner.solve(problem)
+    tree = planner.tree
+    before = set(np.flatnonzero(tree.extended_to_goal[: len(tree)]).tolist())
+    assert before  # the run extended some toward the goal (and dropped them from its heap)
+    picked = []
+    while (node := tree.nearest(problem.goal, skip_extended=True)) is not None:
+        assert node == tree.scan_nearest(problem.goal, skip_extended=True)
+        picked.append(node)
+        tree.extended_to_goal[node] = True
+    assert sorted([*before, *picked]) == list(range(len(tree)))
+    assert tree.scan_nearest(problem.goal, skip_extended=True) is None
+
+
 def test_best_cost_never_increases_and_is_reported():
     problem = generated(seed=4, size=14, n=9)
     seen: list[float] = []
