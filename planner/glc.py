@@ -140,12 +140,21 @@ class GrowLargestComponent:
         if not candidates or not outside:
             return None
         ordered = sorted(candidates)
-        nearest = workspace.nearest_distances(outside, ordered)
+        # the distances among them where known, else one search from N and one row
+        block = workspace.known_block(outside, ordered)
+        if block is None:
+            nearest = workspace.nearest_distances(outside, ordered)
+        else:
+            nearest = block.min(axis=1)
         order = np.argsort(nearest, kind="stable").tolist()
         found = current.first_leaf(np.asarray(outside)[order].tolist())
         if found is None:
             return None
-        move = Move(found, ordered[int(np.argmin(workspace.distances_from(found, ordered)))])
+        if block is None:
+            row = workspace.geodesic_row(found)[ordered]
+        else:
+            row = block[outside.index(found)]
+        move = Move(found, ordered[int(np.argmin(row))])
         self._last = (current, target, move, grown, candidates)
         return move
 

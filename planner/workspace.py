@@ -249,34 +249,33 @@ class Workspace:
         The first source nearest to any target, then the first target at that distance
         from it: the first minimum of the block in row-major order, from one search from
         all targets and one row instead of the block."""
-        if self._answers(sources, targets):
-            block = self.geodesic_block(sources, targets)
+        block = self.known_block(sources, targets)
+        if block is not None:
             i, j = divmod(int(np.argmin(block)), len(targets))
             return sources[i], targets[j], int(block[i, j])
         nearest = self.nearest_distances(sources, targets)
         i = int(np.argmin(nearest))
         if nearest[i] >= UNREACHABLE:
             return sources[0], targets[0], UNREACHABLE
-        row = self.distances_from(sources[i], targets)
+        row = self.geodesic_row(sources[i])[np.asarray(targets, dtype=np.intp)]
         j = int(np.argmin(row))
         return sources[i], targets[j], int(row[j])
 
-    def _answers(self, *cells: tuple[int, ...]) -> bool:
-        """Whether the full matrix or the last :meth:`geodesic_among` holds every distance
-        among ``cells`` (then a block costs no BFS)."""
-        if self._full is not None:
-            return True
+    def known_block(self, sources: tuple[int, ...], targets: tuple[int, ...]) -> np.ndarray | None:
+        """:meth:`geodesic_block` where it costs no BFS: the full matrix of a small
+        workspace, or the last :meth:`geodesic_among` when it holds every one of the cells
+        (GLC's plan from ``S0`` to ``G``); else ``None``."""
+        full = self._full
+        if full is not None:
+            rows, columns = np.asarray(sources, dtype=np.intp), np.asarray(targets, dtype=np.intp)
+            return full[np.ix_(rows, columns)]
         if self._among is None:
-            return False
+            return None
         position = self._among[0]
-        return all(bool((position[np.asarray(group, dtype=np.intp)] >= 0).all()) for group in cells)
-
-    def distances_from(self, source: int, targets: tuple[int, ...]) -> np.ndarray:
-        """``geodesic_block((source,), targets)[0]``: from the known distances, or one BFS
-        row from ``source`` (never a row per target)."""
-        if self._answers((source,), targets):
-            return self.geodesic_block((source,), targets)[0]
-        return self.geodesic_row(source)[np.asarray(targets, dtype=np.intp)]
+        for group in (sources, targets):
+            if not (position[np.asarray(group, dtype=np.intp)] >= 0).all():
+                return None
+        return self.geodesic_block(sources, targets)
 
     @cached_property
     def _free_grid(self) -> np.ndarray:
@@ -286,13 +285,13 @@ class Workspace:
         """For each of ``sources``, the geodesic distance to the nearest of ``targets``
         (``geodesic_block(sources, targets).min(axis=1)``; ``targets`` not empty).
 
-        From the known distances where they hold all of them (the full matrix of a small
-        workspace, the last :meth:`geodesic_among`: GLC's plan from ``S0`` to ``G``); else a
-        search of free space from all the targets at once, level by level on a grid of
-        booleans, that stops once every source is reached: one search instead of a BFS row
-        per target or source (RRT*'s steps toward random samples)."""
-        if self._answers(sources, targets):
-            return self.geodesic_block(sources, targets).min(axis=1)
+        From :meth:`known_block` where it answers; else a search of free space from all the
+        targets at once, level by level on a grid of booleans, that stops once every source
+        is reached: one search instead of a BFS row per target or source (RRT*'s steps
+        toward random samples)."""
+        block = self.known_block(sources, targets)
+        if block is not None:
+            return block.min(axis=1)
         source_index = np.asarray(sources, dtype=np.intp)
         target_index = np.asarray(targets, dtype=np.intp)
         free = self._free_grid

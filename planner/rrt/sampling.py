@@ -8,6 +8,10 @@ import random
 from tilebots.planner.configuration import Configuration
 from tilebots.planner.workspace import Workspace, mask_of
 
+BIG_WORKSPACE = 4096
+"""Above this many cells a sample's mask is built in one numpy pass (an OR per cell into a
+big int costs a pass over it); below, the ORs are cheaper."""
+
 
 class PolyominoSampler:
     """Seeded sampler over one free-space component."""
@@ -51,4 +55,10 @@ class PolyominoSampler:
                     known[nb] = 1
                     frontier.append(nb)
         cells.sort()
-        return Configuration(self.workspace, mask_of(cells, self.workspace.size), tuple(cells))
+        if self.workspace.size > BIG_WORKSPACE:
+            bits = mask_of(cells, self.workspace.size)
+        else:
+            bits = 0
+            for cell in cells:
+                bits |= 1 << cell
+        return Configuration(self.workspace, bits, tuple(cells))
