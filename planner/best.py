@@ -4,10 +4,12 @@ and the improver, chained within one budget.
 The stages, each handed only the clock and the cancel of the caller's termination (plus its
 own share of the time that is left) and each starting from the cheapest plan so far:
 
-1. GLC and MWPMexpand (fast, GLC complete: there is a plan from here on);
+1. GLC (complete: there is a plan from here on) and MWPMexpand with ``mwpm_share`` of the
+   time left (a quarter: on a large instance it may run for long before it gets stuck);
 2. on small instances (``n <= exact_max_n``), the exact solver with ``exact_share`` of the
    time left: when it finishes, its plan is optimal and the chain stops;
-3. seeded RRT* (``init_solution``) with ``rrt_share`` of the time left (5 %);
+3. seeded RRT* (``init_solution``) with ``rrt_share`` of the time left (5 %), up to
+   ``rrt_max_n`` tiles (beyond, its own GLC seed takes seconds past that share);
 4. the improver (:mod:`planner.improve`) on the cheapest plan, until the budget is spent,
    the plan meets the total lower bound, or no window improves it.
 
@@ -49,23 +51,28 @@ from tilebots.planner.termination import (
 
 @dataclass(frozen=True)
 class BestSettings:
-    """The chain's knobs: ``seed`` for RRT* and the improver; ``exact_max_n`` the largest
-    ``n`` the exact solver is tried on, with ``exact_share`` of the time left and at most
-    ``exact_expanded`` states; ``rrt_share`` of the time left (0: no RRT*) and at most
-    ``rrt_nodes`` nodes for seeded RRT*; ``default_seconds`` the budget when the caller gives
-    no time limit; ``improver`` the improver's settings (its seed is ``seed``)."""
+    """The chain's knobs: ``seed`` for RRT* and the improver; ``mwpm_share`` of the time
+    left for MWPMexpand (GLC gets the whole clock: it is the plan every later stage starts
+    from); ``exact_max_n`` the largest ``n`` the exact solver is tried on, with
+    ``exact_share`` of the time left and at most ``exact_expanded`` states; ``rrt_share`` of
+    the time left (0: no RRT*) and at most ``rrt_nodes`` nodes for seeded RRT*, on instances
+    of at most ``rrt_max_n`` tiles (its seeding runs GLC again, to its end: seconds past its
+    share on a large one); ``default_seconds`` the budget when the caller gives no time
+    limit; ``improver`` the improver's settings (its seed is ``seed``)."""
 
     seed: int = 0
+    mwpm_share: float = 0.25
     exact_max_n: int = 8
     exact_share: float = 0.5
     exact_expanded: int = 2_000_000
     rrt_share: float = 0.05
     rrt_nodes: int = 10_000
+    rrt_max_n: int = 100
     default_seconds: float = 10.0
     improver: ImproverSettings = field(default_factory=ImproverSettings)
 
     def __post_init__(self) -> None:
-        for share in (self.exact_share, self.rrt_share):
+        for share in (self.mwpm_share, self.exact_share, self.rrt_share):
             if not 0.0 <= share <= 1.0:
                 raise ValueError(f"a time share must be in [0, 1], got {share}")
 
@@ -146,9 +153,12 @@ class BestPlanner(PlannerBase):
                         Progress(best_cost=best.cost.total, elapsed=time.perf_counter() - began)
                     )
 
-        for name, factory in (("glc", glc_planner), ("mwpm", mwpm_planner)):
-            started = time.perf_counter()
-            offer(name, factory().solve(problem, clock), started)
+        started = time.perf_counter()
+        offer("glc", glc_planner().solve(problem, clock), started)
+        # MWPMexpand may get stuck only after thousands of moves on a large instance (at
+        # 200x200, n = 1,000: half a minute): a share, so the improver keeps its time.
+        started = time.perf_counter()
+        offer("mwpm", mwpm_planner().solve(problem, share(settings.mwpm_share)), started)
 
         def finished() -> bool:
             return best is not None and (
@@ -164,7 +174,7 @@ class BestPlanner(PlannerBase):
             offer("optimal", exact.solve(problem, share(settings.exact_share)), started)
             if best is not None and best.status is PlannerStatus.OPTIMAL:
                 return self._result(best, winner, stages, StopReason.BOUND_MET, began)
-        if settings.rrt_share > 0 and not finished():
+        if settings.rrt_share > 0 and problem.n <= settings.rrt_max_n and not finished():
             started = time.perf_counter()
             rrt = RRTStar(
                 RRTParameters(max_nodes=settings.rrt_nodes, init_solution=True, seed=settings.seed)

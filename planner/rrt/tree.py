@@ -58,8 +58,9 @@ class Tree:
         capacity = max(capacity, 16)
         # column-major (word, node): a scan reads only the few words the query touches
         self.words = np.zeros((self.word_count, capacity), dtype=np.uint64)
-        self.centre_rows = np.zeros(capacity, dtype=np.float64)
-        self.centre_cols = np.zeros(capacity, dtype=np.float64)
+        # (row, col) of each node's centre of mass; centre_rows and centre_cols view it
+        self.centres = np.zeros((2, capacity), dtype=np.float64)
+        self.centre_rows, self.centre_cols = self.centres
         self.extended_to_goal = np.zeros(capacity, dtype=bool)
         self.configs: list[Configuration] = []
         self.robots: list[int] = []
@@ -122,8 +123,8 @@ class Tree:
         if node == self.words.shape[1]:
             grow = self.words.shape[1]
             self.words = np.concatenate([self.words, np.zeros_like(self.words)], axis=1)
-            self.centre_rows = np.concatenate([self.centre_rows, np.zeros(grow)])
-            self.centre_cols = np.concatenate([self.centre_cols, np.zeros(grow)])
+            self.centres = np.concatenate([self.centres, np.zeros_like(self.centres)], axis=1)
+            self.centre_rows, self.centre_cols = self.centres
             self.extended_to_goal = np.concatenate(
                 [self.extended_to_goal, np.zeros(grow, dtype=bool)]
             )
@@ -206,14 +207,10 @@ class Tree:
 
     def overlaps(self, bits: int) -> np.ndarray:
         """``|node & bits|`` for every node, reading only the words where ``bits`` is set."""
-        count = len(self.configs)
         query = self.as_words(bits)
         used = np.flatnonzero(query)
-        overlap = np.zeros(count, dtype=np.int32)
-        words = self.words
-        for word in used.tolist():
-            overlap += np.bitwise_count(words[word, :count] & query[word])
-        return overlap
+        touched = self.words[used, : len(self.configs)] & query[used, None]
+        return np.bitwise_count(touched).sum(axis=0, dtype=np.int32)
 
     def goal_score(self, row: float, col: float, overlap: int) -> float:
         """Eq. 1's h toward the goal of a node centred at ``(row, col)``, rounded step by
@@ -238,14 +235,12 @@ class Tree:
 
     def scan_nearest(self, target: Configuration, skip_extended: bool) -> int | None:
         """:meth:`nearest` by a scan of every node."""
+        # Few numpy passes: early in a run their fixed cost, not the nodes, is what counts.
         count = len(self.configs)
         overlap = self.overlaps(target.bits)
-        tr, tc = self.centre(target)
-        distance = self.centre_rows[:count] - tr
-        distance *= distance
-        across = self.centre_cols[:count] - tc
-        across *= across
-        distance += across
+        offsets = self.centres[:, :count] - np.array(self.centre(target))[:, None]
+        offsets *= offsets
+        distance = offsets[0] + offsets[1]
         np.maximum(distance, 0.01, out=distance)  # max(|com_A - com_B|, 0.1), squared
         np.sqrt(distance, out=distance)
         score = overlap + 1.0
@@ -281,10 +276,7 @@ class Tree:
             parents=np.asarray(self.parents, dtype=np.int64),
             costs=np.asarray(self.costs, dtype=np.int64),
             robots=np.asarray(self.robots, dtype=np.int64),
-            centres=np.stack(
-                [self.centre_rows[: len(self.configs)], self.centre_cols[: len(self.configs)]],
-                axis=1,
-            ),
+            centres=self.centres[:, : len(self.configs)].T.copy(),
             goal_overlap=np.asarray(self.goal_overlap, dtype=np.int64),
             best_goal=-1 if best is None else best,
         )

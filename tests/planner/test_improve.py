@@ -201,6 +201,22 @@ def test_best_is_exact_on_small_maps_and_chains_on_large_ones():
     assert validate_plan(large, result.plan).cost == result.cost
 
 
+def test_best_gives_mwpm_its_share_and_rrt_only_small_instances():
+    # mwpm_share 0: MWPMexpand's clock is out at once (timeout, no plan); rrt_max_n below n:
+    # no RRT* stage; GLC's plan goes on to the improver.
+    problem = generated(seed=1, density=0.2)
+    glc = glc_planner().solve(problem)
+    settings = BestSettings(mwpm_share=0.0, rrt_max_n=len(problem.start) - 1, improver=SMALL)
+    result = BestPlanner(settings).solve(problem, MaxIterations(5) | TimeLimit(60.0))
+    stages = {stage["stage"]: stage for stage in result.stats["stages"]}
+    assert list(stages) == ["glc", "mwpm", "improve"]
+    assert stages["mwpm"]["status"] == "timeout" and stages["mwpm"]["cost"] is None
+    assert stages["glc"]["cost"] == glc.cost.total >= result.cost.total
+    assert validate_plan(problem, result.plan).cost == result.cost
+    with pytest.raises(ValueError, match="share"):
+        BestSettings(mwpm_share=1.5)
+
+
 def test_the_deadline_of_a_termination():
     clock = TimeLimit(5.0).started()
     assert deadline(clock | MaxIterations(3)) == clock.deadline
