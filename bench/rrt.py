@@ -112,7 +112,7 @@ def scale_rows(args: argparse.Namespace, folder: Path, repeat: int = 3) -> list[
         # the same command at 10 nodes: start-up, the rerun import and the session
         tiny = ["plan", str(small), "--planner", "rrt*", "--nodes", "10", "--seed", "0"]
         without = measure([*tiny, "-o", str(plan)], 600)
-        empty.append((without, measure([*tiny, "--save", str(recording)], 600)))
+        empty.append((without, measure([*tiny, "--save", str(folder / "tiny.rrd")], 600)))
     cpu = statistics.median(found.cpu for found in plain)
     cpu_saved = statistics.median(found.cpu for found in saved)
     fixed = statistics.median(with_save.cpu - without.cpu for without, with_save in empty)

@@ -5,11 +5,13 @@ line, the goal bias of Eq. 2, the configuration of the node just added (on the t
 and the tree itself: every node at its configuration's centre of mass, every edge as a line
 strip, coloured by cost-to-come, with the best plan's path highlighted.
 
-The tree is logged as a whole snapshot every ``snapshot_every`` nodes (and once at the end),
+The tree is logged as a whole snapshot once it has grown by ``snapshot_every`` nodes or by
+``snapshot_growth`` times its size at the last one, whichever is more (and once at the end),
 never node by node: rewiring changes old edges and every cost below them, so only a snapshot
-is right, and snapshots every k nodes keep a 10,000-node tree at O(n^2 / k) instances rather
-than O(n^2). The tree is only read (``Tree.snapshot``), never changed, so logging cannot
-change the plan.
+is right, and snapshots at sizes growing geometrically keep a tree of n nodes at O(n)
+instances in all (every k nodes would be O(n^2 / k): 55,000 points and edges for 10,000
+nodes, against 27,000 now). The tree is only read, never changed, so logging cannot change
+the plan.
 """
 
 from __future__ import annotations
@@ -31,18 +33,23 @@ from tilebots.planner.termination import Progress
 
 @dataclass(frozen=True)
 class PlanningLogSettings:
-    """``snapshot_every``: log the whole tree again once it has grown by this many nodes;
-    ``blueprint``: send the default blueprint (map and planning plots) first; the plots, the
-    text log and the configuration just added are sent as columns at least every
-    ``live_seconds`` seconds (and at every snapshot and at the end)."""
+    """``snapshot_every``, ``snapshot_growth``: log the whole tree again once it has grown
+    by ``snapshot_every`` nodes and by ``snapshot_growth`` times its size at the last
+    snapshot (0: every ``snapshot_every`` nodes); ``blueprint``: send the default blueprint
+    (map and planning plots) first; the plots, the text log and the configuration just
+    added are sent as columns at least every ``live_seconds`` seconds (and at every
+    snapshot and at the end)."""
 
     snapshot_every: int = 1000
+    snapshot_growth: float = 0.5
     blueprint: bool = True
     live_seconds: float = 1.0
 
     def __post_init__(self) -> None:
         if self.snapshot_every < 1:
             raise ValueError(f"snapshot_every must be at least 1, got {self.snapshot_every}")
+        if not self.snapshot_growth >= 0:
+            raise ValueError(f"snapshot_growth must be >= 0, got {self.snapshot_growth}")
 
 
 def problem_cells(problem: Problem) -> tuple[list[scene.Cell], list[scene.Cell]]:
@@ -154,7 +161,9 @@ class PlanningLogger:
             rows[scene.TILES].add(
                 nodes, centers=cells, half_sizes=np.full_like(cells, scene.TILE_SIDE / 4)
             )
-            if nodes - self._snapshot_nodes >= self.settings.snapshot_every:
+            settings = self.settings
+            grown = max(settings.snapshot_every, settings.snapshot_growth * self._snapshot_nodes)
+            if nodes - self._snapshot_nodes >= grown:
                 self._at(nodes)
                 self._snapshot(tree)
             elif improved:
@@ -182,17 +191,18 @@ class PlanningLogger:
         self.send()
 
     def _snapshot(self, tree: Tree) -> None:
-        snap = tree.snapshot()
         rec = self.recording
-        count = len(snap.parents)
-        xy = snap.centres[:, ::-1].astype(np.float32)  # (row, col) -> (x, y)
-        colours = scene.ramp(snap.costs)
+        count = len(tree)
+        # (row, col) -> (x, y); only what is drawn is copied (not a whole Tree.snapshot)
+        xy = tree.centres[::-1, :count].T.astype(np.float32)
+        colours = scene.ramp(np.asarray(tree.costs, dtype=np.float64))
         rec.log(
             scene.TREE_NODES,
             rr.Points2D(xy, colors=colours, radii=-2.5, draw_order=25.0),
         )
-        children = np.flatnonzero(snap.parents >= 0)
-        segments = np.stack([xy[snap.parents[children]], xy[children]], axis=1)
+        parents = np.asarray(tree.parents, dtype=np.int64)
+        children = np.flatnonzero(parents >= 0)
+        segments = np.stack([xy[parents[children]], xy[children]], axis=1)
         rec.log(
             scene.TREE_EDGES,
             rr.LineStrips2D(segments, colors=colours[children], radii=-1.0, draw_order=24.0),

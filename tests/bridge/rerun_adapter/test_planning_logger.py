@@ -60,3 +60,24 @@ def test_logging_does_not_change_the_plan(tmp_path):
     logged = planner.solve(problem, progress=logger)
     finish(recording)
     assert logged.plan == plain.plan and logged.stats["nodes"] == plain.stats["nodes"]
+
+
+def test_snapshots_at_sizes_growing_geometrically(tmp_path):
+    # every 50 nodes (6 and the end), or once the tree has doubled as well (50, 100, 200
+    # and the end: the run stops at 310 nodes)
+    problem = make_problem(MAP)
+    counts = {}
+    for growth in (0.0, 1.0):
+        planner = RRTStar(PARAMETERS)
+        path = tmp_path / f"plan-{growth}.rrd"
+        recording = file_recording(path)
+        settings = PlanningLogSettings(snapshot_every=50, snapshot_growth=growth)
+        logger = PlanningLogger(recording, problem, planner, settings)
+        planner.solve(problem, progress=logger)
+        logger.finish()
+        finish(recording)
+        found = chunks(path)
+        counts[growth] = rows(found[scene.TREE_NODES], scene.NODE)
+        nodes = len(planner.tree)
+        assert len(last(found[scene.TREE_NODES], scene.NODE, "Points2D:positions")) == nodes
+    assert nodes // 50 <= counts[0.0] <= nodes // 50 + 1 and counts[1.0] == 4
