@@ -78,7 +78,8 @@ class Tree:
         self.cell_keys = np.random.default_rng(0).integers(
             0, 2**63, size=workspace.size, dtype=np.int64
         ).tolist()
-        self.short_of: dict[int, list[int]] = {}
+        # key -> the node, or the list of nodes (most keys have one: no list for those)
+        self.short_of: dict[int, int | list[int]] = {}
         # The goal never changes, so neither does a node's score toward it (Eq. 1): a heap of
         # (-score, node) gives the best node not yet extended toward the goal, the oldest of
         # equal ones, without a scan. Nodes extended toward it are dropped when they surface.
@@ -147,9 +148,12 @@ class Tree:
             key = self.key(config)
             short_of = self.short_of
             for cell in config.cells:
-                bucket = short_of.get(key ^ keys[cell])
+                short = key ^ keys[cell]
+                bucket = short_of.get(short)
                 if bucket is None:
-                    short_of[key ^ keys[cell]] = [node]
+                    short_of[short] = node
+                elif isinstance(bucket, int):
+                    short_of[short] = [bucket, node]
                 else:
                     bucket.append(node)
         if parent >= 0:
@@ -265,7 +269,8 @@ class Tree:
         key = self.key(config)
         found = set()
         for cell in config.cells:
-            for node in short_of.get(key ^ keys[cell], ()):
+            bucket = short_of.get(key ^ keys[cell], ())
+            for node in (bucket,) if isinstance(bucket, int) else bucket:
                 if (configs[node].bits & bits).bit_count() == wanted:
                     found.add(node)
         return sorted(found)
