@@ -14,6 +14,8 @@ choose-parent and rewire) are a handful of vectorised XOR/AND + popcount passes.
 
 from __future__ import annotations
 
+import heapq
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +24,11 @@ from tilebots.planner.cost import sequence_cost, step_cost
 from tilebots.planner.move import Move
 
 NO_ROBOT = -1
+
+INDEXED_TILES = 64
+"""Up to this many tiles the tree keeps an index of the configurations one tile short of each
+node (:meth:`Tree.one_dropoff_away` then reads a few buckets instead of scanning every node);
+above it the index would cost ``n`` entries a node and the scan serves."""
 
 
 @dataclass(frozen=True)
@@ -51,8 +58,9 @@ class Tree:
         capacity = max(capacity, 16)
         # column-major (word, node): a scan reads only the few words the query touches
         self.words = np.zeros((self.word_count, capacity), dtype=np.uint64)
-        self.centre_rows = np.zeros(capacity, dtype=np.float64)
-        self.centre_cols = np.zeros(capacity, dtype=np.float64)
+        # (row, col) of each node's centre of mass; centre_rows and centre_cols view it
+        self.centres = np.zeros((2, capacity), dtype=np.float64)
+        self.centre_rows, self.centre_cols = self.centres
         self.extended_to_goal = np.zeros(capacity, dtype=bool)
         self.configs: list[Configuration] = []
         self.robots: list[int] = []
@@ -63,6 +71,20 @@ class Tree:
         self.goal_overlap: list[int] = []
         self.identity: dict[tuple[int, int], int] = {}
         self.goal_nodes: list[int] = []
+        # Zobrist keys: a configuration's key is the XOR of its cells' keys, so "node minus
+        # one cell" keys cost an XOR each. Fixed, not seeded: the index only finds nodes, and
+        # every hit is checked against the configuration, so collisions change nothing.
+        self.indexed = self.n <= INDEXED_TILES
+        self.cell_keys = np.random.default_rng(0).integers(
+            0, 2**63, size=workspace.size, dtype=np.int64
+        ).tolist()
+        # key -> the node, or the list of nodes (most keys have one: no list for those)
+        self.short_of: dict[int, int | list[int]] = {}
+        # The goal never changes, so neither does a node's score toward it (Eq. 1): a heap of
+        # (-score, node) gives the best node not yet extended toward the goal, the oldest of
+        # equal ones, without a scan. Nodes extended toward it are dropped when they surface.
+        self.goal_centre = self.centre(goal)
+        self.toward_goal: list[tuple[float, int]] = []
         self.overlap_sum = 0
         self.rewires = 0
         self.add(root, NO_ROBOT if robot is None else robot, -1, (), 0)
@@ -84,6 +106,14 @@ class Tree:
             cols += c
         return rows / self.n, cols / self.n
 
+    def key(self, config: Configuration) -> int:
+        """The Zobrist key of ``config`` (the XOR of its cells' keys)."""
+        keys = self.cell_keys
+        key = 0
+        for cell in config.cells:
+            key ^= keys[cell]
+        return key
+
     def find(self, config: Configuration, robot: int) -> int | None:
         return self.identity.get((config.bits, robot))
 
@@ -94,13 +124,14 @@ class Tree:
         if node == self.words.shape[1]:
             grow = self.words.shape[1]
             self.words = np.concatenate([self.words, np.zeros_like(self.words)], axis=1)
-            self.centre_rows = np.concatenate([self.centre_rows, np.zeros(grow)])
-            self.centre_cols = np.concatenate([self.centre_cols, np.zeros(grow)])
+            self.centres = np.concatenate([self.centres, np.zeros_like(self.centres)], axis=1)
+            self.centre_rows, self.centre_cols = self.centres
             self.extended_to_goal = np.concatenate(
                 [self.extended_to_goal, np.zeros(grow, dtype=bool)]
             )
         self.words[:, node] = self.as_words(config.bits)
-        self.centre_rows[node], self.centre_cols[node] = self.centre(config)
+        row, col = self.centre(config)
+        self.centre_rows[node], self.centre_cols[node] = row, col
         self.configs.append(config)
         self.robots.append(robot)
         self.parents.append(parent)
@@ -110,7 +141,21 @@ class Tree:
         overlap = config.overlap(self.goal)
         self.goal_overlap.append(overlap)
         self.overlap_sum += overlap
+        heapq.heappush(self.toward_goal, (-self.goal_score(row, col, overlap), node))
         self.identity[(config.bits, robot)] = node
+        if self.indexed:
+            keys = self.cell_keys
+            key = self.key(config)
+            short_of = self.short_of
+            for cell in config.cells:
+                short = key ^ keys[cell]
+                bucket = short_of.get(short)
+                if bucket is None:
+                    short_of[short] = node
+                elif isinstance(bucket, int):
+                    short_of[short] = [bucket, node]
+                else:
+                    bucket.append(node)
         if parent >= 0:
             self.children[parent].append(node)
         if config.bits == self.goal.bits:
@@ -166,26 +211,40 @@ class Tree:
 
     def overlaps(self, bits: int) -> np.ndarray:
         """``|node & bits|`` for every node, reading only the words where ``bits`` is set."""
-        count = len(self.configs)
         query = self.as_words(bits)
         used = np.flatnonzero(query)
-        overlap = np.zeros(count, dtype=np.int32)
-        words = self.words
-        for word in used.tolist():
-            overlap += np.bitwise_count(words[word, :count] & query[word])
-        return overlap
+        touched = self.words[used, : len(self.configs)] & query[used, None]
+        return np.bitwise_count(touched).sum(axis=0, dtype=np.int32)
+
+    def goal_score(self, row: float, col: float, overlap: int) -> float:
+        """Eq. 1's h toward the goal of a node centred at ``(row, col)``, rounded step by
+        step as :meth:`nearest`'s numpy passes round it (so both rank nodes alike)."""
+        goal_row, goal_col = self.goal_centre
+        distance = row - goal_row
+        distance = distance * distance
+        across = col - goal_col
+        distance = distance + across * across
+        return (overlap + 1.0) / math.sqrt(max(distance, 0.01))
 
     def nearest(self, target: Configuration, skip_extended: bool) -> int | None:
         """The node maximising h = (ov + 1) / max(|com_A - com_B|, 0.1) (paper Eq. 1);
-        ties go to the oldest node."""
+        ties go to the oldest node. ``skip_extended``: only nodes not yet extended toward
+        the goal (``None`` when there is none)."""
+        if skip_extended and target.bits == self.goal.bits:
+            heap, extended = self.toward_goal, self.extended_to_goal
+            while heap and extended[heap[0][1]]:
+                heapq.heappop(heap)
+            return heap[0][1] if heap else None
+        return self.scan_nearest(target, skip_extended)
+
+    def scan_nearest(self, target: Configuration, skip_extended: bool) -> int | None:
+        """:meth:`nearest` by a scan of every node."""
+        # Few numpy passes: early in a run their fixed cost, not the nodes, is what counts.
         count = len(self.configs)
         overlap = self.overlaps(target.bits)
-        tr, tc = self.centre(target)
-        distance = self.centre_rows[:count] - tr
-        distance *= distance
-        across = self.centre_cols[:count] - tc
-        across *= across
-        distance += across
+        offsets = self.centres[:, :count] - np.array(self.centre(target))[:, None]
+        offsets *= offsets
+        distance = offsets[0] + offsets[1]
         np.maximum(distance, 0.01, out=distance)  # max(|com_A - com_B|, 0.1), squared
         np.sqrt(distance, out=distance)
         score = overlap + 1.0
@@ -196,10 +255,25 @@ class Tree:
             return None if score[best] == -np.inf else best
         return int(np.argmax(score))
 
-    def one_dropoff_away(self, config: Configuration) -> np.ndarray:
+    def one_dropoff_away(self, config: Configuration) -> list[int]:
         """Nodes whose configuration differs from ``config`` by one tile moved (all nodes
-        have ``n`` tiles, so: an overlap of ``n - 1``)."""
-        return np.flatnonzero(self.overlaps(config.bits) == self.n - 1)
+        have ``n`` tiles, so: an overlap of ``n - 1``), ascending.
+
+        Such a node is ``config`` minus a tile ``p`` plus a cell: it is in the index under
+        the key of ``config`` minus ``p``. Without the index, a scan of every node."""
+        wanted = self.n - 1
+        if not self.indexed:
+            return np.flatnonzero(self.overlaps(config.bits) == wanted).tolist()
+        keys, short_of, configs = self.cell_keys, self.short_of, self.configs
+        bits = config.bits
+        key = self.key(config)
+        found = set()
+        for cell in config.cells:
+            bucket = short_of.get(key ^ keys[cell], ())
+            for node in (bucket,) if isinstance(bucket, int) else bucket:
+                if (configs[node].bits & bits).bit_count() == wanted:
+                    found.add(node)
+        return sorted(found)
 
     def snapshot(self) -> TreeSnapshot:
         best = self.best_goal()
@@ -207,10 +281,7 @@ class Tree:
             parents=np.asarray(self.parents, dtype=np.int64),
             costs=np.asarray(self.costs, dtype=np.int64),
             robots=np.asarray(self.robots, dtype=np.int64),
-            centres=np.stack(
-                [self.centre_rows[: len(self.configs)], self.centre_cols[: len(self.configs)]],
-                axis=1,
-            ),
+            centres=self.centres[:, : len(self.configs)].T.copy(),
             goal_overlap=np.asarray(self.goal_overlap, dtype=np.int64),
             best_goal=-1 if best is None else best,
         )

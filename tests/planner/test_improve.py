@@ -13,7 +13,7 @@ from tilebots.maps.generator import GeneratorSettings, generate
 from tilebots.planner.astar import SearchStatus
 from tilebots.planner.best import BestPlanner, BestSettings, deadline
 from tilebots.planner.exact import ExactSettings, OptimalPlanner
-from tilebots.planner.improve import Improver, ImproverSettings, grow
+from tilebots.planner.improve import Improver, ImproverSettings, _Trace, grow
 from tilebots.planner.interface import PlannerStatus
 from tilebots.planner.iterated import glc_planner
 from tilebots.planner.move import Move
@@ -134,6 +134,16 @@ def test_every_window_splices_exactly(seed):
             spliced = Plan(moves[:i] + found.moves + moves[j:], problem.robot_start)
             check = validate_plan(problem, spliced)
             assert check.valid and check.cost.total == total - old + found.cost
+            # The improver's trace splices in the window and costs only what changed: the
+            # same trace as one of the whole new plan.
+            trace = _Trace(problem, moves)
+            trace.splice(i, j, found.moves)
+            fresh = _Trace(problem, spliced.moves)
+            assert [c.bits for c in trace.configs] == [c.bits for c in fresh.configs]
+            assert (trace.moves, trace.robots, trace.costs) == (
+                fresh.moves, fresh.robots, fresh.costs
+            )
+            assert trace.total == check.cost.total
 
 
 def test_same_seed_same_plan():
@@ -189,6 +199,22 @@ def test_best_is_exact_on_small_maps_and_chains_on_large_ones():
     assert stages == ["glc", "mwpm", "rrt*", "improve"]
     assert result.status.solved and result.cost.total <= glc.cost.total
     assert validate_plan(large, result.plan).cost == result.cost
+
+
+def test_best_gives_mwpm_its_share_and_rrt_only_small_instances():
+    # mwpm_share 0: MWPMexpand's clock is out at once (timeout, no plan); rrt_max_n below n:
+    # no RRT* stage; GLC's plan goes on to the improver.
+    problem = generated(seed=1, density=0.2)
+    glc = glc_planner().solve(problem)
+    settings = BestSettings(mwpm_share=0.0, rrt_max_n=len(problem.start) - 1, improver=SMALL)
+    result = BestPlanner(settings).solve(problem, MaxIterations(5) | TimeLimit(60.0))
+    stages = {stage["stage"]: stage for stage in result.stats["stages"]}
+    assert list(stages) == ["glc", "mwpm", "improve"]
+    assert stages["mwpm"]["status"] == "timeout" and stages["mwpm"]["cost"] is None
+    assert stages["glc"]["cost"] == glc.cost.total >= result.cost.total
+    assert validate_plan(problem, result.plan).cost == result.cost
+    with pytest.raises(ValueError, match="share"):
+        BestSettings(mwpm_share=1.5)
 
 
 def test_the_deadline_of_a_termination():
