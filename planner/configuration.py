@@ -13,7 +13,12 @@ from collections import deque
 from collections.abc import Iterable
 
 import numpy as np
-from tilebots.planner.workspace import Workspace
+from tilebots.planner.workspace import COMPILED, Workspace
+
+COMPILED_WALKS_FROM = 2500
+"""Smallest workspace (in cells) whose tile walks go to the compiled search (30x faster at
+400x400, n = 4,000). Below it the Python version serves: the 30x30 maps of RRT*, whose speed
+is tuned and measured on that version."""
 
 
 def cells_of(bits: int) -> tuple[int, ...]:
@@ -264,6 +269,8 @@ def tile_distance(workspace: Workspace, bits: int, source: int, target: int) -> 
     """Shortest walk from ``source`` to ``target`` over the tiles of ``bits``; -1 if none."""
     if source == target:
         return 0
+    if COMPILED is not None and workspace.size >= COMPILED_WALKS_FROM:
+        return _compiled_levels(workspace, bits, source, target, -1)[0]
     return _levels_reached(workspace, bits, source, [1 << target])[0]
 
 
@@ -278,6 +285,11 @@ def move_distances(
     pickup to the dropoff over ``S + {D}``; a shortest one enters ``D`` only at its end, so
     it is one step more than the walk over ``S`` to the nearest tile beside ``D``.
     """
+    if COMPILED is not None and workspace.size >= COMPILED_WALKS_FROM:
+        to_robot, beside = _compiled_levels(
+            workspace, bits, pickup, -1 if robot is None else robot, dropoff
+        )
+        return max(to_robot, 0) if robot is None else to_robot, -1 if beside < 0 else beside + 1
     around = 0
     for nb in workspace.neighbours[dropoff]:
         around |= 1 << nb
@@ -286,6 +298,17 @@ def move_distances(
         return 0, -1 if beside < 0 else beside + 1
     to_robot, beside = _levels_reached(workspace, bits, pickup, [1 << robot, around])
     return to_robot, -1 if beside < 0 else beside + 1
+
+
+def _compiled_levels(
+    workspace: Workspace, bits: int, source: int, robot: int, dropoff: int
+) -> tuple[int, int]:
+    """The compiled search of :func:`_levels_reached` (planner/c/geodesic.c): the levels that
+    reach ``robot`` and a free neighbour of ``dropoff`` (-1 for either: not asked)."""
+    tiles = bits.to_bytes((workspace.size + 7) // 8, "little")
+    return COMPILED.tile_levels(
+        workspace.free_bytes, workspace.height, workspace.width, tiles, source, robot, dropoff
+    )
 
 
 def _levels_reached(workspace: Workspace, bits: int, source: int, goals: list[int]) -> list[int]:

@@ -15,6 +15,10 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, shortest_path
 from tilebots.maps.tilemap import NEIGHBOUR_STEPS, Cell, TileMap
+from tilebots.planner.compiled import compiled_geodesic
+
+COMPILED = compiled_geodesic()
+"""The compiled searches (planner/c/geodesic.c), or ``None``: the Python versions serve."""
 
 UNREACHABLE = 1 << 24
 """Geodesic distance between cells with no free path between them."""
@@ -85,6 +89,11 @@ class Workspace:
         )
 
     @cached_property
+    def free_bytes(self) -> np.ndarray:
+        """One byte per cell, 1 where it is free: the grid as the compiled searches read it."""
+        return np.asarray(self.free, dtype=np.uint8)
+
+    @cached_property
     def _graph(self) -> csr_matrix:
         rows, cols = [], []
         for i, around in enumerate(self.neighbours):
@@ -126,11 +135,19 @@ class Workspace:
         if row is not None:
             rows.move_to_end(source)
             return row
-        found = shortest_path(self._graph, unweighted=True, directed=False, indices=[source])
-        row = rows[source] = _as_distances(found)[0]
+        row = rows[source] = self._bfs_row(source)
         if len(rows) > max(64, ROW_CACHE_BYTES // row.nbytes):
             rows.popitem(last=False)
         return row
+
+    def _bfs_row(self, source: int) -> np.ndarray:
+        if COMPILED is not None:
+            row = np.empty(self.size, dtype=np.int32)
+            sources = np.array([source], dtype=np.int64)
+            COMPILED.rows(self.free_bytes, self.height, self.width, sources, row)
+            return row
+        found = shortest_path(self._graph, unweighted=True, directed=False, indices=[source])
+        return _as_distances(found)[0]
 
     def distance(self, a: int, b: int) -> int:
         return int(self.geodesic_row(a)[b])
@@ -172,12 +189,27 @@ class Workspace:
                 out[known_sources, j] = self.geodesic_row(int(targets[j]))[rest]
         return out
 
-    def geodesic_among(self, points: tuple[int, ...], words: int | None = None) -> np.ndarray:
-        """The ``len(points) x len(points)`` geodesic distances between ``points``, by a
-        bit-parallel BFS: one bit per source, ``64 * words`` sources per pass, each BFS level
-        a few shifts of the grid of bit words (the per-source BFS of scipy is a heap-based
-        Dijkstra, 30x slower for this). A pass stops once every point is reached. The matrix
-        (read-only) is kept: :meth:`geodesic_block` answers from it for these points.
+    def geodesic_among(self, points: tuple[int, ...]) -> np.ndarray:
+        """The ``len(points) x len(points)`` geodesic distances between ``points`` (distinct
+        cells), by one BFS per point with the compiled searches (planner/c/geodesic.c: each
+        looks for the points after its own and stops once it has reached them), else by
+        :meth:`geodesic_among_by_bits`. The matrix (read-only) is kept:
+        :meth:`geodesic_block` answers from it for these points."""
+        if COMPILED is None:
+            return self.geodesic_among_by_bits(points)
+        out = np.empty((len(points), len(points)), dtype=np.int32)
+        cells = np.asarray(points, dtype=np.int64)
+        COMPILED.among(self.free_bytes, self.height, self.width, cells, out)
+        return self._keep_among(points, out)
+
+    def geodesic_among_by_bits(
+        self, points: tuple[int, ...], words: int | None = None
+    ) -> np.ndarray:
+        """:meth:`geodesic_among` in numpy (the reference of the compiled version, and the
+        fallback), by a bit-parallel BFS: one bit per source, ``64 * words`` sources per
+        pass, each BFS level a few shifts of the grid of bit words (the per-source BFS of
+        scipy is a heap-based Dijkstra, 30x slower for this). A pass stops once every point
+        is reached.
 
         By default a pass's grid of words takes about 1 MiB, so that it stays in the cache
         (200x200: 3 words, 20 % faster than 16)."""
@@ -186,7 +218,7 @@ class Workspace:
         count = len(points)
         out = np.full((count, count), UNREACHABLE, dtype=np.int32)
         if not count:
-            return out
+            return self._keep_among(points, out)
         height, width = self.height, self.width
         # All ones on free cells, zero on obstacles: ANDed in, it keeps the BFS off obstacles.
         free = np.where(
@@ -238,9 +270,12 @@ class Workspace:
                 which, bit = np.nonzero(bits)
                 out[first + at[which] * 8 + bit, first + rows[which]] = level
                 missing -= len(which)
+        return self._keep_among(points, out)
+
+    def _keep_among(self, points: tuple[int, ...], out: np.ndarray) -> np.ndarray:
         out.setflags(write=False)
         position = np.full(self.size, -1, dtype=np.intp)
-        position[targets] = np.arange(count)
+        position[np.asarray(points, dtype=np.intp)] = np.arange(len(points))
         self._among = (position, out)
         return out
 

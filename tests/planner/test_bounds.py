@@ -136,5 +136,5 @@ def test_bit_parallel_geodesics_equal_the_per_source_bfs(seed, side):
     workspace = Problem.from_map(tile_map).workspace
     rng = random.Random(seed)
     points = tuple(sorted(rng.sample(range(workspace.size), min(workspace.size, 70))))
-    found = workspace.geodesic_among(points, words=1)
+    found = workspace.geodesic_among_by_bits(points, words=1)
     assert np.array_equal(found, workspace.geodesic_block(points, points))
