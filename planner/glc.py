@@ -19,6 +19,9 @@ from tilebots.planner.configuration import Configuration, cells_of
 from tilebots.planner.move import Move
 from tilebots.planner.workspace import Workspace
 
+UNREACHED = np.iinfo(np.int32).max
+"""The distance to an empty set of cells."""
+
 
 def components_of(config: Configuration, bits: int) -> list[list[int]]:
     """The 4-connected components of the cells of ``bits``, as cell lists, in the order of
@@ -66,12 +69,17 @@ def closest_valid_leaf(config: Configuration, dropoff: int) -> int | None:
 @dataclass(frozen=True)
 class _Grown:
     """``M`` and ``N`` of the configuration a GLC move leads to (toward ``target``), worked
-    out from the previous step's: the walk asks for its next move right away."""
+    out from the previous step's: the walk asks for its next move right away. ``outside``
+    holds the tiles outside ``M`` (ascending) and ``reach`` their geodesic distances to the
+    nearest cell of ``N``, updated from the previous step's by the few cells that joined or
+    left ``N`` (a 4,000-tile structure has thousands of tiles and hundreds of candidates)."""
 
     after: int
     target: int
     component: frozenset[int]
     candidates: frozenset[int]
+    outside: np.ndarray
+    reach: np.ndarray
 
 
 class GrowLargestComponent:
@@ -116,27 +124,37 @@ class GrowLargestComponent:
         self._next = None
         if known is not None and known.after == current.bits and known.target == target.bits:
             grown, candidates = known.component, known.candidates
+            outside, reach = known.outside, known.reach
         else:
             # M, and N: the cells of G - M adjacent to M (never in S: such a tile would
             # belong to M)
             grown = frozenset(largest_component_cells(current, overlap))
             candidates = frozenset(_around(workspace, grown, target.bits) - grown)
+            outside = np.array([c for c in current.cells if c not in grown], dtype=np.intp)
+            reach = _nearest(workspace, outside, candidates)
         # L: the leaves of S outside M. The closest pair (leaf, candidate) is the pair of the
         # tile outside M closest to N that is a leaf: tiles are tried in the order of their
         # distance to N (the smaller cell first), each asked whether it is a leaf, so the
         # leaves of the whole structure are never computed.
-        outside = [c for c in current.cells if c not in grown]
-        if not candidates or not outside:
+        if not candidates or not len(outside):
             return None
-        ordered = sorted(candidates)
-        block = workspace.geodesic_block(outside, ordered)
-        order = np.argsort(block.min(axis=1), kind="stable").tolist()
-        found = current.first_leaf(np.asarray(outside)[order].tolist())
+        order = np.argsort(reach, kind="stable")
+        found = current.first_leaf(outside[order].tolist())
         if found is None:
             return None
-        move = Move(found, ordered[int(np.argmin(block[outside.index(found)]))])
-        self._next = _follow(current, target, move, grown, candidates)
+        ordered = sorted(candidates)
+        row = workspace.geodesic_block((found,), tuple(ordered))[0]
+        move = Move(found, ordered[int(np.argmin(row))])
+        self._next = _follow(current, target, move, grown, candidates, outside, reach)
         return move
+
+
+def _nearest(workspace: Workspace, tiles: np.ndarray, candidates: Iterable[int]) -> np.ndarray:
+    """The geodesic distance of each of ``tiles`` to the nearest of ``candidates``."""
+    cells = tuple(sorted(candidates))
+    if not len(tiles) or not cells:
+        return np.full(len(tiles), UNREACHED, dtype=np.int32)
+    return workspace.geodesic_block(tuple(tiles.tolist()), cells).min(axis=1)
 
 
 def _around(workspace: Workspace, cells: Iterable[int], goal_bits: int) -> set[int]:
@@ -152,10 +170,15 @@ def _follow(
     move: Move,
     grown: frozenset[int],
     candidates: frozenset[int],
+    outside: np.ndarray,
+    reach: np.ndarray,
 ) -> _Grown:
-    """``M`` and ``N`` after ``move`` (a leaf outside ``M`` dropped on ``N``). The dropoff
-    joins ``M`` with the components of ``S & G`` it touches; every other component only
-    lost tiles, so the joined one is the largest, and nothing else is."""
+    """``M``, ``N`` and the tiles outside ``M`` with their distances to ``N`` after ``move``
+    (a leaf outside ``M`` dropped on ``N``). The dropoff joins ``M`` with the components of
+    ``S & G`` it touches; every other component only lost tiles, so the joined one is the
+    largest, and nothing else is. The tiles outside ``M`` lose the pickup and the joined
+    ones; ``N`` loses the dropoff (its other cells are not tiles, so none joined) and gains
+    the goal cells around the joined ones."""
     workspace = current.workspace
     after = (current.bits & ~(1 << move.pickup)) | (1 << move.dropoff)
     both = (after & target.bits).to_bytes((workspace.size + 7) // 8, "little")
@@ -172,4 +195,15 @@ def _follow(
                 stack.append(nb)
     component = frozenset(seen)
     around = (candidates | _around(workspace, added, target.bits)) - component
-    return _Grown(after, target.bits, component, frozenset(around))
+    keep = ~np.isin(outside, [move.pickup, *added])
+    outside, reach = outside[keep], reach[keep]
+    # Gaining cells can only lower a tile's distance to N; losing the dropoff can raise it
+    # only where the dropoff was nearest and no new cell is as near: those are recomputed.
+    fresh = sorted(around - candidates)
+    columns = workspace.geodesic_block(tuple(outside.tolist()), (move.dropoff, *fresh))
+    lowered = columns[:, 1:].min(axis=1) if fresh else np.full_like(reach, UNREACHED)
+    again = (columns[:, 0] == reach) & (lowered > reach)
+    reach = np.minimum(reach, lowered)
+    if again.any():
+        reach[again] = _nearest(workspace, outside[again], around)
+    return _Grown(after, target.bits, component, frozenset(around), outside, reach)

@@ -143,3 +143,21 @@ def test_glc_remembering_its_last_step_moves_as_a_fresh_glc():
                 break
             config = config.moved(move.pickup, move.dropoff)
         assert config == problem.goal, problem.name
+
+
+@pytest.mark.parametrize("overlap", ["disjoint", "overlapping"])
+def test_glc_distances_carried_over_agree_with_fresh_ones_on_a_large_workspace(overlap):
+    # Above 2,500 cells the distances come from the compiled BFS and the rows kept by the
+    # workspace; the nearest-candidate distances GLC carries over must still match.
+    settings = GeneratorSettings(55, 60, 90, 0.1, overlap)
+    problem = Problem.from_map(generate(settings, 3))
+    assert problem.workspace.size > 2500
+    problem.start_bound  # noqa: B018 (the distances among S0 ^ G, as the planner has them)
+    kept = GrowLargestComponent()
+    config, steps = problem.start, 0
+    while config != problem.goal:
+        move = kept.step(config, problem.goal)
+        assert move is not None and move == GrowLargestComponent().step(config, problem.goal)
+        config = config.moved(move.pickup, move.dropoff)
+        steps += 1
+    assert steps >= len(problem.start) - config.overlap(problem.start)
