@@ -1,12 +1,17 @@
-"""Progress on the terminal for long work: planning (nodes, best cost, the bound) and
-execution (ticks, tiles placed). Drawn with tqdm on stderr, only when stdout and stderr are a
-terminal and ``--quiet`` is not given, so pipes, files and CI logs get the results alone."""
+"""Progress on the terminal for long work: planning (nodes, best cost, the bound), the stages
+of `run` before the first tick (checking the plan, scheduling, writing the schedule: minutes
+at 400x400 with n = 4,000) and execution (ticks, tiles placed). Drawn with tqdm on stderr,
+only when stdout and stderr are a terminal and ``--quiet`` is not given, so pipes, files and
+CI logs get the results alone."""
 
 from __future__ import annotations
 
 import math
 import sys
-from typing import Any
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import IO, Any
 
 from tilebots.executor.core.events import Event, Finished, RunStarted, TickEnded, TilePlaced
 
@@ -45,6 +50,52 @@ class PlanningProgress:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
+
+
+class StageProgress:
+    """The stages of a run before its first tick, one at a time: ``run: stage i/k NAME`` and
+    the time it has taken so far, redrawn every ``every`` seconds while the stage works (the
+    executor's stages report nothing on the way)."""
+
+    def __init__(
+        self, enabled: bool, stages: int, every: float = 1.0, file: IO[str] | None = None
+    ) -> None:
+        self.enabled = enabled
+        self.stages = stages
+        self.every = every
+        self.file = file
+        self.done = 0
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        self.done += 1
+        if not self.enabled:
+            yield
+            return
+        from tqdm import tqdm
+
+        bar = tqdm(
+            desc=f"run: stage {self.done}/{self.stages} {name}",
+            bar_format="{desc} ({elapsed})",
+            leave=False,
+            dynamic_ncols=True,
+            file=self.file or sys.stderr,
+        )
+        finished = threading.Event()
+
+        def redraw() -> None:
+            # Event.wait is the clock here: it returns at once when the stage ends.
+            while not finished.wait(self.every):
+                bar.refresh()
+
+        painter = threading.Thread(target=redraw, name="stage-progress", daemon=True)
+        painter.start()
+        try:
+            yield
+        finally:
+            finished.set()
+            painter.join()
+            bar.close()
 
 
 class ExecutionProgress:

@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import sys
+from contextlib import nullcontext
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -32,7 +33,7 @@ from tilebots.bridge.cli.planning import (
     plan_for_command,
     summary,
 )
-from tilebots.bridge.cli.progress import ExecutionProgress
+from tilebots.bridge.cli.progress import ExecutionProgress, StageProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
 from tilebots.bridge.cli.runs import add_run_id_argument, new_run_id
 from tilebots.bridge.cli.zenoh_run import default_journal, drive_over_zenoh
@@ -255,7 +256,12 @@ def run_run(args: argparse.Namespace) -> int:
         args.durations = Durations(args.move_ticks, args.pick_ticks, args.place_ticks)
     except ValueError as error:
         raise CommandError(str(error)) from None
-    planned = plan_to_execute(args, problem)
+    # A plan given is checked here; a planner draws its own progress.
+    stages = StageProgress(
+        progress_wanted(args.quiet), 1 + (args.plan is not None) + (args.schedule_out is not None)
+    )
+    with stages.stage("checking the plan") if args.plan is not None else nullcontext():
+        planned = plan_to_execute(args, problem)
     if isinstance(planned, int):
         return planned
     plan, document = planned
@@ -273,7 +279,8 @@ def run_run(args: argparse.Namespace) -> int:
         without=args.without,
         **({} if args.segment_moves is None else {"segment_moves": args.segment_moves}),
     )
-    result = plan_schedule(problem, plan, settings)
+    with stages.stage(f"scheduling {len(plan.moves):,} moves for {args.robots} robots"):
+        result = plan_schedule(problem, plan, settings)
     if result.status is ExecutionStatus.REFUSED or result.status is ExecutionStatus.INVALID_PLAN:
         raise CommandError(f"run: {result.message}")
     if result.status is ExecutionStatus.BLOCKED:
@@ -291,7 +298,8 @@ def run_run(args: argparse.Namespace) -> int:
     if args.schedule_out is not None:
         # Written before the first tick: whatever happens to the robots, the schedule is kept.
         schedule = replace(result.schedule, run_id=args.run_id)
-        write_schedule(schedule, args.schedule_out, inputs)
+        with stages.stage(f"writing the schedule ({schedule.makespan:,} ticks)"):
+            write_schedule(schedule, args.schedule_out, inputs)
     journal = None
     if wants_zenoh(args) or args.journal:
         result, journal = drive_over_zenoh(
