@@ -15,10 +15,11 @@ from collections.abc import Iterable
 import numpy as np
 from tilebots.planner.workspace import COMPILED, Workspace
 
-COMPILED_WALKS_FROM = 2500
-"""Smallest workspace (in cells) whose tile walks go to the compiled search (30x faster at
-400x400, n = 4,000). Below it the Python version serves: the 30x30 maps of RRT*, whose speed
-is tuned and measured on that version."""
+LARGE_WORKSPACE = 2500
+"""Smallest workspace (in cells) handled as large: its tile walks go to the compiled search
+(30x faster at 400x400, n = 4,000) and its boundary is gathered in a set, since each
+operation on a big ``int`` of its cells is a pass over them. Below it the Python and bit
+versions serve: the 30x30 maps of RRT*, whose speed is tuned and measured on those."""
 
 
 def cells_of(bits: int) -> tuple[int, ...]:
@@ -269,7 +270,7 @@ def tile_distance(workspace: Workspace, bits: int, source: int, target: int) -> 
     """Shortest walk from ``source`` to ``target`` over the tiles of ``bits``; -1 if none."""
     if source == target:
         return 0
-    if COMPILED is not None and workspace.size >= COMPILED_WALKS_FROM:
+    if COMPILED is not None and workspace.size >= LARGE_WORKSPACE:
         return _compiled_levels(workspace, bits, source, target, -1)[0]
     return _levels_reached(workspace, bits, source, [1 << target])[0]
 
@@ -285,7 +286,7 @@ def move_distances(
     pickup to the dropoff over ``S + {D}``; a shortest one enters ``D`` only at its end, so
     it is one step more than the walk over ``S`` to the nearest tile beside ``D``.
     """
-    if COMPILED is not None and workspace.size >= COMPILED_WALKS_FROM:
+    if COMPILED is not None and workspace.size >= LARGE_WORKSPACE:
         to_robot, beside = _compiled_levels(
             workspace, bits, pickup, -1 if robot is None else robot, dropoff
         )
@@ -431,6 +432,10 @@ class Configuration:
 
     def boundary(self) -> tuple[int, ...]:
         """Free cells outside ``S`` edge-adjacent to it, ascending."""
+        if self._boundary is None and self.workspace.size >= LARGE_WORKSPACE:
+            neighbours = self.workspace.neighbours
+            around = {nb for cell in self.cells for nb in neighbours[cell]}
+            self._boundary = tuple(sorted(around.difference(self.cells)))
         if self._boundary is None:
             bits = self.bits
             around = 0

@@ -52,18 +52,18 @@ def largest_component_cells(config: Configuration, bits: int) -> list[int]:
 
 
 def closest_valid_leaf(config: Configuration, dropoff: int) -> int | None:
-    """The leaf closest to ``dropoff`` whose removal leaves ``dropoff`` touching ``S - {P}``."""
+    """The leaf closest to ``dropoff`` whose removal leaves ``dropoff`` touching ``S - {P}``
+    (the smaller cell among equally close ones). The tiles are asked in the order of their
+    distance, each alone (:meth:`Configuration.first_leaf`): on a large structure the leaves
+    of all its tiles take a pass over it per step."""
     workspace = config.workspace
     row = workspace.geodesic_row(dropoff)
     touching = [nb for nb in workspace.neighbours[dropoff] if nb in config]
-    best, best_distance = None, None
-    for leaf in config.leaves():
-        if touching == [leaf]:
-            continue  # rule 3: the drop would touch only the carried tile
-        distance = row[leaf]
-        if best_distance is None or distance < best_distance:
-            best, best_distance = leaf, distance
-    return best
+    # Rule 3: a drop that would touch only the carried tile.
+    barred = touching[0] if len(touching) == 1 else None
+    cells = np.asarray([c for c in config.cells if c != barred], dtype=np.intp)
+    order = np.argsort(row[cells], kind="stable")
+    return config.first_leaf(cells[order].tolist())
 
 
 @dataclass(frozen=True)
@@ -104,8 +104,11 @@ class GrowLargestComponent:
 
     def _approach(self, current: Configuration, target: Configuration) -> Move | None:
         workspace = current.workspace
-        # {S_e, G_e}: the closest pair between S and G
-        _, goal_end, _ = workspace.closest_pair(current.cells, target.cells)
+        # {S_e, G_e}: the closest pair between S and G (the first tile nearest to G, then
+        # the first goal cell nearest to it), from one search from all of G
+        tiles = np.asarray(current.cells, dtype=np.intp)
+        tile_end = int(tiles[np.argmin(workspace.geodesic_from_set(target.cells)[tiles])])
+        goal_end = target.cells[int(np.argmin(workspace.geodesic_block((tile_end,), target.cells)))]
         # D: the free neighbour of S closest to G_e
         boundary = current.boundary()
         if not boundary:

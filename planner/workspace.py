@@ -13,7 +13,7 @@ from functools import cached_property
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, shortest_path
+from scipy.sparse.csgraph import connected_components, dijkstra, shortest_path
 from tilebots.maps.tilemap import NEIGHBOUR_STEPS, Cell, TileMap
 from tilebots.planner.compiled import compiled_geodesic
 
@@ -278,6 +278,23 @@ class Workspace:
         position[np.asarray(points, dtype=np.intp)] = np.arange(len(points))
         self._among = (position, out)
         return out
+
+    # The cells of the last geodesic_from_set and the distances from them.
+    _from_set: tuple[tuple[int, ...], np.ndarray] | None = None
+
+    def geodesic_from_set(self, cells: tuple[int, ...]) -> np.ndarray:
+        """The geodesic distance from every cell to the nearest of ``cells``, as int32, by one
+        search from all of them at once; the last set asked is kept (GLC asks for its goal
+        at every step of its approach)."""
+        known = self._from_set
+        if known is not None and known[0] == cells:
+            return known[1]
+        found = dijkstra(self._graph, directed=False, indices=list(cells), unweighted=True,
+                         min_only=True)  # fmt: skip
+        row = _as_distances(found)[0]
+        row.setflags(write=False)
+        self._from_set = (cells, row)
+        return row
 
     def closest_pair(
         self, sources: tuple[int, ...], targets: tuple[int, ...]

@@ -68,7 +68,7 @@ def test_compiled_tile_walks_equal_the_big_int_bfs(compiled, seed, monkeypatch):
     tile_map = generate(GeneratorSettings(60, 55, 120 + 20 * seed, 0.15), seed)
     problem = Problem.from_map(tile_map)
     ws = problem.workspace
-    assert ws.size >= configuration.COMPILED_WALKS_FROM
+    assert ws.size >= configuration.LARGE_WORKSPACE
     rng = random.Random(seed)
     structures = [problem.start, problem.goal, Configuration(ws, problem.start.bits | 1)]
     asked = []

@@ -6,7 +6,8 @@ import networkx as nx
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.maps.generator import random_polyomino
+from tilebots.maps.generator import GeneratorSettings, generate, random_polyomino
+from tilebots.planner import configuration as configuration_module
 from tilebots.planner.configuration import (
     Configuration,
     LeafTest,
@@ -14,6 +15,7 @@ from tilebots.planner.configuration import (
     tile_distance,
     tile_distances,
 )
+from tilebots.planner.problem import Problem
 from tilebots.planner.workspace import Workspace
 
 
@@ -138,3 +140,13 @@ def test_geodesic_block_reads_the_distances_among_points_as_bfs_rows_give():
     assert (ws.geodesic_block(sources, targets) == expected).all()
     assert (ws.geodesic_block(targets, sources) == expected.T).all()
     assert (among == np.stack([ws.geodesic_row(p)[list(points)] for p in points])).all()
+
+
+def test_a_large_workspaces_boundary_from_a_set_is_the_bit_masks(monkeypatch):
+    problem = Problem.from_map(generate(GeneratorSettings(60, 50, 200, 0.2), 4))
+    structures = [problem.start, problem.goal]
+    assert problem.workspace.size >= configuration_module.LARGE_WORKSPACE
+    found = [Configuration(s.workspace, s.bits).boundary() for s in structures]
+    monkeypatch.setattr(configuration_module, "LARGE_WORKSPACE", 10**9)
+    assert found == [Configuration(s.workspace, s.bits).boundary() for s in structures]
+    assert all(len(cells) > 20 for cells in found)
