@@ -216,7 +216,7 @@ class ExecutionLogger:
         rec.log(
             scene.ROBOTS,
             rr.Points2D.from_fields(
-                radii=scene.ROBOT_RADIUS,
+                radii=scene.robot_radius(started.height, started.width),
                 colors=colours,
                 labels=names,
                 show_labels=True,

@@ -84,6 +84,26 @@ TILE_SIDE = 0.8
 CARRIED_SIDE = 0.5
 ROBOT_RADIUS = 0.3
 
+LARGE_MAP_SIDE = 100
+"""From this side on (rows or columns) a cell is a few pixels wide in the whole-map view: the
+robots are drawn at :data:`LARGE_MAP_ROBOT_POINTS` on the screen, whatever the zoom, and the
+start and goal outlines under the tiles instead of over them (outlines of thousands of cells
+a pixel or two wide hid the tiles of a 400x400 map)."""
+
+LARGE_MAP_ROBOT_POINTS = 6.0
+"""The radius of a robot on a large map, in the viewer's UI points."""
+
+
+def is_large(height: int, width: int) -> bool:
+    return max(height, width) >= LARGE_MAP_SIDE
+
+
+def robot_radius(height: int, width: int) -> float:
+    """A robot's radius: in cells, or on a large map in UI points (Rerun's negative radii)."""
+    if is_large(height, width):
+        return float(rr.components.Radius.ui_points(LARGE_MAP_ROBOT_POINTS))
+    return ROBOT_RADIUS
+
 
 def robot_colour(robot: int) -> tuple[int, int, int]:
     return ROBOT_COLOURS[robot % len(ROBOT_COLOURS)]
@@ -147,15 +167,19 @@ def log_map(
     # Free cells are drawn a little smaller than a cell so the grid shows between them.
     recording.log(FREE, filled(free, 0.96, colors=FREE_COLOUR, draw_order=0.0), static=True)
     recording.log(
-        OBSTACLES, filled(sorted(blocked), 1.0, colors=OBSTACLE_COLOUR, draw_order=1.0),
+        OBSTACLES,
+        filled(sorted(blocked), 1.0, colors=OBSTACLE_COLOUR, draw_order=1.0),
+        static=True,
+    )
+    above = 0.0 if is_large(height, width) else 20.0  # over the tiles (20) or under them
+    recording.log(
+        START,
+        squares(sorted(start), 0.47, colors=START_COLOUR, radii=0.05, draw_order=10.0 + above),
         static=True,
     )
     recording.log(
-        START, squares(sorted(start), 0.47, colors=START_COLOUR, radii=0.05, draw_order=30.0),
-        static=True,
-    )
-    recording.log(
-        GOAL, squares(sorted(goal), 0.36, colors=GOAL_COLOUR, radii=0.05, draw_order=31.0),
+        GOAL,
+        squares(sorted(goal), 0.36, colors=GOAL_COLOUR, radii=0.05, draw_order=11.0 + above),
         static=True,
     )
     # The tiles' look, static: their rows carry only where they are.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from tilebots.bridge.rerun_adapter import scene
 from tilebots.bridge.rerun_adapter.execution import ExecutionLogger
 from tilebots.executor.core.events import TilePlaced, event_from_json, event_to_json
@@ -103,3 +104,31 @@ def test_a_logger_needs_nothing_but_the_events(tmp_path):
     ):
         assert rows(a[entity], scene.TICK) == rows(b[entity], scene.TICK)
         assert last(a[entity], scene.TICK, column) == last(b[entity], scene.TICK, column)
+
+
+def drawn_sizes(tmp_path: Path, map_text: str) -> tuple[list, float, float, float]:
+    """The robots' radii and the draw orders of the start outlines, goal outlines and tiles
+    of a logged run of ``map_text``."""
+    problem = make_problem(map_text)
+    plan = make_planner("glc").solve(problem, Never()).plan
+    path = tmp_path / f"run-{problem.workspace.width}.rrd"
+    recording = file_recording(path, "sizes-test")
+    execute(problem, plan, ExecutionSettings(robots=1), [ExecutionLogger(recording)])
+    finish(recording)
+    found = chunks(path)
+    orders = [
+        static(found[entity], "Boxes2D:draw_order")
+        for entity in (scene.START, scene.GOAL, scene.TILES)
+    ]
+    return static(found[scene.ROBOTS], "Points2D:radii"), *(float(o[0]) for o in orders)
+
+
+def test_on_a_large_map_robots_keep_a_size_on_screen_and_outlines_go_under_the_tiles(tmp_path):
+    # 120 columns: a cell is a pixel or two in the whole-map view.
+    wide = "ss" + "." * 116 + "gg\n" + "ss" + "." * 116 + "gg"
+    radii, start, goal, tiles = drawn_sizes(tmp_path, wide)
+    assert radii == [-scene.LARGE_MAP_ROBOT_POINTS]  # negative: UI points, not cells
+    assert start < tiles and goal < tiles
+    radii, start, goal, tiles = drawn_sizes(tmp_path, MAP)
+    assert radii == [pytest.approx(scene.ROBOT_RADIUS)]
+    assert start > tiles and goal > tiles
