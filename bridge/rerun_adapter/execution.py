@@ -77,12 +77,17 @@ class Film:
         busy_waits = [busy_ticks([tick[r] for tick in ticks], durations) for r in range(robots)]
         cells = list(started.robot_starts)
         carrying = [False] * robots
-        tiles = set(started.start_tiles)
+        # The tiles as a grid: a snapshot is its set cells in row-major order, which is the
+        # order of sorted (row, col) cells, without sorting thousands of cells per change.
+        width = started.width
+        ground = np.zeros(started.height * width, dtype=bool)
+        for r, c in started.start_tiles:
+            ground[r * width + c] = True
         busy, waiting, placed = [0] * robots, [0] * robots, 0
         # Plain lists while replaying, one conversion to arrays at the end.
         cell_rows, carry_rows = [tuple(cells)], [tuple(carrying)]
         busy_rows, wait_rows, placed_rows = [tuple(busy)], [tuple(waiting)], [0]
-        self.tiles: list[tuple[int, np.ndarray]] = [(0, scene.points(sorted(tiles)))]
+        self.tiles: list[tuple[int, np.ndarray]] = [(0, tiles_snapshot(ground, width))]
         # per robot: the walks, as (tick it begins after, cells moved to), one after every
         # pick or place
         walks: list[list[tuple[int, list[Cell]]]] = [[(0, [])] for _ in range(robots)]
@@ -104,10 +109,10 @@ class Film:
                         walk.append(action.cell)
                     continue
                 if kind is ActionKind.PICK:
-                    tiles.discard(action.cell)
+                    ground[action.cell[0] * width + action.cell[1]] = False
                     carrying[r] = True
                 else:
-                    tiles.add(action.cell)
+                    ground[action.cell[0] * width + action.cell[1]] = True
                     carrying[r] = False
                     placed += 1
                 changed_tiles = True
@@ -118,7 +123,7 @@ class Film:
             wait_rows.append(tuple(waiting))
             placed_rows.append(placed)
             if changed_tiles:
-                self.tiles.append((index + 1, scene.points(sorted(tiles))))
+                self.tiles.append((index + 1, tiles_snapshot(ground, width)))
         self.cells = np.ascontiguousarray(
             np.array(cell_rows, dtype=np.float32).reshape(len(cell_rows), robots, 2)[:, :, ::-1]
         )  # (row, col) -> (x, y)
@@ -134,6 +139,12 @@ class Film:
             ]
             for r, robot_walks in enumerate(walks)
         ]
+
+
+def tiles_snapshot(ground: np.ndarray, width: int) -> np.ndarray:
+    """``scene.points`` of the tiles of a flat grid of them, in sorted (row, col) order."""
+    at = np.flatnonzero(ground)
+    return np.ascontiguousarray(np.stack([at % width, at // width], axis=1), dtype=np.float32)
 
 
 class ExecutionLogger:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import random
 from pathlib import Path
 
+import numpy as np
 import pytest
 from tilebots.bridge.rerun_adapter import scene
-from tilebots.bridge.rerun_adapter.execution import ExecutionLogger
+from tilebots.bridge.rerun_adapter.execution import ExecutionLogger, tiles_snapshot
 from tilebots.executor.core.events import TilePlaced, event_from_json, event_to_json
 from tilebots.executor.driving import execute
 from tilebots.executor.results import ExecutionStatus
@@ -132,3 +134,15 @@ def test_on_a_large_map_robots_keep_a_size_on_screen_and_outlines_go_under_the_t
     radii, start, goal, tiles = drawn_sizes(tmp_path, MAP)
     assert radii == [pytest.approx(scene.ROBOT_RADIUS)]
     assert start > tiles and goal > tiles
+
+
+@pytest.mark.parametrize(("height", "width"), [(5, 7), (40, 33), (300, 280)])
+def test_tile_snapshots_from_a_grid_are_the_sorted_cells_points(height, width):
+    rng = random.Random(height)
+    cells = {(rng.randrange(height), rng.randrange(width)) for _ in range(height * width // 3)}
+    ground = np.zeros(height * width, dtype=bool)
+    for r, c in cells:
+        ground[r * width + c] = True
+    found = tiles_snapshot(ground, width)
+    expected = scene.points(sorted(cells))
+    assert found.dtype == expected.dtype and np.array_equal(found, expected)
