@@ -116,7 +116,7 @@ CASES: list[Case] = [
     Case("validate", lambda f, a: ["validate", str(f.map), str(f.plan)]),
     Case("run --robots 4", lambda f, a: ["run", str(f.map), "--plan", str(f.plan), *ROBOTS]),
     Case(
-        "rrt* seeded 30 s",
+        "rrt* seeded",
         lambda f, a: [
             *("plan", str(f.map), "--planner", "rrt*", "--init-solution"),
             *("--time-limit", str(a.rrt_seconds), "-o", str(f.scratch)),
@@ -274,7 +274,10 @@ def row(kind: str, label: str, side: int, n: int, found: Measured, extra: str = 
 @benchmark("scale", "the CLI at 100x100 to 400x400 (n to 4,000): time and peak memory", configure)
 def bench_scale(args: argparse.Namespace) -> int:
     startups = [measure(["--help"], 60) for _ in range(5)]
-    print(f"bench scale: obstacles {args.obstacles:.0%}, seed 0; timeout {args.timeout:g} s")
+    print(
+        f"bench scale: obstacles {args.obstacles:.0%}, seed 0; timeout {args.timeout:g} s; "
+        f"rrt* seeded: --init-solution --time-limit {args.rrt_seconds:g}"
+    )
     wall = statistics.median(found.seconds for found in startups)
     cpu = statistics.median(found.cpu for found in startups)
     print(f"tilebots --help: median {wall:.3f} s wall, {cpu:.3f} s CPU (target 0.3 s)")
