@@ -150,3 +150,15 @@ def test_a_large_workspaces_boundary_from_a_set_is_the_bit_masks(monkeypatch):
     monkeypatch.setattr(configuration_module, "LARGE_WORKSPACE", 10**9)
     assert found == [Configuration(s.workspace, s.bits).boundary() for s in structures]
     assert all(len(cells) > 20 for cells in found)
+
+
+def test_geodesic_distances_from_a_set_are_the_nearest_of_its_rows():
+    rng = np.random.default_rng(5)
+    blocked = rng.random((30, 40)) < 0.3
+    ws = Workspace(30, 40, {(int(r), int(c)) for r, c in zip(*np.nonzero(blocked), strict=True)})
+    free = [i for i in range(ws.size) if ws.free[i]]
+    cells = tuple(sorted(int(c) for c in rng.choice(free, 12, replace=False)))
+    found = ws.geodesic_from_set(cells)
+    assert np.array_equal(found, np.min([ws.geodesic_row(c) for c in cells], axis=0))
+    assert (found[list(cells)] == 0).all() and found.max() > 0
+    assert ws.geodesic_from_set(cells) is found  # the last set is kept
