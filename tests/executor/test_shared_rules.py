@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import random
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from tilebots.executor.check.actions import KINDS, PERMITTED, Target, broken_rule
 from tilebots.executor.check.connectivity import (
+    LABELLED_FROM,
     CellGround,
     FloodGround,
     MaskGround,
@@ -21,6 +23,7 @@ from tilebots.executor.check.connectivity import (
 from tilebots.executor.check.replay import world_of
 from tilebots.executor.check.rules import ScheduleViolation, World, step
 from tilebots.executor.joint.search import JointStatus, joint_search, start_situation
+from tilebots.maps.generator import random_polyomino
 from tilebots.maps.tilemap import components
 from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import Action, ActionKind, RobotState
@@ -209,3 +212,16 @@ def test_every_tick_the_joint_search_finds_passes_the_tick_rules():
             for tick, actions in enumerate(result.ticks, start=1):
                 world = step(world, tick, actions, connected=True)
     assert found >= 4
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_large_sets_of_cells_are_labelled_to_the_same_verdict(seed):
+    # From LABELLED_FROM tiles on, CellGround labels a grid of them instead of walking them.
+    rng = random.Random(seed)
+    region = [(r, c) for r in range(40) for c in range(45)]
+    shape = set(random_polyomino(np.random.default_rng(seed), region, 400 + 100 * seed))
+    assert len(shape) >= LABELLED_FROM
+    cases = [shape, shape - {rng.choice(sorted(shape)) for _ in range(60)}, shape | {(90, 90)}]
+    for tiles in cases:
+        assert CellGround.connected(tiles) == (len(components(tiles)) == 1)
+    assert CellGround.connected(cases[0]) and not CellGround.connected(cases[2])
