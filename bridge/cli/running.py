@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import sys
+from contextlib import nullcontext
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -41,7 +42,7 @@ from tilebots.bridge.cli.planning import (
     plan_for_command,
     summary,
 )
-from tilebots.bridge.cli.progress import ExecutionProgress
+from tilebots.bridge.cli.progress import ExecutionProgress, StageProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
 from tilebots.bridge.cli.runs import add_run_id_argument, new_run_id
 from tilebots.bridge.cli.takeovers import check_lose_flags
@@ -274,7 +275,12 @@ def run_run(args: argparse.Namespace) -> int:
         raise CommandError(
             "run: --objective makespan chooses among the planners' plans, not with --plan"
         )
-    planned = plan_to_execute(args, problem)
+    # A plan given is checked here; a planner draws its own progress.
+    stages = StageProgress(
+        progress_wanted(args.quiet), 1 + (args.plan is not None) + (args.schedule_out is not None)
+    )
+    with stages.stage("checking the plan") if args.plan is not None else nullcontext():
+        planned = plan_to_execute(args, problem)
     if isinstance(planned, int):
         return planned
     plan, document = planned
@@ -290,15 +296,17 @@ def run_run(args: argparse.Namespace) -> int:
         without=args.without,
         **({} if args.segment_moves is None else {"segment_moves": args.segment_moves}),
     )
-    result = None
-    if args.plan is None:
-        plan, document, result, lines = choose(args, problem, plan, document, settings)
-        if lines and not args.json:
-            print("\n".join(lines), file=report_stream(args))
+    result, lines = None, []
+    # The objective's choice schedules every candidate: one stage with the schedule's own.
+    with stages.stage(f"scheduling {len(plan.moves):,} moves for {args.robots} robots"):
+        if args.plan is None:
+            plan, document, result, lines = choose(args, problem, plan, document, settings)
+        if result is None:
+            result = plan_schedule(problem, plan, settings)
+    if lines and not args.json:
+        print("\n".join(lines), file=report_stream(args))
     if args.plan_out is not None:
         write_plan(document, args.plan_out, inputs)
-    if result is None:
-        result = plan_schedule(problem, plan, settings)
     if result.status is ExecutionStatus.REFUSED or result.status is ExecutionStatus.INVALID_PLAN:
         raise CommandError(f"run: {result.message}")
     if result.status is ExecutionStatus.BLOCKED:
@@ -316,7 +324,8 @@ def run_run(args: argparse.Namespace) -> int:
     if args.schedule_out is not None:
         # Written before the first tick: whatever happens to the robots, the schedule is kept.
         schedule = replace(result.schedule, run_id=args.run_id)
-        write_schedule(schedule, args.schedule_out, inputs)
+        with stages.stage(f"writing the schedule ({schedule.makespan:,} ticks)"):
+            write_schedule(schedule, args.schedule_out, inputs)
     journal, figures = None, None
     if wants_zenoh(args) or args.journal:
         result, journal = drive_over_zenoh(

@@ -6,7 +6,8 @@ import networkx as nx
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tilebots.maps.generator import random_polyomino
+from tilebots.maps.generator import GeneratorSettings, generate, random_polyomino
+from tilebots.planner import configuration as configuration_module
 from tilebots.planner.configuration import (
     Configuration,
     LeafTest,
@@ -14,6 +15,7 @@ from tilebots.planner.configuration import (
     tile_distance,
     tile_distances,
 )
+from tilebots.planner.problem import Problem
 from tilebots.planner.workspace import UNREACHABLE, Workspace
 
 
@@ -170,3 +172,25 @@ def test_nearest_distances_and_the_closest_pair_from_one_search_match_the_block(
     others = tuple(c for c in free[:4] if c != pocket)
     assert ws.nearest_distances((others[0], pocket), others[1:]).tolist()[1] == UNREACHABLE
     assert ws.closest_pair((pocket,), others) == (pocket, others[0], UNREACHABLE)
+
+
+def test_a_large_workspaces_boundary_from_a_set_is_the_bit_masks(monkeypatch):
+    problem = Problem.from_map(generate(GeneratorSettings(60, 50, 200, 0.2), 4))
+    structures = [problem.start, problem.goal]
+    assert problem.workspace.size >= configuration_module.LARGE_WORKSPACE
+    found = [Configuration(s.workspace, s.bits).boundary() for s in structures]
+    monkeypatch.setattr(configuration_module, "LARGE_WORKSPACE", 10**9)
+    assert found == [Configuration(s.workspace, s.bits).boundary() for s in structures]
+    assert all(len(cells) > 20 for cells in found)
+
+
+def test_geodesic_distances_from_a_set_are_the_nearest_of_its_rows():
+    rng = np.random.default_rng(5)
+    blocked = rng.random((30, 40)) < 0.3
+    ws = Workspace(30, 40, {(int(r), int(c)) for r, c in zip(*np.nonzero(blocked), strict=True)})
+    free = [i for i in range(ws.size) if ws.free[i]]
+    cells = tuple(sorted(int(c) for c in rng.choice(free, 12, replace=False)))
+    found = ws.geodesic_from_set(cells)
+    assert np.array_equal(found, np.min([ws.geodesic_row(c) for c in cells], axis=0))
+    assert (found[list(cells)] == 0).all() and found.max() > 0
+    assert ws.geodesic_from_set(cells) is found  # the last set is kept
