@@ -172,10 +172,12 @@ def dispatch_taking_over(
     done: frozenset[int] = frozenset(),
     assignments: Iterable[Assignment] = (),
     stop: Callable[[], BaseException | None] | None = None,
+    on_takeover: Callable[[Takeover], None] | None = None,
 ) -> TakenOver:
     """Carry ``schedule`` (of ``problem``'s plan, its moves in the order the robots pick
     them: ``moves``) out on ``fleet``, from the steps ``done``; a lost robot's work taken
-    over by the others as long as a way on is found."""
+    over by the others as long as a way on is found. ``on_takeover`` is told every takeover
+    that goes on, before the survivors' schedule is dispatched (a journal records it)."""
     settings = settings or DispatchSettings()
     takeover = takeover or TakeoverSettings()
     audience = observers if isinstance(observers, Observers) else Observers(observers)
@@ -249,6 +251,8 @@ def dispatch_taking_over(
                                    RunStatus.ROBOT_FAILED, message))  # fmt: skip
             return TakenOver(RunOutcome.STOPPED, message, result, tuple(takeovers), tuple(gone),
                              schedule, _cells(goal), (), result.seconds, actions[0])  # fmt: skip
+        if on_takeover is not None:
+            on_takeover(taken)
         # The survivors' orders were all let finish; the lost robots get no more.
         for robot, nodes in enumerate(graph.of_robot):
             offsets.sequences[robot] += sum(n in result.done for n in nodes)

@@ -6,9 +6,13 @@ Over Zenoh the robots are reference or real bridges taking sequenced orders
 (bridge/zenoh_adapter/action_fleet.py); with ``--journal`` alone they are simulated on a
 virtual clock under the delay model. A resumed run goes on from the steps the journal holds
 done; where a robot's reported state says it did more (its acknowledgement was on its way
-when the executor died), it did. A lost robot stops the run with one line naming it, its
-cell and its next step, the journal kept for ``--resume``; Ctrl-C or SIGTERM stop the
-sending, the orders in flight are acknowledged and journalled, then the run stops.
+when the executor died), it did. A new run's lost robot has its work taken over by the others
+(executor/takeover_run.py) through the same fleet, the takeover journalled (a run that went
+past one cannot be resumed: the survivors' schedule is not journalled); where there is no way
+on without it, or in a resumed run (whose journal does not hold the order the robots pick the
+moves in), it stops the run with one line naming it, its cell and its next step, the journal
+kept for ``--resume``. Ctrl-C or SIGTERM stop the sending, the orders in flight are
+acknowledged and journalled, then the run stops.
 """
 
 from __future__ import annotations
@@ -23,12 +27,16 @@ from tilebots.bridge.cli.errors import CommandError
 from tilebots.maps.text import one_line
 
 if TYPE_CHECKING:
-    from tilebots.executor.core.journal import JournalRecord
+    from tilebots.executor.core.journal import Journal, JournalRecord
     from tilebots.executor.dispatch.delays import Delays, DelaySpec
-    from tilebots.executor.dispatch.dispatcher import DispatchResult
+    from tilebots.executor.dispatch.dispatcher import DispatchResult, DispatchSettings
     from tilebots.executor.dispatch.graph import ActionGraph
     from tilebots.executor.results import ExecutionResult
-    from tilebots.robots.model import RobotState
+    from tilebots.executor.takeover import Takeover
+    from tilebots.executor.takeover_run import TakenOver
+    from tilebots.planner.plan import Plan
+    from tilebots.planner.problem import Problem
+    from tilebots.robots.model import Durations, RobotState
     from tilebots.robots.port import ActionFleet
 
 TICK_SECONDS = 1.0
@@ -63,6 +71,32 @@ class Pacing:
     def bridge_options(self) -> list[str]:
         """The options a spawned reference bridge takes for it."""
         return ["--delays", str(self.spec), "--delay-seed", str(self.seed)]
+
+
+@dataclass(frozen=True)
+class Work:
+    """What a lost robot's work is taken over from: a new run's problem and plan (the
+    result's executed order of its moves) and durations, and its journal, which records the
+    takeover."""
+
+    problem: Problem
+    plan: Plan
+    durations: Durations
+    journal: Journal
+
+
+NOT_RESUMABLE = (
+    "the run went past a takeover, whose survivors' schedule the journal does not hold: it "
+    "cannot be resumed; plan a new run from where the tiles and robots stand"
+)
+"""Why a journal with a takeover line is not resumed, and what to do."""
+
+
+def check_resumable(record: JournalRecord, source: str) -> None:
+    """One line when the journal ``source`` went past a takeover (the survivors' schedule is
+    not journalled, so going on from its steps done would drive the old schedule)."""
+    if record.taken_over is not None:
+        raise CommandError(f"run: {source}: {NOT_RESUMABLE} ({one_line(record.taken_over)})")
 
 
 def wants_adg(args: argparse.Namespace, over_zenoh: bool) -> bool:
@@ -212,11 +246,13 @@ def dispatched(
     pacing: Pacing,
     stop: Callable[[], BaseException | None],
     tick_seconds: float,
-) -> tuple[ExecutionResult, DispatchResult]:
+    work: Work | None = None,
+) -> tuple[ExecutionResult, DispatchResult, dict[str, Any]]:
     """Dispatch ``graph`` on ``fleet`` from the steps ``counts`` say are done; the run's
-    result (a lost robot is a failed run here, told in one line, the journal kept) and the
-    dispatch's. An interruption (Ctrl-C, SIGTERM) is raised once the orders in flight are
-    done and journalled."""
+    result, the dispatch's and the takeovers' figures for the report. With ``work`` (a new
+    run) a lost robot's work is taken over where a way on is found; else a lost robot is a
+    failed run, told in one line, the journal kept. An interruption (Ctrl-C, SIGTERM) is
+    raised once the orders in flight are done and journalled."""
     from tilebots.executor.core.events import Finished, RunStatus
     from tilebots.executor.dispatch.dispatcher import (
         DispatchMode,
@@ -237,12 +273,14 @@ def dispatched(
     settings = DispatchSettings(
         DispatchMode.ADG, pacing.queue, tick_seconds, reorder=pacing.reorder
     )
+    if work is not None and not any(counts):
+        return _taking_over(graph, fleet, audience, result, settings, poll, work, asked)
     outcome = dispatch(
         graph, fleet, audience, settings, done_nodes(graph, counts),
         assignments=result.assignments, stop=poll,
     )  # fmt: skip
     if outcome.status is DispatchStatus.FINISHED:
-        return result, outcome
+        return result, outcome, {}
     if outcome.status is DispatchStatus.INTERRUPTED:
         raise asked[0]
     message = outcome.message
@@ -250,7 +288,57 @@ def dispatched(
         assert outcome.lost is not None
         message = lost_line(graph, outcome)
         audience.emit(Finished(outcome.last_tick, RunStatus.ROBOT_FAILED, message))
-    return replace(result, status=ExecutionStatus.ROBOT_FAILED, message=message), outcome
+    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=message)
+    return failed, outcome, {}
+
+
+def _taking_over(
+    graph: ActionGraph,
+    fleet: ActionFleet,
+    audience,
+    result: ExecutionResult,
+    settings: DispatchSettings,
+    poll: Callable[[], BaseException | None],
+    work: Work,
+    asked: list[BaseException],
+) -> tuple[ExecutionResult, DispatchResult, dict[str, Any]]:
+    """A new run dispatched with a lost robot's work taken over (bridge/cli/takeovers.py),
+    every takeover that goes on journalled."""
+    from tilebots.bridge.cli.takeovers import dispatch_run, takeover_figures
+    from tilebots.executor.results import ExecutionStatus
+    from tilebots.executor.takeover_run import RunOutcome
+
+    def journalled(takeover: Takeover) -> None:
+        work.journal.take_over(
+            takeover.lost, takeover.cell, takeover.status.value, takeover.message
+        )
+
+    taken = dispatch_run(
+        work.problem, work.plan, result, fleet, audience, settings, work.durations,
+        result.assignments, stop=poll, on_takeover=journalled,
+    )  # fmt: skip
+    figures = takeover_figures(taken) if taken.takeovers else {}
+    if taken.outcome is RunOutcome.FINISHED:
+        return result, taken.dispatched, figures
+    if taken.outcome is RunOutcome.INTERRUPTED:
+        raise asked[0]
+    message = taken.message
+    if taken.outcome is RunOutcome.STOPPED and not work.journal.taken_over:
+        message = stopped_line(graph, taken)
+    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=message)
+    return failed, taken.dispatched, figures
+
+
+def stopped_line(graph: ActionGraph, taken: TakenOver) -> str:
+    """The one line of a run whose first lost robot leaves no way on: the lost robot, its
+    cell and next step (as a resumed run tells it), and why."""
+    why = taken.message.partition(": ")[2] or taken.message
+    # The lost line says it carries a tile already.
+    return f"{lost_line(graph, taken.dispatched)}; {why.removeprefix(CARRIES)}"
+
+
+CARRIES = "it carries a tile; "
+"""How a takeover says why a robot carrying a tile leaves no way on (executor/takeover.py)."""
 
 
 def lost_line(graph: ActionGraph, outcome: DispatchResult) -> str:

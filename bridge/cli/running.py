@@ -33,7 +33,7 @@ from tilebots.bridge.cli.network import (
     wants_zenoh,
 )
 from tilebots.bridge.cli.options import option_name, seconds_or_none
-from tilebots.bridge.cli.pacing import check_run_options, say_resuming
+from tilebots.bridge.cli.pacing import check_resumable, check_run_options, say_resuming
 from tilebots.bridge.cli.planning import (
     add_planner_arguments,
     add_quiet_argument,
@@ -392,6 +392,7 @@ def resume_run(args: argparse.Namespace) -> int:
     if record.finished == RunStatus.FINISHED.value:
         print(f"run {record.run_id} already finished at tick {record.last_tick}")
         return 0
+    check_resumable(record, args.resume)
     source = f"{args.resume}:1"
     tile_map = parse_map(record.map_text, f"{source}: map", record.map_name)
     problem = Problem.from_map(tile_map)

@@ -8,6 +8,7 @@ a lost robot's work in the report: one line per takeover, its outcome in the fig
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -16,6 +17,7 @@ if TYPE_CHECKING:
     from tilebots.executor.core.schedule import Schedule
     from tilebots.executor.dispatch.dispatcher import DispatchSettings
     from tilebots.executor.results import ExecutionResult
+    from tilebots.executor.takeover import Takeover
     from tilebots.executor.takeover_run import TakenOver
     from tilebots.planner.plan import Plan
     from tilebots.planner.problem import Problem
@@ -93,8 +95,12 @@ def dispatch_run(
     settings: DispatchSettings,
     durations: Durations,
     assignments: tuple[Assignment, ...],
+    stop: Callable[[], BaseException | None] | None = None,
+    on_takeover: Callable[[Takeover], None] | None = None,
 ) -> TakenOver:
-    """Dispatch ``result``'s schedule on ``fleet``, a lost robot's work taken over."""
+    """Dispatch ``result``'s schedule on ``fleet``, a lost robot's work taken over
+    (``stop`` and ``on_takeover`` as :func:`~tilebots.executor.takeover_run.dispatch_taking_over`
+    takes them)."""
     from tilebots.executor.settings import ExecutionSettings
     from tilebots.executor.takeover import TakeoverSettings
     from tilebots.executor.takeover_run import dispatch_taking_over
@@ -112,6 +118,8 @@ def dispatch_run(
         settings,
         TakeoverSettings(execution=execution),
         assignments=assignments,
+        stop=stop,
+        on_takeover=on_takeover,
     )
 
 

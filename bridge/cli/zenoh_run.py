@@ -24,8 +24,10 @@ from tilebots.bridge.cli.dispatching import run_graph
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.network import SIMULATED, Network, open_executor_session
 from tilebots.bridge.cli.pacing import (
+    NOT_RESUMABLE,
     TICK_SECONDS,
     Pacing,
+    Work,
     check_lockstep_options,
     dispatched,
     pacing_of,
@@ -83,10 +85,11 @@ def drive_over_zenoh(
     network: Network | None = None,
     epoch: int = 1,
     resumed: JournalRecord | None = None,
-) -> tuple[ExecutionResult, str]:
+) -> tuple[ExecutionResult, str | None]:
     """Drive ``result``'s schedule from ``first_tick`` through Zenoh bridges on ``network``
     (its ``bridges`` mode ``simulated``, or none: simulated robots), journalling every
-    acknowledged tick; returns the result and the journal's path. A new journal is started
+    acknowledged tick; returns the result and the journal's path (``None`` for a run that
+    failed past a takeover: its journal cannot be resumed). A new journal is started
     (recording the network) unless ``journal_path`` names the one a resumed run goes on with
     (``resumed``: what it was read to say, so it is appended to after the last whole line it
     was checked to hold)."""
@@ -117,7 +120,8 @@ def drive_over_zenoh(
     if pacing is not None:
         graph = run_graph(schedule, durations)
     bridges = SpawnedBridges()
-    with terminating_on_sigterm(), contextlib.ExitStack() as stack, _resume_hint(path):
+    journalled: list[Journal] = []  # the journal, once open: whether it can be resumed
+    with terminating_on_sigterm(), contextlib.ExitStack() as stack, _resume_hint(path, journalled):
         stack.callback(bridges.close)
         if journal_path is None:
             header = journal_header(
@@ -143,9 +147,16 @@ def drive_over_zenoh(
             done = None if resumed.done is None else list(resumed.done)
             journal = Journal(path, None, args.journal_sync, resumed, done=done)
         stack.callback(journal.close)
+        journalled.append(journal)
         if pacing is not None:
             run = _PacedRun(args, graph, pacing, journal, started, result, observers, delays)
-            outcome = run.drive(network, stack, bridges)
+            # A new run's lost robot is taken over; a resumed run's journal does not hold
+            # the order the robots pick the moves in.
+            work = Work(problem, plan, durations, journal) if resumed is None else None
+            outcome = run.drive(network, stack, bridges, work)
+            if journal.taken_over and not outcome.finished:
+                # Its end says it cannot be resumed: no hint to resume it.
+                return replace(outcome, message=f"{outcome.message}; {NOT_RESUMABLE}"), None
             return outcome, path
         if network is None:
             view = start_view(started)
@@ -260,7 +271,11 @@ class _PacedRun:
         """Every robot's steps done: the journal's, kept up to date by it."""
 
     def drive(
-        self, network: Network | None, stack: contextlib.ExitStack, bridges: SpawnedBridges
+        self,
+        network: Network | None,
+        stack: contextlib.ExitStack,
+        bridges: SpawnedBridges,
+        work: Work | None = None,
     ) -> ExecutionResult:
         from tilebots.executor.core.observers import Observers
         from tilebots.executor.dispatch.actionlog import ActionLog
@@ -281,14 +296,14 @@ class _PacedRun:
         audience.emit(self.started)
         with after_the_tick() as stop:  # the orders in flight end, journalled, before a stop
             try:
-                outcome, figures = dispatched(
+                outcome, figures, taken = dispatched(
                     graph, fleet, audience, self.result, self.counts, self.pacing, stop,
-                    tick_seconds,
+                    tick_seconds, work,
                 )  # fmt: skip
             finally:  # what was carried out, also when the run stopped
                 if getattr(args, "action_log", None) is not None:
                     log.write(args.action_log, self.inputs)
-        args.dispatch_report = report(figures, graph, self.pacing, tick_seconds, clock)
+        args.dispatch_report = report(figures, graph, self.pacing, tick_seconds, clock) | taken
         if outcome.finished:
             bridges.grace = 3.0
         return replace(outcome, dropped_observers=tuple(audience.dropped))
@@ -340,14 +355,18 @@ def _start_missing_bridges(
 
 
 @contextlib.contextmanager
-def _resume_hint(journal: str) -> Iterator[None]:
-    """On an interrupt (Ctrl-C, a signal), say how to go on before the command ends."""
+def _resume_hint(journal: str, opened: Sequence[Journal]) -> Iterator[None]:
+    """On an interrupt (Ctrl-C, a signal), say how to go on before the command ends (the
+    journal ``opened``, once it is: a run that went past a takeover cannot go on)."""
     try:
         yield
     except BaseException as stop:
         if not isinstance(stop, Exception) and os.path.exists(journal):
-            print(f"tilebots: the journal keeps every acknowledged tick or step; go on with: "
-                  f"tilebots run --resume {journal}", file=sys.stderr)  # fmt: skip
+            if any(j.taken_over for j in opened):
+                print(f"tilebots: {journal}: {NOT_RESUMABLE}", file=sys.stderr)
+            else:
+                print(f"tilebots: the journal keeps every acknowledged tick or step; go on "
+                      f"with: tilebots run --resume {journal}", file=sys.stderr)  # fmt: skip
         raise
 
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import zenoh
 from tilebots.bridge.zenoh_adapter.fleet import FleetSettings, ZenohFleet
@@ -127,13 +127,16 @@ class ZenohActionFleet(ZenohFleet):
 
     def wait(self, timeout: float | None = None) -> Sequence[Completion]:
         deadline = None if timeout is None else time.monotonic() + timeout
+        # An acknowledgement that came in while the executor was sending is told at the
+        # earliest when it asked: its events keep the order of their times (the action log).
+        asked = self.now()
         while True:
             again: list[Command] = []
             with self._lock:
                 self._raise_lost_once()
                 if self._completions:
                     done, self._completions = self._completions, []
-                    return done
+                    return [c if c.at >= asked else replace(c, at=asked) for c in done]
                 now = time.monotonic()
                 wake = deadline
                 for pending in self._pending.values():

@@ -13,8 +13,11 @@ its action dependency graph, the header's ``"dispatch": "adg"``): it records the
 not ticks: ``{"epoch": e, "done": [n0, n1, ...]}`` where a process takes the run over (every
 robot's count of steps done), one ``{"robot": r, "step": s}`` per step acknowledged done (a
 robot's steps in their order, so every robot's steps done are its first ones), and
-``{"finished": status, "done": [...], "message": ...}``. A lockstep run still writes version
-2, so the tools that read version 2 read it as before.
+``{"finished": status, "done": [...], "message": ...}``. A lost robot's work taken over by
+the others is one ``{"takeover": {...}, "done": [...]}`` line; the survivors' schedule is not
+journalled, so no step line follows it and the run cannot be resumed
+(:attr:`JournalRecord.taken_over`). A lockstep run still writes version 2, so the tools that
+read version 2 read it as before.
 
 Every line ends in ``"sum"``: a SHA-256 prefix over the previous line's sum and the line's own
 text, so an edited, dropped or reordered line is found. A last line without its newline (a
@@ -99,6 +102,9 @@ class JournalRecord:
     done: tuple[int, ...] | None = None
     """A ``tilebots-journal/3`` journal's count of every robot's steps done (its first ones);
     ``None`` for a lockstep journal, whose :attr:`last_tick` says it all."""
+    taken_over: str | None = None
+    """The message of the first takeover the run went past (a ``takeover`` line): the
+    survivors' schedule is not journalled, so the run cannot be resumed."""
 
     @property
     def dispatch(self) -> str:
@@ -134,6 +140,9 @@ class Journal:
         self.sync = sync
         self._sum = ""
         self.done = done
+        self.taken_over = False
+        """Whether a takeover was journalled: the survivors' steps are not (their schedule
+        is not the journal's)."""
         if header is not None:
             self._file: IO[str] = open(self.path, "x", encoding="utf-8")  # noqa: SIM115
             self._lock()
@@ -184,11 +193,21 @@ class Journal:
         assert done is not None
         if isinstance(event, RunStarted):
             self._write({"epoch": event.epoch, "done": done})
-        elif isinstance(event, ActionDone):
+        elif isinstance(event, ActionDone) and not self.taken_over:
             self._write({"robot": event.robot, "step": event.sequence})
             done[event.robot] = event.sequence + 1
         elif isinstance(event, Finished):
             self._write({"finished": event.status.value, "done": done, "message": event.message})
+
+    def take_over(self, robot: int, cell: tuple[int, int], status: str, message: str) -> None:
+        """Robot ``robot``, lost on ``cell``, had its work taken over (``status`` and
+        ``message`` of the takeover): journalled with the steps done; the steps after it
+        are not."""
+        assert self.done is not None
+        if not self.taken_over:
+            takeover = {"robot": robot, "cell": list(cell), "status": status, "message": message}
+            self._write({"takeover": takeover, "done": self.done})
+        self.taken_over = True
 
     def close(self) -> None:
         self._file.close()
@@ -275,8 +294,8 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
     if tail:
         text = shown(tail.decode("utf-8", "replace"), 40)
         cut = f"{source}:{len(lines) + 1}: a line cut short, {len(tail):,} bytes: {text}"
-    if steps is not None:
-        last_tick = steps.last_tick()
+    if steps is not None:  # a run finished past a takeover finished its schedule's ticks
+        last_tick = steps.makespan if finished == RunStatus.FINISHED.value else steps.last_tick()
     return JournalRecord(
         run_id=header["run_id"],
         map_text=header["map_text"],
@@ -294,6 +313,7 @@ def read_journal(path: str | os.PathLike[str]) -> JournalRecord:
         network=header["whole"].get("network"),
         epoch=epoch,
         done=None if steps is None else tuple(steps.done),
+        taken_over=None if steps is None else steps.taken_over,
     )
 
 
@@ -310,6 +330,8 @@ class _Steps:
                     self.ticks[action.robot].append(tick)
         self.done = [0] * schedule.robots
         self.makespan = schedule.makespan
+        self.taken_over: str | None = None
+        """The message of the takeover line, when there is one."""
 
     def read(
         self, line: Any, where: str, finished: str | None, epoch: int
@@ -325,9 +347,22 @@ class _Steps:
                     f"{where}: expected {{'finished': status, 'done': [...], 'message': text}} "
                     f"with a status of {', '.join(sorted(_STATUSES))}"
                 )
-            if status == RunStatus.FINISHED.value and self.left():
+            if status == RunStatus.FINISHED.value and self.left() and self.taken_over is None:
                 raise JournalError(f"{where}: finished with {self.left()} steps not done")
             return status, epoch
+        if self.taken_over is not None:
+            raise JournalError(f"{where}: only the run's end may follow its takeover line")
+        if "takeover" in line:
+            self._counts(line.get("done"), where, exact=True)
+            takeover = line["takeover"]
+            message = takeover.get("message") if isinstance(takeover, dict) else None
+            if not isinstance(message, str) or not is_int(takeover.get("robot")):
+                raise JournalError(
+                    f"{where}: expected {{'takeover': {{'robot': r, 'message': text, ...}}, "
+                    "'done': [...]}"
+                )
+            self.taken_over = message
+            return finished, epoch
         if "epoch" in line:
             if not is_int(line["epoch"]) or not line["epoch"] > epoch:
                 raise JournalError(f"{where}: expected an epoch greater than {epoch}")

@@ -12,7 +12,8 @@ import pytest
 from tilebots.bridge.cli import main
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.pacing import states_after, steps_done
-from tilebots.executor.core.journal import read_journal
+from tilebots.executor.core.events import Finished, RunStatus
+from tilebots.executor.core.journal import Journal, read_journal
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.dispatch.graph import build_graph
 from tilebots.robots.model import Action, ActionKind, RobotState
@@ -182,3 +183,22 @@ def test_what_only_a_dispatched_run_has_is_refused_in_a_journalled_lockstep_run(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and error in err, err
     assert not journal.exists() and not log.exists() and not schedule.exists()
+
+
+def test_a_resume_of_a_run_that_went_past_a_takeover_is_refused_in_one_line(
+    tmp_path, paced_journal, capsys
+):
+    _, lines = paced_journal
+    cut = tmp_path / "cut.journal"
+    cut.write_text("".join(lines[:11]))
+    record = read_journal(cut)
+    journal = Journal(cut, record=record, done=list(record.done or ()))
+    journal.take_over(1, (1, 1), "rescheduled", "robot 1 lost at [1, 1]: the rest rescheduled")
+    journal(Finished(9, RunStatus.ROBOT_FAILED, "robot 0: lost as well"))
+    journal.close()
+    before = cut.read_bytes()
+    assert main(["run", "--resume", str(cut)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"run: {cut}: the run went past a takeover" in err, err
+    assert "cannot be resumed; plan a new run" in err and "(robot 1 lost at [1, 1]:" in err
+    assert cut.read_bytes() == before

@@ -110,3 +110,41 @@ def test_a_steps_journal_that_breaks_a_rule_is_refused_naming_the_line(tmp_path,
     sealed(path, lines)
     with pytest.raises(JournalError, match=error):
         read_journal(path)
+
+
+def test_a_takeover_is_journalled_and_the_survivors_steps_after_it_are_not(tmp_path):
+    path = tmp_path / "j"
+    journal = Journal(path, header(), done=[0, 0])
+    journal(started(1))
+    journal(done(0, 0, 1))
+    journal.take_over(1, (1, 0), "rescheduled", "robot 1 lost at [1, 0]: the rest rescheduled")
+    journal(done(0, 1, 3))  # a step of the survivors' schedule, numbered on: not the journal's
+    journal(Finished(3, RunStatus.FINISHED, "the goal configuration is reached"))
+    journal.close()
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert [sorted(line) for line in lines[3:]] == [
+        ["done", "sum", "takeover"], ["done", "finished", "message", "sum"],
+    ]  # fmt: skip
+    assert lines[3]["takeover"]["cell"] == [1, 0] and lines[3]["done"] == [1, 0]
+    record = read_journal(path)
+    assert record.taken_over == "robot 1 lost at [1, 0]: the rest rescheduled"
+    assert (record.done, record.finished, record.last_tick) == ((1, 0), "finished", 2)
+
+
+TAKEOVER = {"takeover": {"robot": 1, "cell": [1, 0], "message": "m"}, "done": [0, 0]}
+
+
+@pytest.mark.parametrize(
+    ("lines", "error"),
+    [
+        ([EPOCH, TAKEOVER, {"robot": 0, "step": 0}], r":4: only the run's end may follow its"),
+        ([EPOCH, TAKEOVER, {"epoch": 2, "done": [0, 0]}], r":4: only the run's end may follow"),
+        ([EPOCH, {"takeover": "robot 1", "done": [0, 0]}], r":3: expected \{'takeover': \{"),
+        ([EPOCH, TAKEOVER | {"done": [1, 0]}], r":3: done: robot 0 has 1 steps done, the jou"),
+    ],
+)  # fmt: skip
+def test_a_takeover_line_out_of_place_is_refused_naming_the_line(tmp_path, lines, error):
+    path = tmp_path / "j"
+    sealed(path, lines)
+    with pytest.raises(JournalError, match=error):
+        read_journal(path)
