@@ -90,6 +90,8 @@ NOT_RESUMABLE = (
     "cannot be resumed; plan a new run from where the tiles and robots stand"
 )
 """Why a journal with a takeover line is not resumed, and what to do."""
+RESUME_LATER = "resume once it is back"
+"""How a takeover's line without a way on ends (executor/takeover.py)."""
 
 
 def check_resumable(record: JournalRecord, source: str) -> None:
@@ -325,6 +327,9 @@ def _taking_over(
     message = taken.message
     if taken.outcome is RunOutcome.STOPPED and not work.journal.taken_over:
         message = stopped_line(graph, taken)
+    elif taken.outcome is not RunOutcome.GOAL_CHANGED and work.journal.taken_over:
+        # Its steps are not all done, and no resume finishes them.
+        message = f"{message.removesuffix(RESUME_LATER).rstrip(':; ')}; {NOT_RESUMABLE}"
     failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=message)
     return failed, taken.dispatched, figures
 

@@ -154,10 +154,8 @@ def drive_over_zenoh(
             # the order the robots pick the moves in.
             work = Work(problem, plan, durations, journal) if resumed is None else None
             outcome = run.drive(network, stack, bridges, work)
-            if journal.taken_over and not outcome.finished:
-                # Its end says it cannot be resumed: no hint to resume it.
-                return replace(outcome, message=f"{outcome.message}; {NOT_RESUMABLE}"), None
-            return outcome, path
+            # A run past a takeover is not resumed: no hint to resume it where it failed.
+            return outcome, path if outcome.finished or not journal.taken_over else None
         if network is None:
             view = start_view(started)
             ports = [

@@ -11,12 +11,30 @@ from pathlib import Path
 import pytest
 from tilebots.bridge.cli import main
 from tilebots.bridge.cli.errors import CommandError
-from tilebots.bridge.cli.pacing import states_after, steps_done
+from tilebots.bridge.cli.pacing import (
+    NOT_RESUMABLE,
+    Pacing,
+    Work,
+    dispatched,
+    states_after,
+    steps_done,
+)
 from tilebots.executor.core.events import Finished, RunStatus
-from tilebots.executor.core.journal import Journal, read_journal
+from tilebots.executor.core.journal import Journal, journal_header, read_journal
+from tilebots.executor.core.observers import Observers
 from tilebots.executor.core.schedule import Schedule
+from tilebots.executor.dispatch.delays import NO_DELAYS
 from tilebots.executor.dispatch.graph import build_graph
-from tilebots.robots.model import Action, ActionKind, RobotState
+from tilebots.executor.dispatch.simulation import SimulatedFleet
+from tilebots.executor.driving import run_started
+from tilebots.executor.planning import plan_schedule
+from tilebots.executor.results import ExecutionStatus
+from tilebots.executor.settings import ExecutionSettings
+from tilebots.maps.mapfile import parse_map
+from tilebots.planner.problem import Problem
+from tilebots.planner.registry import make_planner
+from tilebots.planner.termination import Never
+from tilebots.robots.model import Action, ActionKind, Durations, RobotState
 
 SWAP = "; name: swap\nsss....\nsss....\n.......\n....ggg\n....ggg\n"
 
@@ -202,3 +220,43 @@ def test_a_resume_of_a_run_that_went_past_a_takeover_is_refused_in_one_line(
     assert err.count("\n") == 1 and f"run: {cut}: the run went past a takeover" in err, err
     assert "cannot be resumed; plan a new run" in err and "(robot 1 lost at [1, 1]:" in err
     assert cut.read_bytes() == before
+
+
+BAR = "; name: bar\nssbbbbbbgg\nssbbbbbbgg\n"
+"""GLC's plan for 2 robots: robot 1's step 11 places a tile on [1, 8], its steps 12-16 walk
+back along row 1 carrying nothing."""
+
+
+@pytest.mark.parametrize(
+    ("lose", "finished"),
+    [({1: 13}, "finished"), ({1: 13, 0: 22}, "robot failed")],
+)
+def test_a_new_runs_lost_robot_is_taken_over_and_the_takeover_journalled(
+    tmp_path, lose, finished
+):
+    problem = Problem.from_map(parse_map(BAR, "bar.map"))
+    plan = make_planner("glc").solve(problem, Never()).plan
+    result = plan_schedule(problem, plan, ExecutionSettings(robots=2))
+    schedule = result.schedule
+    path = tmp_path / "run.journal"
+    header = journal_header("r", BAR, "bar", {}, schedule, (1, 1, 1), None)
+    journal = Journal(path, header, done=[0, 0])
+    audience = Observers([journal])
+    audience.emit(run_started(problem, plan, schedule, Durations(), "r"))
+    pacing = Pacing(NO_DELAYS, 0)
+    fleet = SimulatedFleet(schedule.starts, pacing.delays(2).seconds, lose_on=lose)
+    work = Work(problem, plan, Durations(), journal)
+    ended, _, figures = dispatched(build_graph(schedule), fleet, audience, result, [0, 0],
+                                   pacing, lambda: None, 1.0, work)  # fmt: skip
+    journal.close()
+    record = read_journal(path)
+    assert record.finished == finished
+    assert record.taken_over is not None and record.taken_over.startswith("robot 1 lost at [1, ")
+    assert sorted(figures["lost"]) == sorted(lose) and figures["takeovers"][0]["robot"] == 1
+    if finished == "finished":
+        assert ended.status is ExecutionStatus.FINISHED and figures["outcome"] == "finished"
+        return
+    # Robot 0 lost too: no robot left; the journal cannot finish it, and the line says so.
+    assert ended.status is ExecutionStatus.ROBOT_FAILED and figures["outcome"] == "stopped"
+    assert ended.message.startswith("robot 0 lost at [") and "no robot is left" in ended.message
+    assert ended.message.endswith(f"; {NOT_RESUMABLE}") and "once it is back" not in ended.message

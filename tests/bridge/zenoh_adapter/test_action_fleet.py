@@ -314,3 +314,17 @@ def test_a_follower_follows_a_run_at_the_robots_own_pace_to_its_end():
     assert view.tiles == goal and list(view.robots) == last_cells(rig.schedule)
     # The state went on step by step, not only at the end (no tick ends in such a run).
     assert len(ticks) > 1 and ticks == sorted(ticks)
+
+
+def test_an_acknowledgement_in_before_it_is_asked_for_is_told_at_the_asking():
+    # The dispatcher numbers a completion when it takes it in: a time before that of an
+    # order it sent meanwhile would put the action log's events out of order.
+    with paced_rig("asked", (BridgeSettings(latency=1),)) as rig:
+        fleet, graph = rig.fleet, rig.graph
+        fleet.send([order_of(graph, graph.of_robot[0][0])])
+        with fleet._lock:  # the acknowledgement is in, not yet asked for
+            assert fleet._lock.wait_for(lambda: fleet._completions, 30)
+            came = fleet._completions[0].at
+        asked = fleet.now()
+        (completion,) = fleet.wait(30)
+        assert completion.at >= asked > came
