@@ -19,6 +19,7 @@ from tilebots.bridge.cli.pacing import (
     states_after,
     steps_done,
 )
+from tilebots.bridge.cli.zenoh_run import _resume_hint
 from tilebots.executor.core.events import Finished, RunStatus
 from tilebots.executor.core.journal import Journal, journal_header, read_journal
 from tilebots.executor.core.observers import Observers
@@ -229,7 +230,7 @@ back along row 1 carrying nothing."""
 
 @pytest.mark.parametrize(
     ("lose", "finished"),
-    [({1: 13}, "finished"), ({1: 13, 0: 22}, "robot failed")],
+    [({1: 13}, "finished"), ({1: 13, 0: 22}, "robot failed"), ({1: 13}, "interrupted")],
 )
 def test_a_new_runs_lost_robot_is_taken_over_and_the_takeover_journalled(
     tmp_path, lose, finished
@@ -246,12 +247,23 @@ def test_a_new_runs_lost_robot_is_taken_over_and_the_takeover_journalled(
     pacing = Pacing(NO_DELAYS, 0)
     fleet = SimulatedFleet(schedule.starts, pacing.delays(2).seconds, lose_on=lose)
     work = Work(problem, plan, Durations(), journal)
-    ended, _, figures = dispatched(build_graph(schedule), fleet, audience, result, [0, 0],
-                                   pacing, lambda: None, 1.0, work)  # fmt: skip
+    graph = build_graph(schedule)
+
+    def stop() -> BaseException | None:  # Ctrl-C, once the survivors go on
+        return KeyboardInterrupt() if finished == "interrupted" and journal.taken_over else None
+
+    try:
+        ended, _, figures = dispatched(graph, fleet, audience, result, [0, 0], pacing, stop,
+                                       1.0, work)  # fmt: skip
+    except KeyboardInterrupt:
+        ended = figures = None
     journal.close()
     record = read_journal(path)
     assert record.finished == finished
     assert record.taken_over is not None and record.taken_over.startswith("robot 1 lost at [1, ")
+    if ended is None:
+        assert finished == "interrupted"
+        return
     assert sorted(figures["lost"]) == sorted(lose) and figures["takeovers"][0]["robot"] == 1
     if finished == "finished":
         assert ended.status is ExecutionStatus.FINISHED and figures["outcome"] == "finished"
@@ -260,3 +272,20 @@ def test_a_new_runs_lost_robot_is_taken_over_and_the_takeover_journalled(
     assert ended.status is ExecutionStatus.ROBOT_FAILED and figures["outcome"] == "stopped"
     assert ended.message.startswith("robot 0 lost at [") and "no robot is left" in ended.message
     assert ended.message.endswith(f"; {NOT_RESUMABLE}") and "once it is back" not in ended.message
+
+
+def test_an_interrupt_past_a_takeover_is_told_the_run_cannot_be_resumed(tmp_path, capsys):
+    path = tmp_path / "run.journal"
+    path.write_text("")
+    for taken_over, told in ((False, "go on with: tilebots run --resume"), (True, NOT_RESUMABLE)):
+        with pytest.raises(KeyboardInterrupt), _resume_hint(str(path), [_Past(taken_over)]):
+            raise KeyboardInterrupt
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and told in err, err
+
+
+class _Past:
+    """A journal's part the hint reads: whether it went past a takeover."""
+
+    def __init__(self, taken_over: bool) -> None:
+        self.taken_over = taken_over
