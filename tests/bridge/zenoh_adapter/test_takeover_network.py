@@ -36,7 +36,8 @@ from tests.executor.timeline_checker import check_text, world_of_problem
 # Two robots carry the tiles of a 2-wide bar's left end to its right end, each along its own
 # row, and walk back carrying nothing: robot 1's first place (its step 8, on [0, 8]) is
 # followed by five moves back along row 0 carrying nothing, its first pick (step 1) by six
-# moves carrying the tile.
+# moves carrying the tile. Actions of 100 ms each: the kill lands within those windows even
+# when the events take a while to reach the test on a loaded machine.
 BAR_MAP = """; name: bar
 ssbbbbbbgg
 ssbbbbbbgg
@@ -74,7 +75,7 @@ def killed_run(folder: Path, run: str, action: str, *flags: str) -> subprocess.C
     executor = subprocess.Popen(
         [*TILEBOTS, "run", str(folder / "bar.map"), "--planner", "glc", "--robots", "2",
          "--run-id", run, "--zenoh-listen", endpoint, "--bridges", "spawn",
-         "--bridge-latency", "30", "--bridge-log", str(folder / "b"),
+         "--bridge-latency", "100", "--bridge-log", str(folder / "b"),
          "--journal", str(folder / "run.journal"), *flags,
          "--schedule-out", str(folder / "schedule.json"),
          "--action-log", str(folder / "actions.jsonl")],
