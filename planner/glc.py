@@ -15,7 +15,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
-from tilebots.planner.configuration import Configuration, cells_of
+from tilebots.planner.configuration import SMALL_STRUCTURE, Configuration, cells_of
 from tilebots.planner.move import Move
 from tilebots.planner.workspace import Workspace
 
@@ -61,6 +61,10 @@ def closest_valid_leaf(config: Configuration, dropoff: int) -> int | None:
     touching = [nb for nb in workspace.neighbours[dropoff] if nb in config]
     # Rule 3: a drop that would touch only the carried tile.
     barred = touching[0] if len(touching) == 1 else None
+    if len(config) <= SMALL_STRUCTURE:
+        # A small structure's leaves are told fast all at once (configuration.py).
+        leaves = [leaf for leaf in config.leaves() if leaf != barred]
+        return min(leaves, key=lambda leaf: (row[leaf], leaf), default=None)
     cells = np.asarray([c for c in config.cells if c != barred], dtype=np.intp)
     order = np.argsort(row[cells], kind="stable")
     return config.first_leaf(cells[order].tolist())
@@ -85,14 +89,17 @@ class _Grown:
 class GrowLargestComponent:
     """GLC as a local planner: ``step(S, G)`` returns the next move ``(P, D)``.
 
-    It remembers ``M`` and ``N`` of the configuration its last move leads to, so a walk's
-    next step extends them by the dropoff instead of finding the components of ``S & G``
-    again; any other question is answered from scratch, with the same result."""
+    It remembers its last move with ``M`` and ``N``, so a walk's next step extends them by
+    the dropoff instead of finding the components of ``S & G`` again; any other question is
+    answered from scratch, with the same result."""
 
     name = "glc"
 
     def __init__(self) -> None:
-        self._next: _Grown | None = None
+        # The last move and what led to it; its M and N are worked out only when the next
+        # step asks about the configuration it leads to (a walk does; RRT*'s extensions of
+        # one dropoff never do).
+        self._last: tuple | None = None
 
     def step(self, current: Configuration, target: Configuration) -> Move | None:
         if current.bits == target.bits or len(current) < 2:
@@ -123,9 +130,13 @@ class GrowLargestComponent:
 
     def _grow(self, current: Configuration, target: Configuration, overlap: int) -> Move | None:
         workspace = current.workspace
-        known = self._next
-        self._next = None
-        if known is not None and known.after == current.bits and known.target == target.bits:
+        last, self._last = self._last, None
+        known = None
+        if last is not None and last[1].bits == target.bits:
+            before, move = last[0], last[2]
+            if (before.bits & ~(1 << move.pickup)) | (1 << move.dropoff) == current.bits:
+                known = _follow(*last)
+        if known is not None:
             grown, candidates = known.component, known.candidates
             outside, reach = known.outside, known.reach
         else:
@@ -148,7 +159,7 @@ class GrowLargestComponent:
         ordered = sorted(candidates)
         row = workspace.geodesic_block((found,), tuple(ordered))[0]
         move = Move(found, ordered[int(np.argmin(row))])
-        self._next = _follow(current, target, move, grown, candidates, outside, reach)
+        self._last = (current, target, move, grown, candidates, outside, reach)
         return move
 
 
