@@ -6,11 +6,15 @@ For each map (three 40x40 maps, n = 150, 10 % obstacles, overlapping start and g
 paper maps 1-5; GLC plans), 2 to 4 robots and each delay scenario (per-action lognormal
 factors, sigma 0.5; Berndt's stops, k = 1, 5, 10, 25; robot 0 twice as slow), ``--runs``
 delay seeds: the median and the largest ratio of ADG's time to lockstep's (aimed at: median
-at most 0.70, never above 1.0; 0.60 with the slow robot). Then ``--violation-runs``
+at most 0.70, never above 1.0; 0.60 with the slow robot) and the count of runs above 1.0
+(lockstep holds back a following move as ADG does, so it has every dependency of ADG and the
+ticks besides: the count is 0, and a run above 1.0 is a bug). Then ``--violation-runs``
 randomized runs (a random map of those, robot count, scenario and seed), every ADG action log
-replayed by executor/check/instants.py, the violations counted (aimed at: none); the
-following moves the schedules have (serialised by the graph); and the time to build the graph
-of the 1,060-move, 4-robot schedule (bench/executor.py's long plan; aimed at: under 0.2 s).
+replayed by executor/check/instants.py, the violations counted (aimed at: none), and the runs
+without reordering slower than lockstep (0); the following moves the schedules have
+(serialised by the graph in both modes); reordering at run time against plain ADG; the
+lost-robot lines (bench/takeover.py); and the time to build the graph of the 1,060-move,
+4-robot schedule (bench/executor.py's long plan; aimed at: under 0.2 s).
 The shared bench options (``--seeds``, ``--size``, ``--n``, ``--obstacles``) are not used:
 ``--large-maps`` says how many 40x40 maps.
 """
@@ -143,8 +147,9 @@ def bench_dispatch(args: argparse.Namespace) -> int:
 
 
 def print_following(found: list[Case]) -> None:
-    print("  following moves (an entry on the tick of the exit; serialised by the graph), "
-          "without the hand-over stage -> with it; makespans:")  # fmt: skip
+    print("  following moves (a step the schedule starts while one it waits for is under way: "
+          "an entry on the tick of the exit; serialised by the graph, held back by lockstep "
+          "too), without the hand-over stage -> with it; makespans:")  # fmt: skip
     for family in ("40x40", "paper"):
         for k in ROBOTS:
             mine = [c for c in found if c.family == family and c.robots == k]
@@ -161,7 +166,11 @@ def print_following(found: list[Case]) -> None:
 
 
 def print_ratios(found: list[Case], runs: int) -> None:
-    print("  family  robots  delays          ADG/lockstep median   max  goal   ADG s  lockstep s")
+    """The ratio table, one row per family, robot count and scenario, and the count of runs in
+    which ADG took longer than lockstep (lockstep holds every dependency of ADG, so: none)."""
+    print("  family  robots  delays          ADG/lockstep median   max  goal   ADG s  lockstep s"
+          "  >1.0")  # fmt: skip
+    above = total = 0
     for family in ("40x40", "paper"):
         for k in ROBOTS:
             mine = [c for c in found if c.family == family and c.robots == k]
@@ -176,10 +185,14 @@ def print_ratios(found: list[Case], runs: int) -> None:
                         figures.lockstep.append(lockstep)
                 if not figures.ratios:
                     continue
+                slower = sum(ratio > 1 + 1e-9 for ratio in figures.ratios)
+                above += slower
+                total += len(figures.ratios)
                 print(f"  {family:6s}  {k:6d}  {spec:14s}  "
                       f"{statistics.median(figures.ratios):19.3f}  {max(figures.ratios):5.3f}  "
                       f"{GOALS.get(spec, 0.70):.2f}  {statistics.median(figures.adg):6.0f}  "
-                      f"{statistics.median(figures.lockstep):10.0f}")  # fmt: skip
+                      f"{statistics.median(figures.lockstep):10.0f}  {slower:4d}")  # fmt: skip
+    print(f"  ADG slower than lockstep in {above} of {total} runs of the table (goal: 0)")
 
 
 def print_reordering(found: list[Case], runs: int) -> None:
