@@ -30,6 +30,7 @@ Built in one sweep over the schedule with a per-cell index of the last exit, pic
 from __future__ import annotations
 
 import enum
+import gc
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -123,6 +124,19 @@ class ActionGraph:
 def build_graph(schedule: Schedule, durations: Durations = UNIT_DURATIONS) -> ActionGraph:
     """The dependency graph of ``schedule`` (checked by the tick rules beforehand: this
     trusts its actions to be legal), or :class:`DependencyCycle`."""
+    # The construction makes objects by the ten thousand and no reference cycle, so the
+    # cyclic collector, set off by the allocations, would only scan the growing graph (and
+    # the caller's whole heap) for nothing: a third of the time on the longest schedules.
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _built(schedule, durations)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _built(schedule: Schedule, durations: Durations) -> ActionGraph:
     cells = list(schedule.starts)
     steps: list[Step] = []
     waits: list[tuple[Dependency, ...]] = []

@@ -3,6 +3,8 @@ following moves it serialises and counts, and a ring of robots reported as a cyc
 
 from __future__ import annotations
 
+import gc
+
 import pytest
 from tilebots.executor.core.schedule import Schedule
 from tilebots.executor.dispatch.graph import DependencyCycle, DependencyKind, build_graph
@@ -51,6 +53,24 @@ def test_robots_rotating_on_a_ring_of_cells_are_a_cycle_named_by_robot_and_cell(
     ticks = (tuple(move(r, *ring[(r + 1) % 4]) for r in range(4)),)
     with pytest.raises(DependencyCycle, match=r"tick 1: .*robot 0 from \[0, 0\] to \[0, 1\]"):
         build_graph(Schedule("square", ring, ticks))
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_building_leaves_the_cyclic_collector_as_it_found_it_also_after_a_cycle(enabled):
+    # The construction switches the collector off while it runs (graph.py says why).
+    row = Schedule("row", ((0, 0), (0, 1)), ((move(0, 0, 1), move(1, 0, 2)),))
+    ring = ((0, 0), (0, 1), (1, 1), (1, 0))
+    square = Schedule("square", ring, (tuple(move(r, *ring[(r + 1) % 4]) for r in range(4)),))
+    was = gc.isenabled()
+    try:
+        (gc.enable if enabled else gc.disable)()
+        assert build_graph(row).following == 1
+        assert gc.isenabled() is enabled
+        with pytest.raises(DependencyCycle):
+            build_graph(square)
+        assert gc.isenabled() is enabled
+    finally:
+        (gc.enable if was else gc.disable)()
 
 
 @pytest.mark.parametrize("seed", [2, 3, 5, 7, 8, 10])  # instances 2 and 3 robots finish
