@@ -163,6 +163,13 @@ def print_following(found: list[Case]) -> None:
                 print(f"    {family:5s} {k} robots: {sum(plain)} -> {sum(counts)} in {steps} "
                       f"steps (per map {pairs}); "
                       f"makespan {sum(plain_spans)} -> {sum(spans)}")  # fmt: skip
+                # Without delays lockstep pays a tick per following move it holds back.
+                adg = [run_once(c, "none", 0, DispatchMode.ADG) for c in mine]
+                lockstep = [run_once(c, "none", 0, DispatchMode.LOCKSTEP) for c in mine]
+                exact = sum(abs(t - (c.schedule.makespan + c.graph.following)) < 1e-9
+                            for c, t in zip(mine, lockstep, strict=True))  # fmt: skip
+                print(f"      no delays: ADG {sum(adg):.0f} s, lockstep {sum(lockstep):.0f} s "
+                      f"(makespan + following moves in {exact} of {len(mine)})")  # fmt: skip
 
 
 def print_ratios(found: list[Case], runs: int) -> None:
