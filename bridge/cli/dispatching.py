@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.takeovers import (
+    RESUME_LATER,
     add_lose_argument,
     check_losses,
     dispatch_run,
@@ -140,10 +141,10 @@ def drive_dispatched(
     except DelaySpecError as error:
         raise CommandError(str(error)) from None
     lose = getattr(args, "lose", None)
-    unfit = check_losses(lose, schedule.robots)
+    graph = run_graph(schedule, args.durations)
+    unfit = check_losses(lose, schedule.robots, [len(nodes) for nodes in graph.of_robot])
     if unfit is not None:
         raise CommandError(unfit)
-    graph = run_graph(schedule, args.durations)
     mode = DispatchMode(args.dispatch or "lockstep")
     log = ActionLog()
     audience = Observers([*observers, log])
@@ -172,7 +173,9 @@ def drive_dispatched(
     dropped = tuple(audience.dropped)
     if taken.finished:
         return replace(result, dropped_observers=dropped), figures
-    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=taken.message)
+    # Simulated robots keep no journal (--lose refuses one): nothing to resume once it is back.
+    message = taken.message.removesuffix(RESUME_LATER).rstrip(":; ")
+    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=message)
     return replace(failed, dropped_observers=dropped), figures
 
 

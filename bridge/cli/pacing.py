@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 from tilebots.bridge.cli.errors import CommandError
+from tilebots.bridge.cli.takeovers import RESUME_LATER
 from tilebots.maps.text import one_line
 
 if TYPE_CHECKING:
@@ -90,7 +91,6 @@ NOT_RESUMABLE = (
     "cannot be resumed; plan a new run from where the tiles and robots stand"
 )
 """Why a journal with a takeover line is not resumed, and what to do."""
-RESUME_LATER = "resume once it is back"
 """How a takeover's line without a way on ends (executor/takeover.py)."""
 
 

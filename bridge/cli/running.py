@@ -45,7 +45,7 @@ from tilebots.bridge.cli.planning import (
 from tilebots.bridge.cli.progress import ExecutionProgress, StageProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
 from tilebots.bridge.cli.runs import add_run_id_argument, new_run_id
-from tilebots.bridge.cli.takeovers import check_lose_flags
+from tilebots.bridge.cli.takeovers import check_lose_flags, check_lost_steps
 from tilebots.bridge.cli.zenoh_run import default_journal, drive_over_zenoh
 from tilebots.executor.strategies import check_strategies, strategy_names
 from tilebots.maps.atomic import Output, check_outputs, is_stdout
@@ -316,10 +316,11 @@ def run_run(args: argparse.Namespace) -> int:
             print(f"tilebots: blocked: {one_line(result.message)}", file=sys.stderr, flush=True)
         return 1
     assert result.schedule is not None
+    check_lost_steps(args, result.schedule)
+    executed = None
     if args.executed_plan_out and result.executed is not None:
         executor = {"name": "executor", "robots": args.robots}
         executed = PlanDocument.from_plan(problem, result.executed, executor, run_id=args.run_id)
-        write_plan(executed, args.executed_plan_out, inputs)
     observers = (*viewing.execution_observers(args), ExecutionProgress(progress_wanted(args.quiet)))
     if args.schedule_out is not None:
         # Written before the first tick: whatever happens to the robots, the schedule is kept.
@@ -337,6 +338,18 @@ def run_run(args: argparse.Namespace) -> int:
     else:
         result = drive(problem, plan, result, args.durations, observers, run_id=args.run_id)
     figures = figures or getattr(args, "dispatch_report", None)  # at the robots' own pace
+    if executed is not None:
+        # The order the robots carried the moves out in: only true of a run that carried the
+        # whole schedule out (a takeover, a failure or a stop did something else).
+        if result.status is ExecutionStatus.FINISHED and not (figures or {}).get("takeovers"):
+            write_plan(executed, args.executed_plan_out, inputs)
+        else:
+            print(
+                f"tilebots: {args.executed_plan_out} not written: the run did not carry the "
+                "schedule out as planned",
+                file=sys.stderr,
+                flush=True,
+            )
     return report_run(
         args, result, len(plan.moves), journal, document.stats.get("objective"), figures
     )

@@ -8,8 +8,10 @@ a lost robot's work in the report: one line per takeover, its outcome in the fig
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
+
+from tilebots.bridge.cli.errors import CommandError
 
 if TYPE_CHECKING:
     from tilebots.executor.core.observers import Observers
@@ -26,6 +28,11 @@ if TYPE_CHECKING:
 
 MOST_LOSSES = 64
 """At most this many ``--lose`` parts (a run has at most as many robots as tiles)."""
+
+
+RESUME_LATER = "resume once it is back"
+"""How a line that stops a run for a lost robot ends (the executor's takeover says it; a run
+with a journal can do it)."""
 
 
 def add_lose_argument(group: argparse._ArgumentGroup) -> None:
@@ -60,9 +67,12 @@ def lose_argument(text: str) -> dict[int, int]:
 
 def check_lose_flags(args: argparse.Namespace, zenoh: bool) -> None:
     """Refuse, before any work, a ``--lose`` the run cannot honour: with robots over Zenoh (a
-    real robot is lost by itself), on a resumed run, or naming a robot the run does not have."""
-    from tilebots.bridge.cli.errors import CommandError
-
+    real robot is lost by itself), on a resumed run, or naming a robot the run does not have;
+    and ``--reorder`` with lockstep dispatch (it would do nothing)."""
+    # (Over Zenoh or with a journal the run's own checks say it.)
+    lockstep = getattr(args, "dispatch", None) == "lockstep"
+    if not zenoh and getattr(args, "reorder", False) and lockstep:
+        raise CommandError("--reorder: it reorders ADG dispatch only, not --dispatch lockstep")
     lose = getattr(args, "lose", None)
     if lose is None:
         return
@@ -75,13 +85,35 @@ def check_lose_flags(args: argparse.Namespace, zenoh: bool) -> None:
         raise CommandError(unfit)
 
 
-def check_losses(losses: dict[int, int] | None, robots: int) -> str | None:
-    """Why ``--lose`` does not fit the run (``None``: it does)."""
-    for robot in losses or {}:
+def check_lost_steps(args: argparse.Namespace, schedule: Schedule) -> None:
+    """Refuse, before any file is written, a ``--lose`` past its robot's last step."""
+    lose = getattr(args, "lose", None)
+    if lose is None:
+        return
+    steps = [0] * schedule.robots
+    for tick in schedule.ticks:
+        for action in tick:
+            steps[action.robot] += action.kind.value != "wait"
+    unfit = check_losses(lose, schedule.robots, steps)
+    if unfit is not None:
+        raise CommandError(unfit)
+
+
+def check_losses(
+    losses: dict[int, int] | None, robots: int, steps: Sequence[int] | None = None
+) -> str | None:
+    """Why ``--lose`` does not fit the run (``None``: it does); ``steps``: each robot's
+    number of steps in the schedule, once it is known."""
+    for robot, step in sorted((losses or {}).items()):
         if robot >= robots:
             return (
                 f"--lose: no robot {robot} (the run has {robots} robot"
                 f"{'s' if robots != 1 else ''}: 0 to {robots - 1})"
+            )
+        if steps is not None and step >= steps[robot]:
+            return (
+                f"--lose {robot}:{step}: robot {robot} has {steps[robot]} step"
+                f"{'s' if steps[robot] != 1 else ''} in the schedule (0 to {steps[robot] - 1})"
             )
     return None
 

@@ -62,7 +62,7 @@ def test_a_robot_lost_carrying_stops_the_run_with_one_line_and_the_actions_logge
     err = capsys.readouterr().err
     assert err.strip() == (
         "tilebots: robot failed: robot 0 lost at [1, 4] (or [1, 5], where it was moving): it "
-        "carries a tile; no way on without it: resume once it is back"
+        "carries a tile; no way on without it"
     )
     done = [json.loads(line) for line in log.read_text().splitlines()]
     assert [(e["robot"], e["sequence"]) for e in done if e["robot"] == 0] == [
@@ -79,6 +79,7 @@ def test_a_robot_lost_carrying_stops_the_run_with_one_line_and_the_actions_logge
         ("1:-2", "argument --lose: '1:-2': expected ROBOT:STEP"),
         ("0:1,0:2", "argument --lose: '0:2': robot 0 twice"),
         ("5:3", "--lose: no robot 5 (the run has 2 robots: 0 to 1)"),
+        ("1:999", "--lose 1:999: robot 1 has "),
     ],
 )
 def test_a_bad_lose_is_one_line_and_no_log(row, capsys, lose, says):
@@ -97,3 +98,22 @@ def test_lose_with_robots_over_zenoh_is_refused_before_any_work(row, capsys):
         "tilebots: error: --lose: simulated robots only (not with --zenoh, --journal or --resume)"
     )
     assert not schedule.exists()
+
+
+def test_reorder_with_lockstep_dispatch_is_refused_in_one_line(row, capsys):
+    code = run(row, "--dispatch", "lockstep", "--reorder")
+    err = capsys.readouterr().err
+    assert code == 2 and err.strip() == (
+        "tilebots: error: --reorder: it reorders ADG dispatch only, not --dispatch lockstep"
+    )
+
+
+def test_the_executed_plan_is_written_only_when_the_schedule_was_carried_out(row, capsys):
+    executed = row / "executed.json"
+    assert run(row, "--lose", "0:9", "--executed-plan-out", str(executed)) == 0
+    err = capsys.readouterr().err
+    assert not executed.exists() and err.strip() == (
+        f"tilebots: {executed} not written: the run did not carry the schedule out as planned"
+    )
+    assert run(row, "--dispatch", "adg", "--executed-plan-out", str(executed)) == 0
+    assert main(["validate", str(row / "row.map"), str(executed)]) == 0

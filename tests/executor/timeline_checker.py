@@ -3,7 +3,7 @@ their own pace did, replayed against the rules of the model at every instant.
 
 It reads the log's JSON lines (``{"robot", "action", "cell", "sent", "done", "sent_at",
 "done_at"}``) and the world with plain sets, and shares no code with the dispatcher, the
-dependency graph or the schedule checker: the rules are the issue's, written down here.
+dependency graph or the schedule checker: the rules are the model's, written down here.
 
 - An action lasts from when it was sent, or from when its robot's previous action was done if
   that is later (a robot carries its queue out in order), until it was done. The event numbers
