@@ -45,7 +45,7 @@ from tilebots.bridge.cli.planning import (
 from tilebots.bridge.cli.progress import ExecutionProgress, StageProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
 from tilebots.bridge.cli.runs import add_run_id_argument, new_run_id
-from tilebots.bridge.cli.takeovers import check_lose_flags, check_lost_steps
+from tilebots.bridge.cli.takeovers import check_run_flags, check_lost_steps
 from tilebots.bridge.cli.zenoh_run import default_journal, drive_over_zenoh
 from tilebots.executor.strategies import check_strategies, strategy_names
 from tilebots.maps.atomic import Output, check_outputs, is_stdout
@@ -247,7 +247,7 @@ def run_run(args: argparse.Namespace) -> int:
     if not args.resume:
         args.run_id = args.run_id or new_run_id()  # the default journal is named for it
     check_run_outputs(args)
-    check_lose_flags(args, wants_zenoh(args) or args.journal is not None)
+    check_run_flags(args, wants_zenoh(args) or args.journal is not None)
     if args.resume:
         return resume_run(args)
     if args.map is None:

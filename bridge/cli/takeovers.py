@@ -65,10 +65,17 @@ def lose_argument(text: str) -> dict[int, int]:
     return losses
 
 
-def check_lose_flags(args: argparse.Namespace, zenoh: bool) -> None:
+def check_run_flags(args: argparse.Namespace, zenoh: bool) -> None:
     """Refuse, before any work, a ``--lose`` the run cannot honour: with robots over Zenoh (a
     real robot is lost by itself), on a resumed run, or naming a robot the run does not have;
-    and ``--reorder`` with lockstep dispatch (it would do nothing)."""
+    and ``--reorder`` with lockstep dispatch (it would do nothing), or spawned bridges' jitter
+    above their latency."""
+    latency, jitter = getattr(args, "bridge_latency", 0.0), getattr(args, "bridge_jitter", 0.0)
+    if zenoh and jitter > latency:
+        # The spawned bridges would refuse it, after the planning and with files written.
+        raise CommandError(
+            f"--bridge-jitter {jitter:g}: at most the --bridge-latency ({latency:g} ms)"
+        )
     # (Over Zenoh or with a journal the run's own checks say it.)
     lockstep = getattr(args, "dispatch", None) == "lockstep"
     if not zenoh and getattr(args, "reorder", False) and lockstep:

@@ -117,3 +117,14 @@ def test_the_executed_plan_is_written_only_when_the_schedule_was_carried_out(row
     )
     assert run(row, "--dispatch", "adg", "--executed-plan-out", str(executed)) == 0
     assert main(["validate", str(row / "row.map"), str(executed)]) == 0
+
+
+def test_bridge_jitter_above_the_latency_is_refused_before_any_work(row, capsys):
+    schedule = row / "schedule.json"
+    code = run(row, "--zenoh", "--bridge-latency", "5", "--bridge-jitter", "20",
+               "--schedule-out", str(schedule))  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.strip() == (
+        "tilebots: error: --bridge-jitter 20: at most the --bridge-latency (5 ms)"
+    )
+    assert not schedule.exists()
