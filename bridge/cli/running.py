@@ -45,7 +45,7 @@ from tilebots.bridge.cli.planning import (
 from tilebots.bridge.cli.progress import ExecutionProgress, StageProgress
 from tilebots.bridge.cli.progress import wanted as progress_wanted
 from tilebots.bridge.cli.runs import add_run_id_argument, new_run_id
-from tilebots.bridge.cli.takeovers import check_run_flags, check_lost_steps
+from tilebots.bridge.cli.takeovers import check_lost_steps, check_run_flags
 from tilebots.bridge.cli.zenoh_run import default_journal, drive_over_zenoh
 from tilebots.executor.strategies import check_strategies, strategy_names
 from tilebots.maps.atomic import Output, check_outputs, is_stdout
