@@ -109,8 +109,8 @@ def makespan_bound(
     moves = tuple(moves)
     if not moves:
         return MakespanBound(0, 0, robots)
-    distances = Distances(workspace, moves)
     origins = tuple(starts) or tuple(start_tiles)
+    distances = Distances(workspace, moves, origins)
     carry = distances.least_carries()
     chain = _chain(moves, distances.carries, distances.reach(origins), durations, ordered)
     walking = 0
@@ -187,28 +187,29 @@ def _shared(moves: int, carry: int, walks: int, durations: Durations) -> int:
 class Distances:
     """The geodesic steps between the cells beside the moves' pickups and dropoffs:
     ``carries[h, i]`` from beside pickup ``h`` to beside dropoff ``i``, ``walks[i, j]`` from
-    beside dropoff ``i`` to beside pickup ``j``, and from any cell to beside a pickup."""
+    beside dropoff ``i`` to beside pickup ``j``, and from ``origins`` (flat cells) to beside
+    each pickup.
 
-    def __init__(self, workspace: Workspace, moves: tuple[Move, ...]) -> None:
+    The steps depend on the moves only through their cells, so they are worked out among the
+    distinct cells (:class:`AnchorDistances`) once for all the bounds of one call of the
+    executor, which asks for several orders of the same moves."""
+
+    def __init__(
+        self, workspace: Workspace, moves: tuple[Move, ...], origins: Sequence[int] = ()
+    ) -> None:
         self.workspace = workspace
         self.moves = moves
         pickups = [m.pickup for m in moves]
         dropoffs = [m.dropoff for m in moves]
-        anchors = sorted(set(pickups) | set(dropoffs))
+        anchors = tuple(sorted(set(pickups) | set(dropoffs)))
         row = {cell: i for i, cell in enumerate(anchors)}
-        self.near = _from_neighbours(workspace, anchors)
-        self.at_pickups = self.near[[row[c] for c in pickups]]
-        self.carries = self._beside(self.at_pickups, dropoffs)
-        self.walks = self._beside(self.near[[row[c] for c in dropoffs]], pickups)
-
-    def _beside(self, near: np.ndarray, targets: Sequence[int]) -> np.ndarray:
-        """``[a, t]``: the least of ``near[a]`` over the cells beside ``targets[t]``."""
-        columns = np.full((len(targets), 4), self.workspace.size, dtype=np.intp)
-        for t, cell in enumerate(targets):
-            around = self.workspace.neighbours[cell]
-            columns[t, : len(around)] = around
-        padded = np.concatenate([near, np.full((len(near), 1), FAR)], axis=1)
-        return padded[:, columns].min(axis=2)
+        known = anchor_distances(workspace, anchors, tuple(origins))
+        at_pickups = np.asarray([row[c] for c in pickups], dtype=np.intp)
+        at_dropoffs = np.asarray([row[c] for c in dropoffs], dtype=np.intp)
+        self.carries = known.beside[np.ix_(at_pickups, at_dropoffs)]
+        self.walks = known.beside[np.ix_(at_dropoffs, at_pickups)]
+        self.from_origins = known.origins[at_pickups]
+        """``[j, s]``: from ``origins[s]`` to beside pickup ``j``."""
 
     def least_carries(self) -> int:
         """The least carry steps of any pairing of the pickups with the dropoffs."""
@@ -216,21 +217,22 @@ class Distances:
         return int(self.carries[rows, cols].sum())
 
     def reach(self, origins: Sequence[int]) -> list[int]:
-        """Each move's steps from the nearest of ``origins`` to beside its pickup (0 without
-        origins)."""
+        """Each move's steps from the nearest of ``origins`` (those given when built) to
+        beside its pickup (0 without origins)."""
         if not origins:
             return [0] * len(self.moves)
-        return self.at_pickups[:, np.asarray(origins, dtype=np.intp)].min(axis=1).tolist()
+        return self.from_origins.min(axis=1).tolist()
 
     def least_walks(self, origins: Sequence[int], robots: int, given: bool) -> int:
         """The least walking steps to the pickups over all ways of giving every pickup a
-        predecessor of its own: one of the ``robots`` starts (``given``: ``origins`` are the
-        robots' own; else each may be any of them) or a dropoff. Every schedule is one such
-        way (a robot's first pick follows its start, every other one its last place),
-        whatever the order and the pairing, so the least is a lower bound."""
+        predecessor of its own: one of the ``robots`` starts (``given``: ``origins``, those
+        given when built, are the robots' own; else each may be any of them) or a dropoff.
+        Every schedule is one such way (a robot's first pick follows its start, every other
+        one its last place), whatever the order and the pairing, so the least is a lower
+        bound."""
         count = len(self.moves)
         if origins:
-            from_starts = self.at_pickups[:, np.asarray(origins, dtype=np.intp)]  # [j, s]
+            from_starts = self.from_origins  # [j, s]
             if not given:
                 from_starts = np.repeat(from_starts.min(axis=1, keepdims=True), robots, axis=1)
         else:
@@ -240,25 +242,80 @@ class Distances:
         return int(cost[rows, cols].sum())
 
 
-def _from_neighbours(workspace: Workspace, anchors: Sequence[int]) -> np.ndarray:
-    """``[a, v]``: the geodesic steps from the nearest free neighbour of ``anchors[a]`` to cell
-    ``v`` (:data:`FAR` where none leads): a breadth-first search from a node of its own per
-    anchor, joined one way to the anchor's neighbours."""
+@dataclass(frozen=True)
+class AnchorDistances:
+    """The steps among distinct cells (``anchors``, sorted): ``beside[a, b]`` from the nearest
+    free neighbour of ``anchors[a]`` to the nearest free neighbour of ``anchors[b]``, and
+    ``origins[a, s]`` from the nearest free neighbour of ``anchors[a]`` to the origin cell
+    ``s`` (:data:`FAR` where no walk leads)."""
+
+    workspace: Workspace
+    anchors: tuple[int, ...]
+    starts: tuple[int, ...]
+    """The origin cells."""
+    beside: np.ndarray
+    origins: np.ndarray
+
+
+SEARCH_ENTRIES = 1 << 22
+"""Distances the breadth-first searches hold at once (sources times cells): the searches
+run in batches of this size, so memory stays small on large maps."""
+
+_last: list[AnchorDistances] = []
+"""The distances last worked out: the executor's bounds of one plan ask for the same cells
+several times over (the attempts' floors, the result's bound)."""
+
+
+def anchor_distances(
+    workspace: Workspace, anchors: tuple[int, ...], origins: tuple[int, ...]
+) -> AnchorDistances:
+    """:class:`AnchorDistances` of ``anchors`` and ``origins``, the last ones again when they
+    are asked for again."""
+    for known in _last:
+        if known.workspace is workspace and known.anchors == anchors and known.starts == origins:
+            return known
+    graph, besides = _search_graph(workspace, anchors)
+    size, count = workspace.size, len(anchors)
+    beside = np.empty((count, count), dtype=np.int64)
+    from_origins = np.empty((count, len(origins)), dtype=np.int64)
+    columns = np.asarray(origins, dtype=np.intp)
+    batch = max(1, SEARCH_ENTRIES // (size + count))
+    for first in range(0, count, batch):
+        sources = np.arange(size + first, size + min(first + batch, count), dtype=np.intp)
+        near = _steps(graph, sources, size)
+        padded = np.concatenate([near, np.full((len(near), 1), FAR, dtype=np.int64)], axis=1)
+        beside[first : first + len(near)] = padded[:, besides].min(axis=2)
+        from_origins[first : first + len(near)] = near[:, columns]
+    known = AnchorDistances(workspace, anchors, origins, beside, from_origins)
+    _last[:] = [known]
+    return known
+
+
+def _search_graph(workspace: Workspace, anchors: Sequence[int]) -> tuple[csr_matrix, np.ndarray]:
+    """The free cells' graph with a node of its own per anchor, joined one way to the
+    anchor's free neighbours (a search from it starts at the nearest of them), and
+    ``[b, 4]``: the free neighbours of each anchor, padded with the column past the cells."""
     size = workspace.size
     rows: list[int] = []
     cols: list[int] = []
     for cell, around in enumerate(workspace.neighbours):
         rows.extend([cell] * len(around))
         cols.extend(around)
+    besides = np.full((len(anchors), 4), size, dtype=np.intp)
     for a, anchor in enumerate(anchors):
         around = workspace.neighbours[anchor]
         rows.extend([size + a] * len(around))
         cols.extend(around)
+        besides[a, : len(around)] = around
     nodes = size + len(anchors)
     graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(nodes, nodes))
-    found = shortest_path(
-        graph, directed=True, unweighted=True, indices=np.arange(size, nodes, dtype=np.intp)
-    )[:, :size]
+    return graph, besides
+
+
+def _steps(graph: csr_matrix, sources: np.ndarray, size: int) -> np.ndarray:
+    """``[s, v]``: the steps from the anchor node ``sources[s]``'s nearest free neighbour to
+    cell ``v`` (:data:`FAR` where none leads)."""
+    found = shortest_path(graph, directed=True, unweighted=True, indices=sources)[:, :size]
     out = np.full(found.shape, FAR, dtype=np.int64)
     finite = np.isfinite(found)
     out[finite] = found[finite].astype(np.int64) - 1

@@ -7,7 +7,9 @@ from __future__ import annotations
 from math import comb
 
 from tilebots.bench.bounds import former_bound
+from tilebots.executor.core import bounds
 from tilebots.executor.core.bounds import (
+    anchor_distances,
     makespan_bound,
     move_work,
     relayed_span,
@@ -17,6 +19,7 @@ from tilebots.executor.joint.search import JointStatus, joint_search, start_situ
 from tilebots.executor.planning import plan_schedule
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.move import Move
+from tilebots.planner.workspace import Workspace
 from tilebots.robots.model import Durations
 
 from tests.conftest import make_problem
@@ -180,3 +183,43 @@ def test_no_one_robot_schedule_beats_its_walking_bound():
         bound = single_robot_bound(problem.workspace, plan.moves, Durations())
         assert result.schedule is not None
         assert result.schedule.makespan >= bound
+
+
+def test_the_searches_in_batches_give_the_steps_of_one_search(monkeypatch):
+    ws = Workspace(3, 5, {(0, 1), (1, 2)})
+    at = ws.index
+    anchors, origins = (at((0, 0)), at((0, 2)), at((2, 4))), (at((1, 0)), at((2, 2)))
+    whole = anchor_distances(ws, anchors, origins)
+    # Beside (0, 0) is only (1, 0), beside (0, 2) only (0, 3): round both walls, 6 steps; to
+    # beside (2, 4), (1, 4) or (2, 3), 4; from (0, 3) to (1, 4), 2.
+    assert whole.beside.tolist() == [[0, 6, 4], [6, 0, 2], [4, 2, 0]]
+    # To the origins (1, 0) and (2, 2): from (1, 0) 0 and 3, from (0, 3) 6 and 3, from
+    # beside (2, 4) 4 and 1.
+    assert whole.origins.tolist() == [[0, 3], [6, 3], [4, 1]]
+    # One source per batch, as on a large map: entry for entry the same.
+    monkeypatch.setattr(bounds, "SEARCH_ENTRIES", 1)
+    monkeypatch.setattr(bounds, "_last", [])
+    batched = anchor_distances(ws, anchors, origins)
+    assert batched is not whole
+    assert batched.beside.tolist() == whole.beside.tolist()
+    assert batched.origins.tolist() == whole.origins.tolist()
+
+
+def test_the_distances_of_one_set_of_cells_are_worked_out_once():
+    open_map, walled = Workspace(2, 6, set()), Workspace(2, 6, {(1, 3)})
+    at = open_map.index
+    moves = (Move(at((0, 0)), at((0, 4))), Move(at((1, 0)), at((1, 5))))
+    tiles, robots = (at((0, 0)), at((1, 0))), (at((0, 2)), at((1, 2)))
+    bound = makespan_bound(open_map, moves, 2, Durations(), start_tiles=tiles)
+    known = bounds._last[0]
+    # The carries pair (0, 0) with (0, 4), 2 steps, and (1, 0) with (1, 5), 3 steps.
+    assert (bound.work, bound.chain) == (2 * 2 + 2 + 3, 5)
+    turned = makespan_bound(open_map, moves[::-1], 2, Durations(), start_tiles=tiles)
+    assert bounds._last[0] is known and turned == bound
+    # Other origins or another map are other distances: worked out again.
+    given = makespan_bound(open_map, moves, 2, Durations(), starts=robots)
+    assert bounds._last[0] is not known and (given.work, given.chain) == (9, 6)
+    # The wall at (1, 3) makes (1, 0) to (1, 5) 5 steps: (1, 0) pairs with (0, 4), 3 steps,
+    # and (0, 0) with (1, 5), 4.
+    far = makespan_bound(walled, moves, 2, Durations(), start_tiles=tiles)
+    assert bounds._last[0].workspace is walled and far.work == 2 * 2 + 3 + 4
