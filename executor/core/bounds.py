@@ -27,11 +27,9 @@ from itertools import pairwise
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.planner.move import Move
-from tilebots.planner.workspace import Workspace
+from tilebots.planner.workspace import UNREACHABLE, Workspace
 from tilebots.robots.model import Durations
 
 WALKING_MOVES = 1_500
@@ -257,9 +255,9 @@ class AnchorDistances:
     origins: np.ndarray
 
 
-SEARCH_ENTRIES = 1 << 22
-"""Distances the breadth-first searches hold at once (sources times cells): the searches
-run in batches of this size, so memory stays small on large maps."""
+ANCHOR_BATCH = 256
+"""Anchors whose steps are worked out at once from the distances among their neighbours:
+four rows of those distances each, so memory stays small on large maps."""
 
 _last: list[AnchorDistances] = []
 """The distances last worked out: the executor's bounds of one plan ask for the same cells
@@ -270,56 +268,44 @@ def anchor_distances(
     workspace: Workspace, anchors: tuple[int, ...], origins: tuple[int, ...]
 ) -> AnchorDistances:
     """:class:`AnchorDistances` of ``anchors`` and ``origins``, the last ones again when they
-    are asked for again."""
+    are asked for again.
+
+    The steps between two cells' neighbourhoods are the least of those between their free
+    neighbours, so the searches run among the neighbours and the origins only (the planner's
+    compiled searches, each stopping once it has reached them all: planner/workspace.py,
+    ``geodesic_among``), not from every anchor to every cell."""
     for known in _last:
         if known.workspace is workspace and known.anchors == anchors and known.starts == origins:
             return known
-    graph, besides = _search_graph(workspace, anchors)
-    size, count = workspace.size, len(anchors)
+    points = sorted({c for a in anchors for c in workspace.neighbours[a]} | set(origins))
+    among = workspace.geodesic_among(tuple(points))
+    position = {cell: i for i, cell in enumerate(points)}
+    # Each anchor's free neighbours as rows of ``among``; a missing one is the column past
+    # the points, where nothing leads.
+    besides = np.full((len(anchors), 4), len(points), dtype=np.intp)
+    for a, anchor in enumerate(anchors):
+        around = [position[c] for c in workspace.neighbours[anchor]]
+        besides[a, : len(around)] = around
+    columns = np.asarray([position[c] for c in origins], dtype=np.intp)
+    count = len(anchors)
     beside = np.empty((count, count), dtype=np.int64)
     from_origins = np.empty((count, len(origins)), dtype=np.int64)
-    columns = np.asarray(origins, dtype=np.intp)
-    batch = max(1, SEARCH_ENTRIES // (size + count))
-    for first in range(0, count, batch):
-        sources = np.arange(size + first, size + min(first + batch, count), dtype=np.intp)
-        near = _steps(graph, sources, size)
-        padded = np.concatenate([near, np.full((len(near), 1), FAR, dtype=np.int64)], axis=1)
-        beside[first : first + len(near)] = padded[:, besides].min(axis=2)
-        from_origins[first : first + len(near)] = near[:, columns]
+    for first in range(0, count, ANCHOR_BATCH):
+        rows = besides[first : first + ANCHOR_BATCH]
+        missing = rows == len(points)
+        near = among[np.where(missing, 0, rows)]  # [a, 4, point]
+        near[missing] = UNREACHABLE
+        # [a, point]: from the anchor's nearest free neighbour; the last column the padding.
+        nearest = np.concatenate(
+            [near.min(axis=1), np.full((len(rows), 1), UNREACHABLE, dtype=near.dtype)], axis=1
+        )
+        beside[first : first + len(rows)] = nearest[:, besides].min(axis=2)
+        from_origins[first : first + len(rows)] = nearest[:, columns]
+    beside[beside >= UNREACHABLE] = FAR
+    from_origins[from_origins >= UNREACHABLE] = FAR
     known = AnchorDistances(workspace, anchors, origins, beside, from_origins)
     _last[:] = [known]
     return known
-
-
-def _search_graph(workspace: Workspace, anchors: Sequence[int]) -> tuple[csr_matrix, np.ndarray]:
-    """The free cells' graph with a node of its own per anchor, joined one way to the
-    anchor's free neighbours (a search from it starts at the nearest of them), and
-    ``[b, 4]``: the free neighbours of each anchor, padded with the column past the cells."""
-    size = workspace.size
-    rows: list[int] = []
-    cols: list[int] = []
-    for cell, around in enumerate(workspace.neighbours):
-        rows.extend([cell] * len(around))
-        cols.extend(around)
-    besides = np.full((len(anchors), 4), size, dtype=np.intp)
-    for a, anchor in enumerate(anchors):
-        around = workspace.neighbours[anchor]
-        rows.extend([size + a] * len(around))
-        cols.extend(around)
-        besides[a, : len(around)] = around
-    nodes = size + len(anchors)
-    graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(nodes, nodes))
-    return graph, besides
-
-
-def _steps(graph: csr_matrix, sources: np.ndarray, size: int) -> np.ndarray:
-    """``[s, v]``: the steps from the anchor node ``sources[s]``'s nearest free neighbour to
-    cell ``v`` (:data:`FAR` where none leads)."""
-    found = shortest_path(graph, directed=True, unweighted=True, indices=sources)[:, :size]
-    out = np.full(found.shape, FAR, dtype=np.int64)
-    finite = np.isfinite(found)
-    out[finite] = found[finite].astype(np.int64) - 1
-    return out
 
 
 def single_robot_bound(workspace: Workspace, moves: Sequence[Move], durations: Durations) -> int:

@@ -9,6 +9,7 @@ from math import comb
 from tilebots.bench.bounds import former_bound
 from tilebots.executor.core import bounds
 from tilebots.executor.core.bounds import (
+    FAR,
     anchor_distances,
     makespan_bound,
     move_work,
@@ -196,13 +197,16 @@ def test_the_searches_in_batches_give_the_steps_of_one_search(monkeypatch):
     # To the origins (1, 0) and (2, 2): from (1, 0) 0 and 3, from (0, 3) 6 and 3, from
     # beside (2, 4) 4 and 1.
     assert whole.origins.tolist() == [[0, 3], [6, 3], [4, 1]]
-    # One source per batch, as on a large map: entry for entry the same.
-    monkeypatch.setattr(bounds, "SEARCH_ENTRIES", 1)
+    # One anchor per batch: entry for entry the same.
+    monkeypatch.setattr(bounds, "ANCHOR_BATCH", 1)
     monkeypatch.setattr(bounds, "_last", [])
     batched = anchor_distances(ws, anchors, origins)
     assert batched is not whole
     assert batched.beside.tolist() == whole.beside.tolist()
     assert batched.origins.tolist() == whole.origins.tolist()
+    # Walled off: (0, 0) has no free neighbour, so nothing leads from beside it.
+    cut = anchor_distances(Workspace(1, 3, {(0, 1)}), (0, 2), (0,))
+    assert cut.beside.tolist() == [[FAR, FAR], [FAR, FAR]] and cut.origins.tolist() == [[FAR]] * 2
 
 
 def test_the_distances_of_one_set_of_cells_are_worked_out_once():
