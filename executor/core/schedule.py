@@ -53,18 +53,23 @@ class Schedule:
         return len(self.starts)
 
     def to_json(self) -> dict[str, Any]:
+        head = self._head()
+        ticks = [[_action_json(action) for action in tick] for tick in self.ticks]
+        return dict(list(head.items())[:3]) | {"ticks": ticks} | dict(list(head.items())[3:])
+
+    def _head(self) -> dict[str, Any]:
+        """The document without its ticks, in the document's order of keys."""
         return {
             "format": SCHEDULE_FORMAT,
             "map": self.map,
             "robots": [{"id": i, "start": list(cell)} for i, cell in enumerate(self.starts)],
-            "ticks": [[_action_json(action) for action in tick] for tick in self.ticks],
             "makespan": self.makespan,
         } | ({} if self.run_id is None else {"run_id": self.run_id})
 
     def dumps(self) -> str:
         # One tick per line keeps long schedules readable and diffable.
-        head = json.dumps({k: v for k, v in self.to_json().items() if k != "ticks"})
-        rows = [json.dumps([_action_json(a) for a in tick]) for tick in self.ticks]
+        head = json.dumps(self._head())
+        rows = _rows(self.ticks)
         body = ",\n  ".join(rows)
         ticks = f'"ticks": [\n  {body}\n]' if rows else '"ticks": []'
         return head[:-1] + ", " + ticks + "}\n"
@@ -75,6 +80,28 @@ def _action_json(action: Action) -> dict[str, Any]:
     if action.cell is not None:
         out["cell"] = list(action.cell)
     return out
+
+
+def _rows(ticks: tuple[tuple[Action, ...], ...]) -> list[str]:
+    """Each tick as ``json.dumps`` of its actions' :func:`_action_json` writes it, byte for
+    byte, but from each robot's and kind's opening written once: a long schedule has millions
+    of actions."""
+    openings: dict[tuple[int, ActionKind], str] = {}
+    rows = []
+    for tick in ticks:
+        texts = []
+        for action in tick:
+            key = (action.robot, action.kind)
+            opening = openings.get(key)
+            if opening is None:
+                opening = openings[key] = json.dumps(_action_json(Action(*key)))[:-1]
+            cell = action.cell
+            if cell is None:
+                texts.append(opening + "}")
+            else:
+                texts.append(f'{opening}, "cell": [{cell[0]:d}, {cell[1]:d}]}}')
+        rows.append("[" + ", ".join(texts) + "]")
+    return rows
 
 
 def write_schedule(

@@ -106,3 +106,25 @@ def test_a_schedule_keeps_its_run_id():
     document = json.loads(schedule.dumps()) | {"run_id": "no/slashes"}
     with pytest.raises(ScheduleFormatError, match=r"^s: run_id: expected 1-64"):
         parse_schedule(json.dumps(document), "s")
+
+
+def test_the_file_is_one_json_dumps_line_per_tick():
+    ticks = (
+        (Action(0, ActionKind.MOVE, (0, 1)), Action(1, ActionKind.PLACE, (12, 3))),
+        (Action(0, ActionKind.PICK, (1, 1)), Action.wait(1)),
+        (Action.wait(0), Action(1, ActionKind.MOVE, (0, 10))),
+    )
+    schedule = Schedule("row", ((0, 2), (0, 0)), ticks, run_id="r1")
+    rows = [
+        json.dumps([{"robot": a.robot, "action": a.kind.value} | (
+            {} if a.cell is None else {"cell": list(a.cell)}) for a in tick])
+        for tick in ticks
+    ]  # fmt: skip
+    head = '{"format": "tilebots-schedule/1", "map": "row", "robots": [{"id": 0, "start": '
+    head += '[0, 2]}, {"id": 1, "start": [0, 0]}], "makespan": 3, "run_id": "r1", '
+    assert schedule.dumps() == head + '"ticks": [\n  ' + ",\n  ".join(rows) + "\n]}\n"
+    assert (
+        rows[1]
+        == '[{"robot": 0, "action": "pick", "cell": [1, 1]}, {"robot": 1, "action": "wait"}]'
+    )
+    assert list(schedule.to_json()) == ["format", "map", "robots", "ticks", "makespan", "run_id"]
