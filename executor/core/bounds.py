@@ -108,7 +108,7 @@ def makespan_bound(
     if not moves:
         return MakespanBound(0, 0, robots)
     origins = tuple(starts) or tuple(start_tiles)
-    distances = Distances(workspace, moves, origins)
+    distances = Distances(workspace, moves, origins, each=bool(starts))
     carry = distances.least_carries()
     chain = _chain(moves, distances.carries, distances.reach(origins), durations, ordered)
     walking = 0
@@ -186,14 +186,19 @@ class Distances:
     """The geodesic steps between the cells beside the moves' pickups and dropoffs:
     ``carries[h, i]`` from beside pickup ``h`` to beside dropoff ``i``, ``walks[i, j]`` from
     beside dropoff ``i`` to beside pickup ``j``, and from ``origins`` (flat cells) to beside
-    each pickup.
+    each pickup (``each``: from each origin; else from the nearest, all that a bound from
+    any start tiles needs).
 
     The steps depend on the moves only through their cells, so they are worked out among the
     distinct cells (:class:`AnchorDistances`) once for all the bounds of one call of the
     executor, which asks for several orders of the same moves."""
 
     def __init__(
-        self, workspace: Workspace, moves: tuple[Move, ...], origins: Sequence[int] = ()
+        self,
+        workspace: Workspace,
+        moves: tuple[Move, ...],
+        origins: Sequence[int] = (),
+        each: bool = True,
     ) -> None:
         self.workspace = workspace
         self.moves = moves
@@ -201,13 +206,14 @@ class Distances:
         dropoffs = [m.dropoff for m in moves]
         anchors = tuple(sorted(set(pickups) | set(dropoffs)))
         row = {cell: i for i, cell in enumerate(anchors)}
-        known = anchor_distances(workspace, anchors, tuple(origins))
+        known = anchor_distances(workspace, anchors, tuple(origins), each)
         at_pickups = np.asarray([row[c] for c in pickups], dtype=np.intp)
         at_dropoffs = np.asarray([row[c] for c in dropoffs], dtype=np.intp)
-        self.carries = known.beside[np.ix_(at_pickups, at_dropoffs)]
-        self.walks = known.beside[np.ix_(at_dropoffs, at_pickups)]
-        self.from_origins = known.origins[at_pickups]
-        """``[j, s]``: from ``origins[s]`` to beside pickup ``j``."""
+        self.carries = _wide(known.beside[np.ix_(at_pickups, at_dropoffs)])
+        self.walks = _wide(known.beside[np.ix_(at_dropoffs, at_pickups)])
+        self.from_origins = _wide(known.origins[at_pickups])
+        """``[j, s]``: from ``origins[s]`` (``each``; else one column: from the nearest) to
+        beside pickup ``j``."""
 
     def least_carries(self) -> int:
         """The least carry steps of any pairing of the pickups with the dropoffs."""
@@ -245,12 +251,14 @@ class AnchorDistances:
     """The steps among distinct cells (``anchors``, sorted): ``beside[a, b]`` from the nearest
     free neighbour of ``anchors[a]`` to the nearest free neighbour of ``anchors[b]``, and
     ``origins[a, s]`` from the nearest free neighbour of ``anchors[a]`` to the origin cell
-    ``s`` (:data:`FAR` where no walk leads)."""
+    ``s`` (``each``; else one column, to the nearest origin), as int32 (the planner's
+    ``UNREACHABLE`` where no walk leads): on a large map they are hundreds of megabytes."""
 
     workspace: Workspace
     anchors: tuple[int, ...]
     starts: tuple[int, ...]
     """The origin cells."""
+    each: bool
     beside: np.ndarray
     origins: np.ndarray
 
@@ -265,7 +273,7 @@ several times over (the attempts' floors, the result's bound)."""
 
 
 def anchor_distances(
-    workspace: Workspace, anchors: tuple[int, ...], origins: tuple[int, ...]
+    workspace: Workspace, anchors: tuple[int, ...], origins: tuple[int, ...], each: bool = True
 ) -> AnchorDistances:
     """:class:`AnchorDistances` of ``anchors`` and ``origins``, the last ones again when they
     are asked for again.
@@ -275,7 +283,8 @@ def anchor_distances(
     compiled searches, each stopping once it has reached them all: planner/workspace.py,
     ``geodesic_among``), not from every anchor to every cell."""
     for known in _last:
-        if known.workspace is workspace and known.anchors == anchors and known.starts == origins:
+        same = known.anchors == anchors and known.starts == origins and known.each == each
+        if known.workspace is workspace and same:
             return known
     points = sorted({c for a in anchors for c in workspace.neighbours[a]} | set(origins))
     among = workspace.geodesic_among(tuple(points))
@@ -288,8 +297,8 @@ def anchor_distances(
         besides[a, : len(around)] = around
     columns = np.asarray([position[c] for c in origins], dtype=np.intp)
     count = len(anchors)
-    beside = np.empty((count, count), dtype=np.int64)
-    from_origins = np.empty((count, len(origins)), dtype=np.int64)
+    beside = np.empty((count, count), dtype=np.int32)
+    from_origins = np.empty((count, len(origins) if each else 1), dtype=np.int32)
     for first in range(0, count, ANCHOR_BATCH):
         rows = besides[first : first + ANCHOR_BATCH]
         missing = rows == len(points)
@@ -300,12 +309,20 @@ def anchor_distances(
             [near.min(axis=1), np.full((len(rows), 1), UNREACHABLE, dtype=near.dtype)], axis=1
         )
         beside[first : first + len(rows)] = nearest[:, besides].min(axis=2)
-        from_origins[first : first + len(rows)] = nearest[:, columns]
-    beside[beside >= UNREACHABLE] = FAR
-    from_origins[from_origins >= UNREACHABLE] = FAR
-    known = AnchorDistances(workspace, anchors, origins, beside, from_origins)
+        to_origins = nearest[:, columns]
+        if not each:
+            to_origins = to_origins.min(axis=1, keepdims=True, initial=UNREACHABLE)
+        from_origins[first : first + len(rows)] = to_origins
+    known = AnchorDistances(workspace, anchors, origins, each, beside, from_origins)
     _last[:] = [known]
     return known
+
+
+def _wide(steps: np.ndarray) -> np.ndarray:
+    """int32 steps as int64, :data:`FAR` where no walk leads."""
+    out = steps.astype(np.int64)
+    out[out >= UNREACHABLE] = FAR
+    return out
 
 
 def single_robot_bound(workspace: Workspace, moves: Sequence[Move], durations: Durations) -> int:

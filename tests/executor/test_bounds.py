@@ -9,7 +9,6 @@ from math import comb
 from tilebots.bench.bounds import former_bound
 from tilebots.executor.core import bounds
 from tilebots.executor.core.bounds import (
-    FAR,
     anchor_distances,
     makespan_bound,
     move_work,
@@ -20,7 +19,7 @@ from tilebots.executor.joint.search import JointStatus, joint_search, start_situ
 from tilebots.executor.planning import plan_schedule
 from tilebots.executor.settings import ExecutionSettings
 from tilebots.planner.move import Move
-from tilebots.planner.workspace import Workspace
+from tilebots.planner.workspace import UNREACHABLE, Workspace
 from tilebots.robots.model import Durations
 
 from tests.conftest import make_problem
@@ -204,9 +203,13 @@ def test_the_searches_in_batches_give_the_steps_of_one_search(monkeypatch):
     assert batched is not whole
     assert batched.beside.tolist() == whole.beside.tolist()
     assert batched.origins.tolist() == whole.origins.tolist()
+    # Only the nearest origin: one column.
+    nearest = anchor_distances(ws, anchors, origins, each=False)
+    assert nearest.origins.tolist() == [[0], [3], [1]]
     # Walled off: (0, 0) has no free neighbour, so nothing leads from beside it.
     cut = anchor_distances(Workspace(1, 3, {(0, 1)}), (0, 2), (0,))
-    assert cut.beside.tolist() == [[FAR, FAR], [FAR, FAR]] and cut.origins.tolist() == [[FAR]] * 2
+    assert cut.beside.tolist() == [[UNREACHABLE] * 2] * 2
+    assert cut.origins.tolist() == [[UNREACHABLE]] * 2
 
 
 def test_the_distances_of_one_set_of_cells_are_worked_out_once():
