@@ -27,11 +27,9 @@ from itertools import pairwise
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
 from tilebots.executor.core.tasks import tasks_of
 from tilebots.planner.move import Move
-from tilebots.planner.workspace import Workspace
+from tilebots.planner.workspace import UNREACHABLE, Workspace
 from tilebots.robots.model import Durations
 
 WALKING_MOVES = 1_500
@@ -109,8 +107,8 @@ def makespan_bound(
     moves = tuple(moves)
     if not moves:
         return MakespanBound(0, 0, robots)
-    distances = Distances(workspace, moves)
     origins = tuple(starts) or tuple(start_tiles)
+    distances = Distances(workspace, moves, origins, each=bool(starts))
     carry = distances.least_carries()
     chain = _chain(moves, distances.carries, distances.reach(origins), durations, ordered)
     walking = 0
@@ -187,28 +185,35 @@ def _shared(moves: int, carry: int, walks: int, durations: Durations) -> int:
 class Distances:
     """The geodesic steps between the cells beside the moves' pickups and dropoffs:
     ``carries[h, i]`` from beside pickup ``h`` to beside dropoff ``i``, ``walks[i, j]`` from
-    beside dropoff ``i`` to beside pickup ``j``, and from any cell to beside a pickup."""
+    beside dropoff ``i`` to beside pickup ``j``, and from ``origins`` (flat cells) to beside
+    each pickup (``each``: from each origin; else from the nearest, all that a bound from
+    any start tiles needs).
 
-    def __init__(self, workspace: Workspace, moves: tuple[Move, ...]) -> None:
+    The steps depend on the moves only through their cells, so they are worked out among the
+    distinct cells (:class:`AnchorDistances`) once for all the bounds of one call of the
+    executor, which asks for several orders of the same moves."""
+
+    def __init__(
+        self,
+        workspace: Workspace,
+        moves: tuple[Move, ...],
+        origins: Sequence[int] = (),
+        each: bool = True,
+    ) -> None:
         self.workspace = workspace
         self.moves = moves
         pickups = [m.pickup for m in moves]
         dropoffs = [m.dropoff for m in moves]
-        anchors = sorted(set(pickups) | set(dropoffs))
+        anchors = tuple(sorted(set(pickups) | set(dropoffs)))
         row = {cell: i for i, cell in enumerate(anchors)}
-        self.near = _from_neighbours(workspace, anchors)
-        self.at_pickups = self.near[[row[c] for c in pickups]]
-        self.carries = self._beside(self.at_pickups, dropoffs)
-        self.walks = self._beside(self.near[[row[c] for c in dropoffs]], pickups)
-
-    def _beside(self, near: np.ndarray, targets: Sequence[int]) -> np.ndarray:
-        """``[a, t]``: the least of ``near[a]`` over the cells beside ``targets[t]``."""
-        columns = np.full((len(targets), 4), self.workspace.size, dtype=np.intp)
-        for t, cell in enumerate(targets):
-            around = self.workspace.neighbours[cell]
-            columns[t, : len(around)] = around
-        padded = np.concatenate([near, np.full((len(near), 1), FAR)], axis=1)
-        return padded[:, columns].min(axis=2)
+        known = anchor_distances(workspace, anchors, tuple(origins), each)
+        at_pickups = np.asarray([row[c] for c in pickups], dtype=np.intp)
+        at_dropoffs = np.asarray([row[c] for c in dropoffs], dtype=np.intp)
+        self.carries = _wide(known.beside[np.ix_(at_pickups, at_dropoffs)])
+        self.walks = _wide(known.beside[np.ix_(at_dropoffs, at_pickups)])
+        self.from_origins = _wide(known.origins[at_pickups])
+        """``[j, s]``: from ``origins[s]`` (``each``; else one column: from the nearest) to
+        beside pickup ``j``."""
 
     def least_carries(self) -> int:
         """The least carry steps of any pairing of the pickups with the dropoffs."""
@@ -216,21 +221,22 @@ class Distances:
         return int(self.carries[rows, cols].sum())
 
     def reach(self, origins: Sequence[int]) -> list[int]:
-        """Each move's steps from the nearest of ``origins`` to beside its pickup (0 without
-        origins)."""
+        """Each move's steps from the nearest of ``origins`` (those given when built) to
+        beside its pickup (0 without origins)."""
         if not origins:
             return [0] * len(self.moves)
-        return self.at_pickups[:, np.asarray(origins, dtype=np.intp)].min(axis=1).tolist()
+        return self.from_origins.min(axis=1).tolist()
 
     def least_walks(self, origins: Sequence[int], robots: int, given: bool) -> int:
         """The least walking steps to the pickups over all ways of giving every pickup a
-        predecessor of its own: one of the ``robots`` starts (``given``: ``origins`` are the
-        robots' own; else each may be any of them) or a dropoff. Every schedule is one such
-        way (a robot's first pick follows its start, every other one its last place),
-        whatever the order and the pairing, so the least is a lower bound."""
+        predecessor of its own: one of the ``robots`` starts (``given``: ``origins``, those
+        given when built, are the robots' own; else each may be any of them) or a dropoff.
+        Every schedule is one such way (a robot's first pick follows its start, every other
+        one its last place), whatever the order and the pairing, so the least is a lower
+        bound."""
         count = len(self.moves)
         if origins:
-            from_starts = self.at_pickups[:, np.asarray(origins, dtype=np.intp)]  # [j, s]
+            from_starts = self.from_origins  # [j, s]
             if not given:
                 from_starts = np.repeat(from_starts.min(axis=1, keepdims=True), robots, axis=1)
         else:
@@ -240,28 +246,82 @@ class Distances:
         return int(cost[rows, cols].sum())
 
 
-def _from_neighbours(workspace: Workspace, anchors: Sequence[int]) -> np.ndarray:
-    """``[a, v]``: the geodesic steps from the nearest free neighbour of ``anchors[a]`` to cell
-    ``v`` (:data:`FAR` where none leads): a breadth-first search from a node of its own per
-    anchor, joined one way to the anchor's neighbours."""
-    size = workspace.size
-    rows: list[int] = []
-    cols: list[int] = []
-    for cell, around in enumerate(workspace.neighbours):
-        rows.extend([cell] * len(around))
-        cols.extend(around)
+@dataclass(frozen=True)
+class AnchorDistances:
+    """The steps among distinct cells (``anchors``, sorted): ``beside[a, b]`` from the nearest
+    free neighbour of ``anchors[a]`` to the nearest free neighbour of ``anchors[b]``, and
+    ``origins[a, s]`` from the nearest free neighbour of ``anchors[a]`` to the origin cell
+    ``s`` (``each``; else one column, to the nearest origin), as int32 (the planner's
+    ``UNREACHABLE`` where no walk leads): on a large map they are hundreds of megabytes."""
+
+    workspace: Workspace
+    anchors: tuple[int, ...]
+    starts: tuple[int, ...]
+    """The origin cells."""
+    each: bool
+    beside: np.ndarray
+    origins: np.ndarray
+
+
+ANCHOR_BATCH = 256
+"""Anchors whose steps are worked out at once from the distances among their neighbours:
+four rows of those distances each, so memory stays small on large maps."""
+
+_last: list[AnchorDistances] = []
+"""The distances last worked out: the executor's bounds of one plan ask for the same cells
+several times over (the attempts' floors, the result's bound)."""
+
+
+def anchor_distances(
+    workspace: Workspace, anchors: tuple[int, ...], origins: tuple[int, ...], each: bool = True
+) -> AnchorDistances:
+    """:class:`AnchorDistances` of ``anchors`` and ``origins``, the last ones again when they
+    are asked for again.
+
+    The steps between two cells' neighbourhoods are the least of those between their free
+    neighbours, so the searches run among the neighbours and the origins only (the planner's
+    compiled searches, each stopping once it has reached them all: planner/workspace.py,
+    ``geodesic_among``), not from every anchor to every cell."""
+    for known in _last:
+        same = known.anchors == anchors and known.starts == origins and known.each == each
+        if known.workspace is workspace and same:
+            return known
+    points = sorted({c for a in anchors for c in workspace.neighbours[a]} | set(origins))
+    among = workspace.geodesic_among(tuple(points))
+    position = {cell: i for i, cell in enumerate(points)}
+    # Each anchor's free neighbours as rows of ``among``; a missing one is the column past
+    # the points, where nothing leads.
+    besides = np.full((len(anchors), 4), len(points), dtype=np.intp)
     for a, anchor in enumerate(anchors):
-        around = workspace.neighbours[anchor]
-        rows.extend([size + a] * len(around))
-        cols.extend(around)
-    nodes = size + len(anchors)
-    graph = csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(nodes, nodes))
-    found = shortest_path(
-        graph, directed=True, unweighted=True, indices=np.arange(size, nodes, dtype=np.intp)
-    )[:, :size]
-    out = np.full(found.shape, FAR, dtype=np.int64)
-    finite = np.isfinite(found)
-    out[finite] = found[finite].astype(np.int64) - 1
+        around = [position[c] for c in workspace.neighbours[anchor]]
+        besides[a, : len(around)] = around
+    columns = np.asarray([position[c] for c in origins], dtype=np.intp)
+    count = len(anchors)
+    beside = np.empty((count, count), dtype=np.int32)
+    from_origins = np.empty((count, len(origins) if each else 1), dtype=np.int32)
+    for first in range(0, count, ANCHOR_BATCH):
+        rows = besides[first : first + ANCHOR_BATCH]
+        missing = rows == len(points)
+        near = among[np.where(missing, 0, rows)]  # [a, 4, point]
+        near[missing] = UNREACHABLE
+        # [a, point]: from the anchor's nearest free neighbour; the last column the padding.
+        nearest = np.concatenate(
+            [near.min(axis=1), np.full((len(rows), 1), UNREACHABLE, dtype=near.dtype)], axis=1
+        )
+        beside[first : first + len(rows)] = nearest[:, besides].min(axis=2)
+        to_origins = nearest[:, columns]
+        if not each:
+            to_origins = to_origins.min(axis=1, keepdims=True, initial=UNREACHABLE)
+        from_origins[first : first + len(rows)] = to_origins
+    known = AnchorDistances(workspace, anchors, origins, each, beside, from_origins)
+    _last[:] = [known]
+    return known
+
+
+def _wide(steps: np.ndarray) -> np.ndarray:
+    """int32 steps as int64, :data:`FAR` where no walk leads."""
+    out = steps.astype(np.int64)
+    out[out >= UNREACHABLE] = FAR
     return out
 
 
