@@ -65,7 +65,7 @@ time the tiles picked that cut them off stay."""
 
 NO_GOAL = (
     "the others cannot build a goal that keeps its tile and the tiles beyond it in one "
-    "piece; resume once it is back"
+    "piece"
 )
 """Why a takeover stops where the lost robot's cells part the goal too badly."""
 
@@ -185,7 +185,7 @@ def take_over(
     if not landing.landed:
         return stop(
             "the others cannot land the tiles they carry with it standing there (searches of "
-            f"{landing.states} states found no way); resume once it is back"
+            f"{landing.states} states found no way)"
         )
     cells, tiles = landing.situation.cells, landing.situation.tiles
     held_mask = sum(1 << c for c in standing)
@@ -312,15 +312,15 @@ def _where(workspace: Workspace, situation: Situation, robot: int, step: Step | 
 def _no_way(situation: Situation, robot: int, step: Step | None, survivors: bool) -> str | None:
     """Why a lost robot leaves no way on (``None``: the others may go on)."""
     if not survivors:
-        return "no robot is left to go on; resume once it is back"
+        return "no robot is left to go on"
     if step is not None and step.action.kind is not ActionKind.MOVE:
         kind = step.action.kind.value
         return (
             f"it was lost during a {kind}, so whether it holds a tile is unknown; no way on "
-            "without it: resume once it is back"
+            "without it"
         )
     if situation.carrying[robot]:
-        return "it carries a tile; no way on without it: resume once it is back"
+        return "it carries a tile; no way on without it"
     return None
 
 
@@ -386,7 +386,7 @@ def _rest(
         if planned.plan is not None and planned.status.solved:
             return status, planned.plan, kept, dropped
         reasons.append(f"{name}: {planned.status.value}")
-    why = "no plan around its tile (" + ", ".join(reasons) + "); resume once it is back"
+    why = "no plan around its tile (" + ", ".join(reasons) + ")"
     return TakeoverStatus.STOPPED, None, why, ()
 
 

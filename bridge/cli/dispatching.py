@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING
 
 from tilebots.bridge.cli.errors import CommandError
 from tilebots.bridge.cli.takeovers import (
-    RESUME_LATER,
     add_lose_argument,
     check_losses,
     dispatch_run,
@@ -173,9 +172,7 @@ def drive_dispatched(
     dropped = tuple(audience.dropped)
     if taken.finished:
         return replace(result, dropped_observers=dropped), figures
-    # Simulated robots keep no journal (--lose refuses one): nothing to resume once it is back.
-    message = taken.message.removesuffix(RESUME_LATER).rstrip(":; ")
-    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=message)
+    failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=taken.message)
     return replace(failed, dropped_observers=dropped), figures
 
 

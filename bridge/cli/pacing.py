@@ -24,7 +24,6 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 from tilebots.bridge.cli.errors import CommandError
-from tilebots.bridge.cli.takeovers import RESUME_LATER
 from tilebots.maps.text import one_line
 
 if TYPE_CHECKING:
@@ -326,12 +325,18 @@ def _taking_over(
         raise asked[0]
     message = taken.message
     if taken.outcome is RunOutcome.STOPPED and not work.journal.taken_over:
-        message = stopped_line(graph, taken)
+        # The journal holds every step done: a resume finishes the run.
+        message = f"{stopped_line(graph, taken)}: {RESUME_LATER}"
     elif taken.outcome is not RunOutcome.GOAL_CHANGED and work.journal.taken_over:
         # Its steps are not all done, and no resume finishes them.
-        message = f"{message.removesuffix(RESUME_LATER).rstrip(':; ')}; {NOT_RESUMABLE}"
+        message = f"{message}; {NOT_RESUMABLE}"
     failed = replace(result, status=ExecutionStatus.ROBOT_FAILED, message=message)
     return failed, taken.dispatched, figures
+
+
+RESUME_LATER = "resume once it is back"
+"""How the line of a journalled run stopped by a lost robot ends (the takeover itself knows
+nothing of journals)."""
 
 
 def stopped_line(graph: ActionGraph, taken: TakenOver) -> str:

@@ -30,11 +30,6 @@ MOST_LOSSES = 64
 """At most this many ``--lose`` parts (a run has at most as many robots as tiles)."""
 
 
-RESUME_LATER = "resume once it is back"
-"""How a line that stops a run for a lost robot ends (the executor's takeover says it; a run
-with a journal can do it)."""
-
-
 def add_lose_argument(group: argparse._ArgumentGroup) -> None:
     group.add_argument(
         "--lose",

@@ -194,9 +194,7 @@ def test_a_robot_lost_carrying_stops_the_run_with_one_line():
     graph, start = graph_of(problem, schedule, moves(problem, ((0, 0), (0, 3))).moves)
     takeover = take_over(problem, graph, start, up_to(graph, 2), 0, None, settings_for(2))
     assert takeover.status is TakeoverStatus.STOPPED and takeover.schedule is None
-    assert takeover.message == (
-        "robot 0 lost at [1, 1]: it carries a tile; no way on without it: resume once it is back"
-    )
+    assert takeover.message == ("robot 0 lost at [1, 1]: it carries a tile; no way on without it")
 
 
 def test_a_robot_lost_picking_stops_the_run_for_its_tile_is_unknown():
@@ -207,7 +205,7 @@ def test_a_robot_lost_picking_stops_the_run_for_its_tile_is_unknown():
     assert takeover.status is TakeoverStatus.STOPPED
     assert takeover.message == (
         "robot 0 lost at [1, 0]: it was lost during a pick, so whether it holds a tile is "
-        "unknown; no way on without it: resume once it is back"
+        "unknown; no way on without it"
     )
 
 
@@ -245,6 +243,4 @@ def test_the_only_robot_lost_stops_the_run():
     problem, schedule, order = scheduled(ROW, ROW_MOVES, ROW_STARTS[:1])
     graph, start = graph_of(problem, schedule, order)
     takeover = take_over(problem, graph, start, frozenset(), 0, None, settings_for(1))
-    assert takeover.message == (
-        "robot 0 lost at [1, 2]: no robot is left to go on; resume once it is back"
-    )
+    assert takeover.message == ("robot 0 lost at [1, 2]: no robot is left to go on")

@@ -98,7 +98,7 @@ def test_a_robot_lost_carrying_stops_the_run_with_one_line_and_the_steps_done():
     assert outcome.outcome is RunOutcome.STOPPED
     assert outcome.message == (
         "robot 0 lost at [1, 4] (or [1, 5], where it was moving): it carries a tile; no way "
-        "on without it: resume once it is back"
+        "on without it"
     )
     finished = [e for e in events if isinstance(e, Finished)]
     assert [(f.status, f.message) for f in finished] == [(RunStatus.ROBOT_FAILED, outcome.message)]
